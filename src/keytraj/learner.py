@@ -38,7 +38,7 @@ from ._validation import InputError, KeytrajWarning, check_float, check_int
 
 __all__ = ["TrajectoryLearner", "as_demonstration_arrays", "preprocess_demonstrations",
            "median_rate",
-           "effective_smoothing", "PAPER_STATE_DURATION",
+           "effective_smoothing", "PAPER_STATE_DURATION", "retimed_key_times",
            "TIMING_STEPS"]
 
 #: The rows of the paper's Table II, in order; ``timings_`` uses these keys.
@@ -550,13 +550,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         # against 5519). Averaging only over the demonstrations that visit a state
         # inflates the length by the skipped states' durations (30 % on short demos).
         self.mean_durations_ = self.state_durations_.mean(axis=0)
-        cum = np.concatenate([[0.0], np.cumsum(self.mean_durations_)])
-        L = max(int(round(cum[-1])), 2)
-        # the end key point is the last frame of X_gen; clipping keeps the times
-        # non-decreasing when the last states are short on average (most paths end
-        # before reaching them)
-        key_times = np.minimum(cum, L - 1)
-        key_times[-1] = L - 1
+        key_times, L = retimed_key_times(self.mean_durations_)
         self.reference_key_times_ = key_times
         self.reference_length_ = L
         y = self.reference_
@@ -802,6 +796,38 @@ def _longest_gap(x):
         return 0
     edges = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
     return int((np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).max())
+
+
+def retimed_key_times(mean_durations):
+    """eq. (5): key-point times (0-based frames) from the mean state durations.
+
+    t_kappa_1 = 0 and t_kappa_j = sum_{i<j} tau_bar_i (the paper's 1-based
+    ``1 + sum`` shifted to 0-based frames); the generalized length is
+    L = round(sum_i tau_bar_i) frames (at least 2), and the last key point is its
+    last frame, L - 1.
+
+    Parameters
+    ----------
+    mean_durations : ndarray (N_s,)
+        tau_bar_i, mean frames spent in state i.
+
+    Returns
+    -------
+    key_times : ndarray (N_s + 1,)
+        Non-decreasing key-point frames in [0, L - 1]: a cumulative sum that passes
+        L - 1 (the rounding of L, or short final states) is clipped to L - 1.
+    L : int
+        The generalized length in frames.
+    """
+    mean_durations = np.asarray(mean_durations, dtype=float)
+    cum = np.concatenate([[0.0], np.cumsum(mean_durations)])
+    L = max(int(round(cum[-1])), 2)
+    # the end key point is the last frame of X_gen; clipping keeps the times
+    # non-decreasing when the last states are short on average (most paths end
+    # before reaching them)
+    key_times = np.minimum(cum, L - 1)
+    key_times[-1] = L - 1
+    return key_times, L
 
 
 def prune_key_points(key_points, min_separation, n_frames):
