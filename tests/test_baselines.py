@@ -194,8 +194,8 @@ def toy_learner():
                         [0.0, 1.3, 2.1, 3.4, 4.4],
                         [0.0, 0.9, 2.3, 3.0, 4.4]])
     return SimpleNamespace(
-        demonstrations_=demos, dt_=dt, columns_=("x", "y"), key_point_frames_=frames,
-        null_mask_=null, key_points_=kps, aligned_key_times_=aligned, reference_=1,
+        demonstrations_=demos, dt_=dt, columns_=("x", "y"), state_key_frames_=frames,
+        state_null_mask_=null, state_key_points_=kps, state_key_times_=aligned, reference_=1,
         time_=np.arange(45) * dt, smooth=0.975, timings_={"preprocessing": (0.5, 0.6),
                                                           "dtw_alignment": (0.1, 0.2)})
 
@@ -205,7 +205,7 @@ def test_asfour_drops_a_key_point_missing_from_one_demonstration(toy_learner):
     assert est.common_indices_.tolist() == [0, 1, 3, 4]
     assert est.dropped_indices_.tolist() == [2]
     np.testing.assert_allclose(est.knot_times_, [0.0, 1.1, 3.2, 4.4])
-    kps = toy_learner.key_points_
+    kps = toy_learner.state_key_points_
     np.testing.assert_allclose(est.knot_values_, kps[:, [0, 1, 3, 4]].mean(axis=0))
     # linear interpolation passes through the knots and is linear between them
     traj = est.trajectory_
@@ -223,7 +223,7 @@ def test_asfour_drops_a_key_point_missing_from_one_demonstration(toy_learner):
 
 def test_asfour_needs_two_common_key_points(toy_learner):
     bad = copy.deepcopy(toy_learner)
-    bad.null_mask_[:, 1:] = True
+    bad.state_null_mask_[:, 1:] = True
     with pytest.raises(ValueError, match="at least 2 key points common"):
         AsfourBaseline().fit_from(bad)
     with pytest.raises(ValueError, match="without the attribute"):
@@ -297,15 +297,15 @@ def test_calinon_follows_its_chosen_demonstration(learner):
 
 def test_asfour_on_a_real_fit_drops_every_null_key_point(learner):
     gen3 = AsfourBaseline.from_learner(learner)
-    null_somewhere = np.flatnonzero(learner.null_mask_.any(axis=0))
+    null_somewhere = np.flatnonzero(learner.state_null_mask_.any(axis=0))
     assert set(null_somewhere) <= set(gen3.dropped_indices_.tolist())
     # make one more interior key point null in a single demonstration of a copy
     j = int(gen3.common_indices_[len(gen3.common_indices_) // 2])
     edited = copy.deepcopy(learner)
-    edited.null_mask_[1, j] = True
-    edited.key_point_frames_[1, j] = -1
-    edited.key_points_[1, j] = np.nan
-    edited.aligned_key_times_[1, j] = np.nan
+    edited.state_null_mask_[1, j] = True
+    edited.state_key_frames_[1, j] = -1
+    edited.state_key_points_[1, j] = np.nan
+    edited.state_key_times_[1, j] = np.nan
     again = AsfourBaseline.from_learner(edited)
     assert j not in again.common_indices_ and j in again.dropped_indices_
     assert again.knot_times_.size == gen3.knot_times_.size - 1

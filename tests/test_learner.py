@@ -69,20 +69,35 @@ def test_starts_and_ends_near_the_demonstrations(panel_model):
 
 def test_intermediate_results_are_consistent(panel_model):
     m = panel_model
-    M, J = m.key_point_frames_.shape
+    # the paper's HMM key points (Section III-B)
+    M, J = m.state_key_frames_.shape
     assert M == len(m.demonstrations_) and J == m.n_states_ + 1
     assert m.n_states_ == m.delta_key_points_.size + 1
-    assert np.array_equal(m.null_mask_, m.key_point_frames_ < 0)
+    assert np.array_equal(m.state_null_mask_, m.state_key_frames_ < 0)
     # start and end are never null
-    assert not m.null_mask_[:, 0].any() and not m.null_mask_[:, -1].any()
+    assert not m.state_null_mask_[:, 0].any() and not m.state_null_mask_[:, -1].any()
     # key point frames increase along every demonstration
-    for row in m.key_point_frames_:
+    for row in m.state_key_frames_:
         f = row[row >= 0]
         assert np.all(np.diff(f) > 0)
     # null key points have NaN poses, others are samples of the demonstration
-    assert np.isnan(m.key_points_[m.null_mask_]).all()
-    i, j = np.argwhere(~m.null_mask_)[5]
-    assert np.array_equal(m.key_points_[i, j], m.demonstrations_[i][m.key_point_frames_[i, j]])
+    assert np.isnan(m.state_key_points_[m.state_null_mask_]).all()
+    i, j = np.argwhere(~m.state_null_mask_)[5]
+    assert np.array_equal(m.state_key_points_[i, j],
+                          m.demonstrations_[i][m.state_key_frames_[i, j]])
+    # the DTW clusters the spline uses: one member per demonstration, never null,
+    # frames non-decreasing along every demonstration, one time per cluster, and
+    # cluster times never running backwards
+    K = m.key_point_frames_.shape[1]
+    assert m.key_point_frames_.shape == (M, K) and m.key_points_.shape[:2] == (M, K)
+    assert not m.null_mask_.any()
+    assert np.all(np.diff(m.key_point_frames_, axis=1) >= 0)
+    assert np.all(m.key_point_frames_[:, 0] == 0)
+    assert np.all(m.key_point_frames_[:, -1] == m.lengths_ - 1)
+    np.testing.assert_array_equal(m.key_points_[i, 7], m.demonstrations_[i][m.key_point_frames_[i, 7]])
+    assert np.all(m.aligned_key_times_ == m.aligned_key_times_[:1])
+    assert np.all(np.diff(m.aligned_key_times_[0]) >= 0)
+    assert m.weights_.shape == (K,)
     # the reference is the most likely demonstration
     assert m.reference_ == int(np.argmax(m.log_likelihoods_))
     # forbidden transitions are exactly zero
@@ -94,6 +109,7 @@ def test_intermediate_results_are_consistent(panel_model):
     assert np.all((m.weights_ >= 0) & (m.weights_ <= 1))
     t = m.aligned_key_times_[~m.null_mask_]
     assert t.min() >= 0 and t.max() <= m.time_[-1] + 1e-9
+    assert abs(t.max() - m.time_[-1]) < 1e-9
     assert set(m.timings_) == {"preprocessing", "lbg_clustering", "hmm_initialization",
                                "hmm_training", "hmm_inference", "dtw_alignment",
                                "weighting_interpolation"}

@@ -16,7 +16,7 @@ Gen2, :class:`CalinonBaseline` (paper ref. [11], Fig. 13)
     it smooths the best demonstration.
 Gen3, :class:`AsfourBaseline` (paper ref. [21])
     Only the *common* key points, the indices j that are non-null in every
-    demonstration, at their DTW-aligned times ``learner.aligned_key_times_``
+    demonstration, at their DTW-aligned times ``learner.state_key_times_``
     (K_m^DTW), averaged over the demonstrations per index, joined by linear
     interpolation over the learner's ``time_``.  A key point missing from a single
     demonstration is dropped, the weakness Section VI points out.
@@ -145,9 +145,9 @@ class CalinonBaseline(_FromLearner):
     key_indices_ : ndarray (K,) int
         The key-point indices j of X_y that are not null.
     knot_times_ : ndarray (K,)
-        Their times (s) in X_y's own time, ``key_point_frames_[y, j] * dt``.
+        Their times (s) in X_y's own time, ``state_key_frames_[y, j] * dt``.
     knot_values_ : ndarray (K, D)
-        X_y at those frames, ``key_points_[y, j]``.
+        X_y at those frames, ``state_key_points_[y, j]``.
     smooth_ : float
         The smoothing parameter used.
     time_ : ndarray (N_y,)
@@ -163,7 +163,7 @@ class CalinonBaseline(_FromLearner):
         The learner the results come from.
     """
 
-    _needed = ("reference_", "key_point_frames_", "key_points_", "demonstrations_",
+    _needed = ("reference_", "state_key_frames_", "state_key_points_", "demonstrations_",
                "dt_", "columns_")
 
     def __init__(self, *, smooth=None, learner_params=None):
@@ -176,7 +176,7 @@ class CalinonBaseline(_FromLearner):
         Parameters
         ----------
         learner : TrajectoryLearner
-            Fitted; its ``reference_``, ``key_point_frames_``, ``key_points_``,
+            Fitted; its ``reference_``, ``state_key_frames_``, ``state_key_points_``,
             ``demonstrations_``, ``dt_``, ``columns_`` (and ``smooth``) are read.
 
         Returns
@@ -199,12 +199,12 @@ class CalinonBaseline(_FromLearner):
         with self._timed("spline_interpolation"):
             y = int(learner.reference_)
             dt = float(learner.dt_)
-            frames = np.asarray(learner.key_point_frames_[y], dtype=np.int64)
+            frames = np.asarray(learner.state_key_frames_[y], dtype=np.int64)
             ok = frames >= 0
             self.reference_ = y
             self.key_indices_ = np.flatnonzero(ok)
             self.knot_times_ = frames[ok] * dt
-            self.knot_values_ = np.asarray(learner.key_points_[y][ok], dtype=float)
+            self.knot_values_ = np.asarray(learner.state_key_points_[y][ok], dtype=float)
             n_y = int(np.asarray(learner.demonstrations_[y]).shape[0])
             self.time_ = np.arange(n_y) * dt
             self.trajectory_ = np.asarray(_spline.fit_evaluate(
@@ -263,7 +263,8 @@ class AsfourBaseline(_FromLearner):
     learner_ : TrajectoryLearner
     """
 
-    _needed = ("null_mask_", "aligned_key_times_", "key_points_", "time_", "columns_")
+    _needed = ("state_null_mask_", "state_key_times_", "state_key_points_", "time_",
+               "columns_")
 
     def __init__(self, *, learner_params=None):
         self.learner_params = learner_params
@@ -274,8 +275,9 @@ class AsfourBaseline(_FromLearner):
         Parameters
         ----------
         learner : TrajectoryLearner
-            Fitted; its ``null_mask_`` (M, N_s+1), ``aligned_key_times_``
-            (M, N_s+1), ``key_points_`` (M, N_s+1, D), ``time_`` and ``columns_``
+            Fitted; its HMM key points ``state_null_mask_`` (M, N_s+1),
+            ``state_key_times_`` (M, N_s+1), ``state_key_points_`` (M, N_s+1, D),
+            ``time_`` and ``columns_``
             are read.
 
         Returns
@@ -285,12 +287,13 @@ class AsfourBaseline(_FromLearner):
         _check_learner(learner, self._needed, "AsfourBaseline")
         self.timings_ = _reused_timings(learner, _ASFOUR_REUSED)
         with self._timed("linear_interpolation"):
-            null = np.asarray(learner.null_mask_, dtype=bool)
-            times = np.asarray(learner.aligned_key_times_, dtype=float)
-            kps = np.asarray(learner.key_points_, dtype=float)
+            null = np.asarray(learner.state_null_mask_, dtype=bool)
+            times = np.asarray(learner.state_key_times_, dtype=float)
+            kps = np.asarray(learner.state_key_points_, dtype=float)
             if null.ndim != 2 or times.shape != null.shape or kps.shape[:2] != null.shape:
                 raise ValueError(
-                    "learner.null_mask_ (M, J), aligned_key_times_ (M, J) and key_points_ "
+                    "learner.state_null_mask_ (M, J), state_key_times_ (M, J) and "
+                    "state_key_points_ "
                     f"(M, J, D) should agree, got shapes {null.shape}, {times.shape} and "
                     f"{kps.shape}.")
             common = ~null.any(axis=0)

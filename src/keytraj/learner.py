@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import correspondence as _corr
 from . import dtw as _dtw
 from . import hmm as _hmm
 from . import lbg as _lbg
@@ -38,7 +39,7 @@ from ._validation import InputError, KeytrajWarning, check_float, check_int
 
 __all__ = ["TrajectoryLearner", "as_demonstration_arrays", "preprocess_demonstrations",
            "median_rate",
-           "effective_smoothing", "PAPER_STATE_DURATION", "retimed_key_times",
+           "effective_smoothing", "PAPER_STATE_DURATION", "retimed_key_times", "PRESETS",
            "TIMING_STEPS"]
 
 #: The rows of the paper's Table II, in order; ``timings_`` uses these keys.
@@ -51,6 +52,23 @@ TIMING_STEPS = (
     "dtw_alignment",
     "weighting_interpolation",
 )
+
+#: The settings each ``preset`` gives the parameters left at ``None``.
+#:
+#: ``"paper"`` is the paper's pipeline exactly as keytraj 0.1 ran it: key points
+#: grouped by HMM state index (Section III-B), timed through one DTW against the
+#: re-timed X_y (Section IV-A).  ``"keytraj"``, the default, groups them through
+#: the DTW alignment to a DBA-refined reference instead, adds key points at every
+#: sharp turn, and bounds the gap between key points; see
+#: :mod:`keytraj.correspondence` and docs/quality.md for what each change measured.
+PRESETS = {
+    "keytraj": {"correspondence": "dtw", "refine_iter": 3, "turn_angle": 45.0,
+                "turn_radius": 0.01, "key_gap": 0.2, "timing": "median",
+                "angle_weight": 0.25, "alignment_band": 0.25, "alignment_frames": 1000},
+    "paper": {"correspondence": "state", "refine_iter": 0, "turn_angle": 0.0,
+              "turn_radius": 0.01, "key_gap": 0.0, "timing": "mean",
+              "angle_weight": 1.0, "alignment_band": 0.1, "alignment_frames": 0},
+}
 
 
 @dataclass
@@ -132,6 +150,30 @@ class TrajectoryLearner(TrajectoryEstimator):
 
     Parameters
     ----------
+    preset : {"keytraj", "paper"}, default "keytraj"
+        Where the key-point correspondences come from, and the defaults of
+        ``correspondence``, ``refine_iter``, ``turn_angle``, ``turn_radius`` and
+        ``key_gap`` (see :data:`PRESETS`). ``"paper"``: by HMM state index, as in
+        Section III-B, exactly as keytraj 0.1 did. ``"keytraj"``: through the DTW
+        alignment to a DBA-refined reference, with key points at sharp turns.
+    correspondence : {"dtw", "state"}, optional
+        ``"state"``: key point j of demonstration m is the first frame of HMM state
+        j (null where the state is skipped), re-timed through G_m (Section IV-A).
+        ``"dtw"``: key point j of demonstration m is the frame G_m matches to key
+        frame j of the (refined) reference; every cluster has M members, all at the
+        average time of the demonstrations there.
+    refine_iter : int, optional
+        DBA updates of the reference X_y,warped before the final alignment
+        (``"dtw"`` only); 0 aligns to X_y,warped itself.
+    turn_angle : float, optional
+        Degrees; a demonstration turning by more than this within ``turn_radius``
+        of arc length gives a key point (``"dtw"`` only); 0 disables.
+    turn_radius : float, optional
+        Arc length of the turn test, as a fraction of the diagonal of the
+        demonstrations' bounding box in the position columns.
+    key_gap : float, optional
+        Seconds; key points further apart in the reference get evenly spaced key
+        points between them (``"dtw"`` only); 0 disables.
     rate : float, optional
         Sampling rate (Hz) of the generalized trajectory. ``None``: the median rate of
         the recordings (100 Hz for plain arrays without time stamps).
@@ -289,12 +331,25 @@ class TrajectoryLearner(TrajectoryEstimator):
         The source paths of the demonstrations (None for arrays).
     """
 
-    def __init__(self, *, rate=None, learning_rate=100.0, smoothing_window=10, delay=20, n_clusters=64,
+    def __init__(self, *, preset="keytraj", correspondence=None, refine_iter=None,
+                 turn_angle=None, turn_radius=None, key_gap=None, timing=None,
+                 angle_weight=None, alignment_band=None, alignment_frames=None, rate=None,
+                 learning_rate=100.0, smoothing_window=10, delay=20, n_clusters=64,
                  n_symbols=256, min_frames_per_symbol=250, lbg_epsilon=0.01, lbg_tol=1e-3,
                  lbg_max_samples=20000,
                  min_key_point_separation=20, n_iter=100, tol=1e-4, band=0.1,
                  eps_low=0.5, eps_high=2.0, min_weight=0.1, smooth=0.975,
                  endpoint_weight=1.0):
+        self.preset = preset
+        self.correspondence = correspondence
+        self.refine_iter = refine_iter
+        self.turn_angle = turn_angle
+        self.turn_radius = turn_radius
+        self.key_gap = key_gap
+        self.timing = timing
+        self.angle_weight = angle_weight
+        self.alignment_band = alignment_band
+        self.alignment_frames = alignment_frames
         self.rate = rate
         self.learning_rate = learning_rate
         self.smoothing_window = smoothing_window
@@ -319,12 +374,34 @@ class TrajectoryLearner(TrajectoryEstimator):
     def get_params(self):
         """Return the constructor parameters as a dict (scikit-learn style)."""
         return {k: getattr(self, k) for k in (
+            "preset", "correspondence", "refine_iter", "turn_angle", "turn_radius", "key_gap",
+            "timing", "angle_weight", "alignment_band", "alignment_frames",
             "rate", "learning_rate", "smoothing_window", "delay", "n_clusters", "n_symbols",
             "min_frames_per_symbol", "lbg_epsilon", "lbg_tol", "lbg_max_samples",
             "min_key_point_separation", "n_iter", "tol", "band", "eps_low", "eps_high",
             "min_weight", "smooth", "endpoint_weight")}
 
     def _validate_params(self):
+        if self.preset not in PRESETS:
+            raise ValueError(f"preset should be one of {sorted(PRESETS)}, got {self.preset!r}.")
+        resolved = dict(PRESETS[self.preset])
+        for name in resolved:
+            if getattr(self, name) is not None:
+                resolved[name] = getattr(self, name)
+        if resolved["correspondence"] not in ("dtw", "state"):
+            raise ValueError("correspondence should be 'dtw' or 'state', got "
+                             f"{resolved['correspondence']!r}.")
+        check_int(resolved["refine_iter"], "refine_iter", min_value=0)
+        check_float(resolved["turn_angle"], "turn_angle", min_value=0.0, max_value=180.0)
+        check_float(resolved["turn_radius"], "turn_radius", min_value=0.0, min_inclusive=False)
+        check_float(resolved["key_gap"], "key_gap", min_value=0.0)
+        check_float(resolved["angle_weight"], "angle_weight", min_value=0.0,
+                    min_inclusive=False)
+        check_float(resolved["alignment_band"], "alignment_band", min_value=0.0)
+        check_int(resolved["alignment_frames"], "alignment_frames", min_value=0)
+        if resolved["timing"] not in ("mean", "median"):
+            raise ValueError(f"timing should be 'mean' or 'median', got {resolved['timing']!r}.")
+        self.params_ = resolved
         if self.rate is not None:
             check_float(self.rate, "rate", min_value=0.0, min_inclusive=False)
         if self.learning_rate is not None:
@@ -391,7 +468,10 @@ class TrajectoryLearner(TrajectoryEstimator):
             self._infer()
         with self._timed("dtw_alignment"):
             self._retime_reference()
-            self._align()
+            if self.params_["correspondence"] == "dtw":
+                self._correspond()
+            else:
+                self._align()
         with self._timed("weighting_interpolation"):
             self._weight()
             self._interpolate()
@@ -531,14 +611,18 @@ class TrajectoryLearner(TrajectoryEstimator):
         for m, path in enumerate(self.state_paths_):
             frames[m] = key_point_frames(path, ns)
             durations[m] = np.bincount(path, minlength=ns)[:ns]
-        self.key_point_frames_ = frames
-        self.null_mask_ = frames < 0
+        self.state_key_frames_ = frames
+        self.state_null_mask_ = frames < 0
         self.state_durations_ = durations
         D = self.demonstrations_[0].shape[1]
         kps = np.full((m_count, ns + 1, D), np.nan)
         for m in range(m_count):
-            ok = ~self.null_mask_[m]
+            ok = ~self.state_null_mask_[m]
             kps[m, ok] = self.demonstrations_[m][frames[m, ok]]
+        self.state_key_points_ = kps
+        # the paper's key points; _correspond replaces them with the DTW clusters
+        self.key_point_frames_ = frames
+        self.null_mask_ = self.state_null_mask_
         self.key_points_ = kps
         self.reference_ = int(np.argmax(self.log_likelihoods_))
 
@@ -554,7 +638,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.reference_key_times_ = key_times
         self.reference_length_ = L
         y = self.reference_
-        frames = self.key_point_frames_[y]
+        frames = self.state_key_frames_[y]
         ok = frames >= 0
         anchors_f, anchors_t = frames[ok], key_times[ok]
         # np.interp needs increasing anchors; Viterbi frames are strictly increasing.
@@ -568,32 +652,147 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.reference_warped_ = warped
 
     # Step 7 -----------------------------------------------------------------
-    def _align(self):
-        """Section IV-A: banded DTW against X_y,warped; key points re-timed through G_m.
+    def _dtw_all(self, reference, tests, band=None):
+        """Banded DTW (eqs. 3-4) of every test against ``reference``: [(cost, path)].
 
         The M alignments are independent and the DTW kernels release the GIL, so
         they run on a thread per core (0.42 s -> 0.23 s on 2 cores for experiment 1).
+        A band widened to admit a path is recorded in ``adaptations_``.
         """
-        ref = np.ascontiguousarray(self._normalized(self.reference_warped_))
-        tests = [np.ascontiguousarray(self._normalized(x)) for x in self.demonstrations_]
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", KeytrajWarning)
             workers = max(1, min(len(tests), os.cpu_count() or 1))
             with ThreadPoolExecutor(max_workers=workers) as pool:
-                results = list(pool.map(lambda x: _dtw.dtw(ref, x, band=self.band), tests))
+                band = self.band if band is None else band
+                results = list(pool.map(lambda x: _dtw.dtw(reference, x, band=band), tests))
+        seen = set()
         for w in caught:
             if issubclass(w.category, KeytrajWarning):
-                self._adapt(f"DTW: {w.message}")
+                if str(w.message) not in seen:
+                    seen.add(str(w.message))
+                    self._adapt(f"DTW: {w.message}")
             else:
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        aligned = np.full(self.key_point_frames_.shape, np.nan)
+        return results
+
+    def _align(self):
+        """Section IV-A: banded DTW against X_y,warped; key points re-timed through G_m."""
+        ref = np.ascontiguousarray(self._normalized(self.reference_warped_))
+        tests = [np.ascontiguousarray(self._normalized(x)) for x in self.demonstrations_]
+        results = self._dtw_all(ref, tests)
+        aligned = np.full(self.state_key_frames_.shape, np.nan)
         for m, (x, (cost, path)) in enumerate(zip(tests, results)):
             u_of_v = _dtw.dtw_path_to_map(path, x.shape[0])
-            ok = ~self.null_mask_[m]
-            aligned[m, ok] = u_of_v[self.key_point_frames_[m, ok]] * self.dt_
+            ok = ~self.state_null_mask_[m]
+            aligned[m, ok] = u_of_v[self.state_key_frames_[m, ok]] * self.dt_
         self.dtw_paths_ = [path for _, path in results]
         self.dtw_costs_ = np.asarray([cost for cost, _ in results])
+        self.state_key_times_ = aligned
         self.aligned_key_times_ = aligned
+
+    def _correspond(self):
+        """keytraj's default: key-point clusters through the DTW alignment.
+
+        X_y,warped is refined by DBA into the average shape (``reference_refined_``),
+        every demonstration is aligned to it, and cluster j takes from each
+        demonstration the frame its warping path matches to key frame j of the
+        reference. The key frames are the eq. (5) key times of X_y,warped, every
+        sharp turn of any demonstration (mapped onto the reference), and evenly
+        spaced frames where they would be more than ``key_gap`` apart. A cluster's
+        time is the demonstrations' average normalised time there times the mean
+        duration, so key-point times never run backwards. See
+        :mod:`keytraj.correspondence`.
+        """
+        prm = self.params_
+        mean, scale = self._alignment_scale()
+        L = self.reference_length_
+        frames_max = int(prm["alignment_frames"])
+        stride = (max(1, -(-int(self.lengths_.max()) // frames_max)) if frames_max else 1)
+        ref_idx = _corr.coarse_indices(L, stride)
+        idx = [_corr.coarse_indices(n, stride) for n in self.lengths_]
+        tests = [np.ascontiguousarray((x[i] - mean) / scale)
+                 for x, i in zip(self.demonstrations_, idx)]
+        ref0 = np.ascontiguousarray((self.reference_warped_[ref_idx] - mean) / scale)
+        band = prm["alignment_band"]
+        refined, results, n_updates = _corr.refine_reference(
+            ref0, tests, lambda r, t: self._dtw_all(r, t, band=band),
+            n_iter=prm["refine_iter"])
+        R = L
+        self.alignment_stride_ = stride
+        self.reference_refined_ = np.column_stack([
+            np.interp(np.arange(R, dtype=float), ref_idx, refined[:, d] * scale[d] + mean[d])
+            for d in range(refined.shape[1])])
+        self.refine_updates_ = int(n_updates)
+        self.dtw_costs_ = np.asarray([cost for cost, _ in results])
+        v_of_u = [_corr.upsample_map(_corr.matched_frames(path, ref_idx.size), ref_idx, i, R)
+                  for (_, path), i in zip(results, idx)]
+        self.dtw_paths_ = [_corr.map_to_path(v, int(n)) for v, n in zip(v_of_u, self.lengths_)]
+        u_of_v = [_dtw.dtw_path_to_map(path, int(n))
+                  for path, n in zip(self.dtw_paths_, self.lengths_)]
+        if prm["timing"] == "median":
+            progress = _corr.median_progress(self.dtw_paths_, self.lengths_, R)
+        else:
+            progress = _corr.average_progress(v_of_u, self.lengths_)
+        # the paper's key points, timed through the same alignment (the baselines use them)
+        st = np.full(self.state_key_frames_.shape, np.nan)
+        for m, u in enumerate(u_of_v):
+            ok = ~self.state_null_mask_[m]
+            st[m, ok] = u[self.state_key_frames_[m, ok]] * self.dt_
+        self.state_key_times_ = st
+
+        demo_turns = [np.zeros(0, dtype=np.int64)] * len(tests)
+        if prm["turn_angle"] > 0:
+            pos = self._position_columns()
+            X = [x[:, pos] for x in self.demonstrations_]
+            lo = np.min([x.min(axis=0) for x in X], axis=0)
+            hi = np.max([x.max(axis=0) for x in X], axis=0)
+            radius = prm["turn_radius"] * float(np.linalg.norm(hi - lo))
+            demo_turns = [_corr.turning_frames(x, radius=radius,
+                                               min_angle=np.deg2rad(prm["turn_angle"]))
+                          for x in X]
+        turns = np.concatenate([u[t] for u, t in zip(u_of_v, demo_turns)])
+        sep = max(1.0, self.min_key_point_separation / 2)
+        gap = prm["key_gap"] / self.dt_
+        key_frames = _corr.select_key_frames(self.reference_key_times_, turns, R,
+                                             min_separation=sep, max_gap=gap)
+        frames, _ = _corr.cluster_members(self.demonstrations_, v_of_u, key_frames)
+        frames = _corr.snap_to_turns(frames, demo_turns, u_of_v, key_frames, window=sep)
+        points = np.stack([x[f] for x, f in zip(self.demonstrations_, frames)])
+        duration = (self.reference_length_ - 1) * self.dt_
+        times = np.interp(key_frames, np.arange(R, dtype=float), progress) * duration
+        self.reference_key_frames_ = key_frames
+        self.turn_frames_ = turns
+        self.key_point_frames_ = frames
+        self.null_mask_ = np.zeros(frames.shape, dtype=bool)
+        self.key_points_ = points
+        self.aligned_key_times_ = np.broadcast_to(times, frames.shape).copy()
+
+    def _alignment_scale(self):
+        """Offset and scale (D,) of the coordinates the correspondence DTW runs on.
+
+        The paper z-scores every dimension (eq. 4 on x_hat). That lets a dimension
+        that barely varies weigh like one that carries the task: a tool's yaw
+        swinging by a few degrees, z-scored, outweighs a 30 mm step between two
+        strokes of a fill, and DTW then matches a stroke end to its neighbour.
+        Here the position columns share one scale, the root-mean-square of their
+        standard deviations, so the geometry is kept; each angle column is scaled
+        to its standard deviation divided by ``angle_weight`` (a weight of 0.25).
+        """
+        X = np.concatenate(self.demonstrations_, axis=0)
+        mean = X.mean(axis=0)
+        std = X.std(axis=0)
+        pos = self._position_columns()
+        scale = np.empty_like(std)
+        scale[pos] = np.sqrt(np.mean(std[pos] ** 2))
+        ang = np.setdiff1d(np.arange(std.size), pos)
+        scale[ang] = std[ang] / self.params_["angle_weight"]
+        scale[~(scale > 0)] = 1.0
+        return mean, scale
+
+    def _position_columns(self):
+        """Indices of the non-angle columns (all columns when every one is an angle)."""
+        pos = np.setdiff1d(np.arange(len(self.columns_)), self.angle_columns_)
+        return pos if pos.size else np.arange(len(self.columns_))
 
     # Step 8 -----------------------------------------------------------------
     def _weight(self):

@@ -1,0 +1,438 @@
+"""Key-point correspondence through DTW to a refined reference (keytraj's default).
+
+The paper groups key points by HMM state index (Section III-B): key point j of every
+demonstration is the first frame of state j, and "the key points with the same index
+correspond to identical spatial positions".  That holds while every demonstration's
+Viterbi path cuts the task at the same places.  On tasks with repeated, similar
+strokes (a serpentine fill, zig-zags) the states drift by a whole stroke from one
+subject to another, and a cluster then averages opposite ends of a stroke.
+
+keytraj's default keeps the paper's HMM (it picks X_y and re-times it, eq. 5) but
+takes the correspondences from the alignment that the paper already computes:
+
+1. :func:`refine_reference`: starting from X_y,warped, a few DTW barycenter
+   averaging (DBA) updates (Petitjean, Ketterlin & Gancarski 2011) turn the single
+   reference demonstration into the average shape of all of them, with the
+   banded multidimensional DTW of eqs. (3)-(4);
+2. :func:`matched_frames`: through each final warping path G_m, the demonstration
+   frame matched to every reference frame;
+3. :func:`average_progress`: the mean over demonstrations of their normalised time
+   at each reference frame, so the generalized timing is the average timing (what
+   eq. 5 approximates with mean state durations);
+4. :func:`turning_frames` and :func:`select_key_frames`: key points at the
+   reference's eq. (5) key times, at every sharp turn of any demonstration (mapped
+   onto the reference), and no further apart than a maximum gap;
+5. :func:`cluster_members`: the member of cluster j in demonstration m is X_m at
+   the frame G_m matches to key frame j; no demonstration can contribute a point of
+   another stroke, and no key point is null.
+
+Notation: R is the reference length (frames), M the number of demonstrations,
+K the number of key-point clusters.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import dtw as _dtw
+
+__all__ = ["coarse_indices", "upsample_map", "map_to_path", "dba_update", "refine_reference", "matched_frames", "average_progress",
+           "median_progress", "snap_to_turns",
+           "turning_frames", "select_key_frames", "cluster_members"]
+
+
+def matched_frames(path, n_reference: int) -> np.ndarray:
+    """Mean test frame matched to every reference frame by a warping path.
+
+    The inverse view of :func:`keytraj.dtw.dtw_path_to_map`.
+
+    Parameters
+    ----------
+    path : ndarray (P, 2) int
+        Warping path rows (u, v) = (reference frame, test frame) from (0, 0) to
+        (R - 1, F - 1), as returned by :func:`keytraj.dtw.dtw`.
+    n_reference : int
+        R.
+
+    Returns
+    -------
+    v_of_u : ndarray (R,) float
+        Non-decreasing; ``v_of_u[0] = 0`` and ``v_of_u[-1] = F - 1``.
+
+    Examples
+    --------
+    >>> matched_frames([[0, 0], [0, 1], [1, 2], [2, 2]], 3).tolist()
+    [0.0, 2.0, 2.0]
+    """
+    p = np.asarray(path)
+    return _dtw.dtw_path_to_map(p[:, ::-1], n_reference)
+
+
+def coarse_indices(n: int, stride: int) -> np.ndarray:
+    """Frames kept by a coarse pass: every ``stride``-th frame and the last one."""
+    return np.unique(np.concatenate([np.arange(0, int(n), int(stride)), [int(n) - 1]]))
+
+
+def upsample_map(v_coarse, ref_index, test_index, n_reference: int) -> np.ndarray:
+    """A coarse frame map at full resolution, by linear interpolation.
+
+    Parameters
+    ----------
+    v_coarse : ndarray (R_c,)
+        Coarse test frame (possibly fractional) matched to each coarse reference frame.
+    ref_index, test_index : ndarray (R_c,), (F_c,) int
+        The full-resolution frames of the coarse frames (:func:`coarse_indices`).
+    n_reference : int
+        R.
+
+    Returns
+    -------
+    ndarray (R,)
+        Full-resolution test frame matched to each reference frame; non-decreasing.
+    """
+    v_full = np.interp(v_coarse, np.arange(test_index.size, dtype=float), test_index)
+    return np.interp(np.arange(int(n_reference), dtype=float), ref_index, v_full)
+
+
+def map_to_path(v_of_u, n_test: int) -> np.ndarray:
+    """A warping path (u, v) through the rounded frame map, steps (1,0), (0,1), (1,1).
+
+    Parameters
+    ----------
+    v_of_u : ndarray (R,)
+        Non-decreasing, from 0 to ``n_test - 1``.
+    n_test : int
+
+    Returns
+    -------
+    ndarray (P, 2) int64
+        From (0, 0) to (R - 1, n_test - 1).
+
+    Examples
+    --------
+    >>> map_to_path(np.array([0.0, 2.0, 2.0]), 3).tolist()
+    [[0, 0], [1, 1], [1, 2], [2, 2]]
+    """
+    v = np.clip(np.rint(np.maximum.accumulate(np.asarray(v_of_u, float))), 0, n_test - 1)
+    v = v.astype(np.int64)
+    v[0], v[-1] = 0, n_test - 1
+    rows = [np.array([[0, 0]], dtype=np.int64)]
+    for u in range(1, v.size):
+        jump = v[u] - v[u - 1]
+        if jump <= 1:
+            rows.append(np.array([[u, v[u]]], dtype=np.int64))
+        else:  # diagonal step into the row, then along it
+            vs = np.arange(v[u - 1] + 1, v[u] + 1)
+            rows.append(np.column_stack([np.full(vs.size, u), vs]))
+    return np.concatenate(rows)
+
+
+def dba_update(paths, series, n_reference: int) -> np.ndarray:
+    """One DBA barycenter update: each reference frame becomes the mean of its matches.
+
+    Parameters
+    ----------
+    paths : list of ndarray (P_m, 2)
+        Warping paths (u, v) of every series against the current reference.
+    series : list of ndarray (N_m, D)
+    n_reference : int
+        R.
+
+    Returns
+    -------
+    ndarray (R, D)
+        Frame u is the mean of ``series[m][v]`` over all (m, (u, v) in paths[m]).
+    """
+    D = series[0].shape[1]
+    sums = np.zeros((n_reference, D))
+    counts = np.zeros(n_reference)
+    for path, x in zip(paths, series):
+        u, v = path[:, 0], path[:, 1]
+        counts += np.bincount(u, minlength=n_reference)
+        matched = x[v]
+        for d in range(D):
+            sums[:, d] += np.bincount(u, weights=matched[:, d], minlength=n_reference)
+    return sums / counts[:, None]
+
+
+def refine_reference(reference, series, align, *, n_iter: int = 3, tol: float = 1e-3,
+                     initial=None):
+    """DTW barycenter averaging started from ``reference``.
+
+    Parameters
+    ----------
+    reference : ndarray (R, D)
+        The start, X_y,warped in keytraj (normalised coordinates).
+    series : list of ndarray (N_m, D)
+        The demonstrations, in the same coordinates.
+    align : callable
+        ``align(reference, series) -> list of (cost, path)``, the banded DTW of
+        eqs. (3)-(4) of every series against ``reference``.
+    n_iter : int, default 3
+        Maximum barycenter updates; 0 keeps ``reference`` and only aligns.
+    tol : float, default 1e-3
+        Stop when the summed DTW cost falls by less than this fraction.
+    initial : list of (cost, path), optional
+        ``align(reference, series)`` when the caller has it already.
+
+    Returns
+    -------
+    barycenter : ndarray (R, D)
+    results : list of (cost, path)
+        The alignment of every series against ``barycenter``.
+    n_updates : int
+        Barycenter updates made.
+    """
+    ref = np.ascontiguousarray(reference, dtype=float)
+    results = align(ref, series) if initial is None else initial
+    total = sum(c for c, _ in results)
+    n_updates = 0
+    for _ in range(int(n_iter)):
+        new_ref = np.ascontiguousarray(dba_update([p for _, p in results], series,
+                                                  ref.shape[0]))
+        new_results = align(new_ref, series)
+        new_total = sum(c for c, _ in new_results)
+        if new_total > total:        # DBA's update is not guaranteed to descend here
+            break                    # (banded DTW); keep the better reference
+        ref, results, n_updates = new_ref, new_results, n_updates + 1
+        done = total - new_total <= tol * total
+        total = new_total
+        if done:
+            break
+    return ref, results, n_updates
+
+
+def average_progress(v_of_u, lengths) -> np.ndarray:
+    """Mean normalised time of the demonstrations at every reference frame.
+
+    Parameters
+    ----------
+    v_of_u : list of ndarray (R,)
+        :func:`matched_frames` of every demonstration.
+    lengths : array_like (M,)
+        N_m.
+
+    Returns
+    -------
+    ndarray (R,)
+        ``mean_m v_m(u) / (N_m - 1)``, non-decreasing from 0 to 1.  Multiplied by
+        the mean duration it is the generalized time of reference frame u: the
+        average of the demonstrations' own timings, which is what the linear
+        scaling of eq. (8) compares against.
+    """
+    fr = [np.asarray(v, dtype=float) / max(int(n) - 1, 1) for v, n in zip(v_of_u, lengths)]
+    return np.mean(fr, axis=0)
+
+
+def median_progress(paths, lengths, n_reference: int) -> np.ndarray:
+    """Normalised generalized time of every reference frame, by the median timing.
+
+    At each normalised time tau, demonstration m is at reference frame
+    ``u_m(tau) = u_of_v_m(tau (N_m - 1))``; the generalized trajectory is put at the
+    median of those frames over m, which is where the sum of distances to the
+    demonstrations at tau (eq. 8 with linear scaling) is smallest when the path is
+    locally straight.  The median of non-decreasing functions is non-decreasing;
+    inverting it gives the normalised time of every reference frame.
+
+    Parameters
+    ----------
+    paths : list of ndarray (P_m, 2)
+        Warping paths (u, v) against the reference.
+    lengths : array_like (M,)
+        N_m.
+    n_reference : int
+        R.
+
+    Returns
+    -------
+    ndarray (R,)
+        Non-decreasing from 0 to 1.
+    """
+    tau = np.linspace(0.0, 1.0, int(n_reference))
+    u_tau = np.empty((len(paths), tau.size))
+    for m, (path, n) in enumerate(zip(paths, lengths)):
+        u_of_v = _dtw.dtw_path_to_map(path, int(n))
+        u_tau[m] = np.interp(tau * (int(n) - 1), np.arange(int(n), dtype=float), u_of_v)
+    med = np.median(u_tau, axis=0)
+    # strictly increasing for the inversion (flats are dwells: their frames share
+    # the time of the dwell's middle)
+    xp = med + np.arange(tau.size) * 1e-9
+    return np.interp(np.arange(int(n_reference), dtype=float), xp, tau)
+
+
+def turning_frames(x, *, radius: float, min_angle: float = np.deg2rad(45.0)) -> np.ndarray:
+    """Frames where a path turns sharply, independent of its speed.
+
+    At frame n the turning angle is the angle between ``x[n] - x[a]`` and
+    ``x[b] - x[n]``, where a and b are the frames an arc length ``radius`` before
+    and after n.  Frames whose angle exceeds ``min_angle`` form runs; each run gives
+    its frame of largest angle (the middle of a dwell, where the angle is constant).
+
+    Parameters
+    ----------
+    x : ndarray (N, P)
+        Positions.
+    radius : float
+        Arc length, in the units of ``x``.
+    min_angle : float, default 45 degrees
+        Radians.
+
+    Returns
+    -------
+    ndarray (K,) int
+        Increasing frames.
+
+    Examples
+    --------
+    >>> path = [[0, 0], [1, 0], [2, 0], [2, 1], [2, 2]]
+    >>> turning_frames(path, radius=1.0).tolist()
+    [2]
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim == 1:
+        x = x[:, None]
+    n = x.shape[0]
+    if n < 3 or not radius > 0:
+        return np.zeros(0, dtype=np.int64)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(x, axis=0), axis=1))])
+    a = np.clip(np.searchsorted(s, s - radius, side="right") - 1, 0, n - 1)
+    b = np.clip(np.searchsorted(s, s + radius, side="left"), 0, n - 1)
+    v1 = x - x[a]
+    v2 = x[b] - x
+    n1 = np.linalg.norm(v1, axis=1)
+    n2 = np.linalg.norm(v2, axis=1)
+    valid = (n1 > 0.5 * radius) & (n2 > 0.5 * radius)
+    cos = np.einsum("ij,ij->i", v1, v2) / np.where(valid, n1 * n2, 1.0)
+    angle = np.where(valid, np.arccos(np.clip(cos, -1.0, 1.0)), 0.0)
+    hot = angle > min_angle
+    if not hot.any():
+        return np.zeros(0, dtype=np.int64)
+    edges = np.diff(np.concatenate([[0], hot.astype(np.int8), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    out = []
+    for s0, s1 in zip(starts, stops):
+        seg = angle[s0:s1]
+        best = np.flatnonzero(seg >= seg.max() - 1e-9)
+        out.append(s0 + int(best[best.size // 2]))
+    return np.asarray(out, dtype=np.int64)
+
+
+def _merge_close(frames, min_separation):
+    """Merge sorted frames closer than ``min_separation`` into their median."""
+    if frames.size == 0:
+        return frames
+    frames = np.sort(frames)
+    groups = np.split(frames, np.flatnonzero(np.diff(frames) >= min_separation) + 1)
+    return np.array([float(np.median(g)) for g in groups])
+
+
+def select_key_frames(base, turns, n_reference: int, *, min_separation: float,
+                      max_gap: float) -> np.ndarray:
+    """Key frames on the reference: turns first, then the base key points, gaps filled.
+
+    Parameters
+    ----------
+    base : array_like (J,)
+        The reference's own key frames (eq. 5).
+    turns : array_like (T,)
+        Turning frames of every demonstration, mapped onto the reference.
+    n_reference : int
+        R; frames 0 and R - 1 are always key frames.
+    min_separation : float
+        Turns closer than this are merged (their median); a base key frame closer
+        than this to a turn is dropped.
+    max_gap : float
+        Consecutive key frames further apart get evenly spaced frames between them.
+
+    Returns
+    -------
+    ndarray (K,) float
+        Strictly increasing, from 0 to R - 1.
+    """
+    last = float(n_reference - 1)
+    turns = _merge_close(np.asarray(turns, dtype=float), min_separation)
+    turns = turns[(turns > 0) & (turns < last)]
+    base = np.asarray(base, dtype=float)
+    base = base[(base > 0) & (base < last)]
+    if turns.size:
+        near = np.abs(base[:, None] - turns[None, :]).min(axis=1) < min_separation
+        base = base[~near]
+    frames = np.unique(np.concatenate([[0.0], base, turns, [last]]))
+    if max_gap > 0:
+        pieces = [frames[:1]]
+        for f0, f1 in zip(frames[:-1], frames[1:]):
+            k = int(np.ceil((f1 - f0) / max_gap))
+            pieces.append(np.linspace(f0, f1, k + 1)[1:])
+        frames = np.concatenate(pieces)
+    return frames
+
+
+def snap_to_turns(frames, turns, u_of_v, key_frames, window: float) -> np.ndarray:
+    """Move cluster members onto the demonstration's own turning frames.
+
+    DTW matches a corner of the reference to within a few frames of the corner of
+    each demonstration; at a sharp turn those frames are millimetres off the turn.
+    Where demonstration m has a turning frame whose reference frame lies within
+    ``window`` of key frame j, its member of cluster j becomes that turning frame.
+
+    Parameters
+    ----------
+    frames : ndarray (M, K) int
+        Members from :func:`cluster_members`; a modified copy is returned.
+    turns : list of ndarray (T_m,) int
+        :func:`turning_frames` of every demonstration.
+    u_of_v : list of ndarray (N_m,)
+        Reference frame of every demonstration frame
+        (:func:`keytraj.dtw.dtw_path_to_map`).
+    key_frames : ndarray (K,)
+    window : float
+        Reference frames.
+
+    Returns
+    -------
+    ndarray (M, K) int
+        Still non-decreasing along K for every m.
+    """
+    out = np.array(frames, copy=True)
+    for m, (t, u) in enumerate(zip(turns, u_of_v)):
+        if t.size == 0:
+            continue
+        ut = u[t]
+        idx = np.clip(np.searchsorted(ut, key_frames), 1, max(t.size - 1, 1))
+        cand = np.stack([idx - 1, np.minimum(idx, t.size - 1)])
+        dist = np.abs(ut[cand] - key_frames[None, :])
+        best = cand[np.argmin(dist, axis=0), np.arange(key_frames.size)]
+        close = np.abs(ut[best] - key_frames) <= window
+        out[m, close] = t[best[close]]
+        out[m] = np.maximum.accumulate(out[m])
+    return out
+
+
+def cluster_members(series, v_of_u, key_frames) -> tuple[np.ndarray, np.ndarray]:
+    """The key points of every demonstration at the reference's key frames.
+
+    Parameters
+    ----------
+    series : list of ndarray (N_m, D)
+    v_of_u : list of ndarray (R,)
+        :func:`matched_frames` of every demonstration.
+    key_frames : ndarray (K,)
+        Reference frames, possibly fractional.
+
+    Returns
+    -------
+    frames : ndarray (M, K) int
+        The demonstration frame matched to each key frame (``v_m`` interpolated
+        linearly between reference frames, then rounded to the nearest frame).
+    points : ndarray (M, K, D)
+        ``series[m][frames[m]]``.
+    """
+    R = v_of_u[0].shape[0]
+    u = np.arange(R, dtype=float)
+    M, K, D = len(series), len(key_frames), series[0].shape[1]
+    frames = np.empty((M, K), dtype=np.int64)
+    points = np.empty((M, K, D))
+    for m, (x, v) in enumerate(zip(series, v_of_u)):
+        f = np.clip(np.rint(np.interp(key_frames, u, v)), 0, x.shape[0] - 1).astype(np.int64)
+        frames[m] = f
+        points[m] = x[f]
+    return frames, points
