@@ -256,7 +256,9 @@ def median_progress(paths, lengths, n_reference: int) -> np.ndarray:
     # strictly increasing for the inversion (flats are dwells: their frames share
     # the time of the dwell's middle)
     xp = med + np.arange(tau.size) * 1e-9
-    return np.interp(np.arange(int(n_reference), dtype=float), xp, tau)
+    out = np.interp(np.arange(int(n_reference), dtype=float), xp, tau)
+    out[0], out[-1] = 0.0, 1.0
+    return out
 
 
 def turning_frames(x, *, radius: float, min_angle: float = np.deg2rad(45.0)) -> np.ndarray:
