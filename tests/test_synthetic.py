@@ -241,6 +241,7 @@ def test_raw_yaw_wraps_and_unwraps_smoothly(maker, request):
         yaw = d[:, 5]
         assert np.abs(np.diff(yaw)).max() > np.pi          # jumps between +pi and -pi
         unwrapped = np.unwrap(yaw)
+        unwrapped += 2 * np.pi * np.round((np.pi - unwrapped.mean()) / (2 * np.pi))
         assert np.abs(np.diff(unwrapped)).max() < 0.05
         assert np.abs(np.abs(unwrapped.mean()) - np.pi) < np.deg2rad(10)
         assert np.abs(np.diff(d[:, 3:5], axis=0)).max() < 0.05
@@ -397,3 +398,100 @@ def test_other_rates_and_generators():
     assert s.rate == 50.0
     dist = np.linalg.norm(s.demonstrations[0][:, None, :3] - s.corners[None], axis=2)
     assert dist.min(axis=0).max() < 5.0
+
+
+# ---------------------------------------------------------------------------
+# Task families with known waypoints (issue 7).
+# ---------------------------------------------------------------------------
+from keytraj.synthetic import COLUMNS_2D, TASK_FAMILIES, serpentine_fill, yaw_task  # noqa: E402
+
+
+@pytest.fixture(scope="module", params=sorted(TASK_FAMILIES))
+def family_set(request):
+    return request.param, TASK_FAMILIES[request.param](random_state=3)
+
+
+def _waypoint_pass_errors(s):
+    """(M, K) distance (mm) of each demonstration to each waypoint near its arrival time."""
+    k = s.waypoints.shape[1]
+    out = []
+    for d, t, wt in zip(s.demonstrations, s.times, s.waypoint_times):
+        i = np.searchsorted(t, wt)
+        out.append([np.linalg.norm(d[max(0, j - 20):j + 21, :k] - w, axis=1).min()
+                    for j, w in zip(i, s.waypoints)])
+    return np.array(out)
+
+
+def test_family_shapes_columns_and_subjects(family_set):
+    name, s = family_set
+    assert isinstance(s, SyntheticSet) and s.name == name
+    assert len(s) == 12 and s.subjects.tolist() == [1] * 4 + [2] * 4 + [3] * 4
+    D = len(s.columns)
+    assert s.columns in (COLUMNS, COLUMNS_2D, COLUMNS[:3])
+    for d, t, wt in zip(s.demonstrations, s.times, s.waypoint_times):
+        assert d.shape == (t.size, D) and np.isfinite(d).all()
+        np.testing.assert_allclose(np.diff(t), 1.0 / s.rate)
+        assert wt.shape == (len(s.waypoints),)
+        assert np.all(np.diff(wt) > 0) and 0 < wt[0] and wt[-1] < t[-1]
+    assert s.waypoints.shape[1] == min(D, 3)
+    assert s.nominal_path.shape[1] == s.waypoints.shape[1]
+
+
+def test_family_is_deterministic_per_seed(family_set):
+    name, s = family_set
+    again = TASK_FAMILIES[name](random_state=3)
+    other = TASK_FAMILIES[name](random_state=4)
+    for a, b in zip(s.demonstrations, again.demonstrations):
+        np.testing.assert_array_equal(a, b)
+    assert any(a.shape != b.shape or not np.allclose(a, b)
+               for a, b in zip(s.demonstrations, other.demonstrations))
+
+
+def test_every_demonstration_passes_its_waypoints(family_set):
+    _, s = family_set
+    err = _waypoint_pass_errors(s)
+    # 3 mm of bias + scatter (clipped) plus tremor of at most ~0.7 mm std
+    assert err.max() < 5.5
+    assert np.median(err) < 2.5
+    # and the demonstrations are really different elsewhere: not one path repeated
+    assert np.ptp([d.shape[0] for d in s.demonstrations]) > 0.15 * s.demonstrations[0].shape[0]
+
+
+def test_fill_matches_the_issue_description():
+    s = serpentine_fill(random_state=0)
+    lengths = np.array([d.shape[0] for d in s.demonstrations])
+    assert 2800 <= lengths.min() and lengths.max() <= 7500
+    # subject 1 (120 mm/s) is slowest, subject 3 (230 mm/s) fastest, about 2x apart
+    by_subject = [lengths[s.subjects == k].mean() for k in (1, 2, 3)]
+    assert by_subject[0] > by_subject[1] > by_subject[2]
+    assert 1.6 < by_subject[0] / by_subject[2] < 2.4
+    # strokes 30 mm apart: the stroke ends' y values step by 30
+    ends = s.waypoints[5:]
+    np.testing.assert_allclose(-np.diff(ends[::2, 1]), 30.0)
+    assert set(np.round(ends[:, 0])) == {40.0, 460.0}
+    # the tool stops at the stroke ends: speed near zero at each arrival
+    d, t, wt = s.demonstrations[0], s.times[0], s.waypoint_times[0]
+    speed = _speed(d, t)
+    typical = np.median(speed)
+    assert np.all(speed[np.searchsorted(t, wt[5:])] < 0.25 * typical)
+
+
+def test_yaw_task_crosses_pi():
+    s = yaw_task(random_state=1)
+    for d in s.demonstrations:
+        yaw = d[:, 5]
+        assert np.all(yaw > -np.pi) and np.all(yaw <= np.pi)
+        jumps = np.abs(np.diff(yaw)) > np.pi
+        assert jumps.sum() >= 1            # the wrapped yaw jumps between +pi and -pi
+        unwrapped = np.unwrap(yaw)
+        unwrapped += 2 * np.pi * np.round((np.pi - unwrapped.mean()) / (2 * np.pi))
+        assert unwrapped.max() > np.pi + 0.3 and unwrapped.min() < np.pi - 0.3
+
+
+def test_family_arguments_are_checked():
+    with pytest.raises(ValueError, match="spacing"):
+        serpentine_fill(spacing=5.0)
+    with pytest.raises(ValueError, match="speeds"):
+        serpentine_fill(speeds=())
+    with pytest.raises(ValueError, match="speeds"):
+        TASK_FAMILIES["zigzag"](speeds=(100.0, -1.0))
