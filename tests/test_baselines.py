@@ -15,7 +15,9 @@ from keytraj.baselines import (
     GMR_TIMING_STEPS,
     AsfourBaseline,
     CalinonBaseline,
+    DBABaseline,
     GMRBaseline,
+    dtw_barycenter,
     fit_baselines,
     gmr,
     make_method,
@@ -333,3 +335,112 @@ def test_registry_and_fit_baselines(learner):
     assert all(est.columns_ == learner.columns_ for est in fitted.values())
     with pytest.raises(ValueError, match="methods should name baselines only"):
         fit_baselines(learner, ("keytraj",))
+
+
+# ---------------------------------------------------------------------------
+# DBA (Petitjean et al. 2011)
+# ---------------------------------------------------------------------------
+def _tslearn_dba():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")        # tslearn warns when h5py is absent
+        from tslearn.barycenters import dtw_barycenter_averaging
+        from tslearn.metrics import dtw as tslearn_dtw
+    return dtw_barycenter_averaging, tslearn_dtw
+
+
+def _warped_curves(seed, m=5):
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(m):
+        n = int(rng.integers(30, 50))
+        s = np.linspace(0, 1, n) ** rng.uniform(0.7, 1.4)
+        out.append(_curve(s) + 0.03 * rng.normal(size=(n, 2)))
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_dba_agrees_with_tslearn_from_the_same_start(seed):
+    tslearn_dba, tslearn_dtw = _tslearn_dba()
+    X = _warped_curves(seed)
+    ours, info = dtw_barycenter(X, init=X[0], band=None, max_iter=30, tol=1e-9)
+    theirs = tslearn_dba(X, init_barycenter=X[0], max_iter=30, tol=1e-9)
+    assert ours.shape == theirs.shape == X[0].shape
+    # tslearn aligns by squared Euclidean cost, keytraj by eq. (4)'s city-block cost:
+    # the alignments differ at a few frames, the averages by about 1 % of the amplitude
+    assert np.sqrt(np.mean((ours - theirs) ** 2)) < 0.02
+    assert np.abs(ours - theirs).max() < 0.15
+    # and each is (nearly) as good as the other by tslearn's own DBA objective
+    inertia = [sum(tslearn_dtw(b, x) ** 2 for x in X) for b in (ours, theirs)]
+    assert inertia[0] < 1.05 * inertia[1]
+    assert info["converged"] and info["costs"][-1] <= info["costs"][0]
+
+
+def test_dba_hand_worked_update():
+    # B = [0, 3]; X1 = [0, 2, 4] aligns (0,0), (1,1), (1,2) (cost 2, against 3 for the
+    # other path); X2 = [0, 4] aligns diagonally.  B[1] = mean(2, 4, 4) = 10/3, and the
+    # paths do not change any more.
+    b, info = dtw_barycenter([[0.0, 2.0, 4.0], [0.0, 4.0]], init=[0.0, 3.0], band=None)
+    np.testing.assert_allclose(b.ravel(), [0.0, 10.0 / 3.0], rtol=1e-14)
+    assert info["n_iter"] == 2 and info["converged"] and info["init"] is None
+    # costs: (1 + 1) + 1 from [0, 3]; (4/3 + 2/3) + 2/3 from [0, 10/3]
+    np.testing.assert_allclose(info["costs"], [3.0, 8.0 / 3.0, 8.0 / 3.0], rtol=1e-14)
+
+
+def test_dba_of_identical_or_repeated_series_is_that_series():
+    x = _curve(np.linspace(0, 1, 60))
+    b, info = dtw_barycenter([x, x.copy(), x.copy()])
+    np.testing.assert_allclose(b, x, rtol=0, atol=1e-14)    # (x + x + x) / 3 rounds
+    assert info["costs"][0] == 0.0 and info["costs"][-1] < 1e-12
+    # copies slowed down by repeating frames: zero cost from x, so x stays the average
+    slow = [np.repeat(x, r, axis=0) for r in (1, 2, 3)]
+    b, info = dtw_barycenter(slow, init=0, band=None)
+    np.testing.assert_allclose(b, x, rtol=0, atol=1e-14)
+
+
+def test_dba_medoid_start_and_errors():
+    x = _curve(np.linspace(0, 1, 40))
+    series = [x + 0.5, x + 0.05, x, x - 0.1]       # x + 0.05 is nearest all the others
+    _, info = dtw_barycenter(series, max_iter=0)
+    assert info["init"] == 1 and info["n_iter"] == 0
+    with pytest.raises(ValueError, match="series should be a non-empty list"):
+        dtw_barycenter([])
+    with pytest.raises(ValueError, match=r"series\[1\] should have D=2 columns"):
+        dtw_barycenter([x, x[:, :1]])
+    with pytest.raises(ValueError, match="init should be 'medoid'"):
+        dtw_barycenter([x], init="mean")
+    with pytest.raises(ValueError, match=r"series\[1\] should not contain NaN or inf"):
+        dtw_barycenter([x, np.full_like(x, np.inf)])
+
+
+def test_dba_baseline_recovers_a_smooth_known_curve(curve_demos):
+    est = DBABaseline(smoothing_window=0, band=None).fit(curve_demos, columns=("a", "b"))
+    assert est.medoid_ in (0, 1, 2) and est.converged_
+    assert est.barycenter_.shape == curve_demos[est.medoid_].shape
+    # re-timed to the mean duration (180, 230, 200 frames at 100 Hz: 2.03 s)
+    assert est.time_[-1] == pytest.approx(np.mean([179, 229, 199]) / 100, abs=0.006)
+    np.testing.assert_allclose(np.diff(est.time_), 0.01)
+    truth = _curve(np.linspace(0, 1, est.time_.size))
+    assert np.sqrt(np.mean((est.trajectory_ - truth) ** 2)) < 0.02
+    assert tuple(est.timings_) == ("preprocessing", "dba_initialization", "dba_iterations",
+                                   "retiming")
+
+
+def test_dba_baseline_from_learner_make_method_and_angles(curve_demos):
+    fitted = DBABaseline(smoothing_window=0).fit(curve_demos)
+    learner = SimpleNamespace(demonstrations_=fitted.demonstrations_, dt_=0.01, rate_=100.0,
+                              columns_=("x0", "x1"), timings_={"preprocessing": (1.0, 2.0)})
+    reused = make_method("DBA").fit_from(learner)
+    np.testing.assert_allclose(reused.trajectory_, fitted.trajectory_, rtol=1e-12)
+    assert reused.timings_["preprocessing"] == (1.0, 2.0)
+    assert fit_baselines(learner, ("dba",))["dba"].columns_ == ("x0", "x1")
+    # an angle column is averaged but not aligned on: a yaw swinging out of phase
+    # changes nothing about which frames are matched
+    with_yaw = [np.column_stack([d, np.sin(7 * np.arange(len(d)))]) for d in
+                fitted.demonstrations_]
+    learner.demonstrations_, learner.columns_ = with_yaw, ("x", "y", "yaw")
+    angled = DBABaseline.from_learner(learner)
+    np.testing.assert_allclose(angled.trajectory_[:, :2], fitted.trajectory_, rtol=1e-12)
+    with pytest.raises(ValueError, match="without the attribute"):
+        DBABaseline().fit_from(object())

@@ -233,6 +233,7 @@ def test_units_m_converts_mm_input(small, tmp_path):
 @pytest.mark.parametrize("method, extra, start_tol", [
     ("calinon", [], 100.0), ("asfour", [], 100.0),
     ("gmr", ["--gmr-components", "5"], 200.0),  # 5 Gaussians over 13 s: a coarse path
+    ("dba", [], 100.0),
 ])
 def test_learn_baseline_methods_write_a_trajectory(method, extra, start_tol, small, learned,
                                                    tmp_path):

@@ -20,6 +20,12 @@ Gen3, :class:`AsfourBaseline` (paper ref. [21])
     (K_m^DTW), averaged over the demonstrations per index, joined by linear
     interpolation over the learner's ``time_``.  A key point missing from a single
     demonstration is dropped, the weakness Section VI points out.
+DBA, :class:`DBABaseline` (Petitjean et al. 2011; not in the paper)
+    DTW barycenter averaging: starting from the medoid demonstration, every
+    demonstration is aligned to the current average by keytraj's banded DTW
+    (:func:`keytraj.dtw.dtw`, on normalised positions) and each average frame is
+    replaced by the mean of the samples matched to it, until the summed DTW cost
+    stops decreasing.  :func:`dtw_barycenter` is the averaging itself.
 GMM/GMR, :class:`GMRBaseline` (paper ref. [4], Table III, Fig. 16)
     The demonstrations are aligned by DTW against one reference demonstration
     (Table III's "DTW alignment" row), a Gaussian mixture is fitted to the
@@ -53,6 +59,9 @@ __all__ = [
     "CalinonBaseline",
     "AsfourBaseline",
     "GMRBaseline",
+    "DBABaseline",
+    "dtw_barycenter",
+    "EXTRA_BASELINES",
     "gmr",
     "BASELINES",
     "PAPER_LABELS",
@@ -685,10 +694,7 @@ class GMRBaseline(TrajectoryEstimator):
         return self
 
     def _align(self, demos, ref):
-        pooled = np.concatenate(demos, axis=0)
-        mu = pooled.mean(axis=0)
-        sd = pooled.std(axis=0)
-        sd = np.where(sd > 0, sd, 1.0)
+        mu, sd = _pooled_standardization(demos)
         reference = np.ascontiguousarray((demos[ref] - mu) / sd)
         R = reference.shape[0]
         aligned = np.empty((len(demos), R, demos[0].shape[1]))
@@ -722,6 +728,13 @@ class GMRBaseline(TrajectoryEstimator):
         return min(bic, key=bic.get)
 
 
+def _pooled_standardization(demos):
+    """Pooled per-column mean and standard deviation (1 where a column is constant)."""
+    pooled = np.concatenate(demos, axis=0)
+    sd = pooled.std(axis=0)
+    return pooled.mean(axis=0), np.where(sd > 0, sd, 1.0)
+
+
 def _check_random_state(random_state):
     from sklearn.utils import check_random_state
     return check_random_state(random_state)
@@ -736,13 +749,319 @@ def _preprocess(raw, rate, smoothing_window):
 
 
 # ---------------------------------------------------------------------------
+# DBA: DTW barycenter averaging (Petitjean, Ketterlin and Gancarski 2011)
+# ---------------------------------------------------------------------------
+#: ``DBABaseline.timings_`` keys (``preprocessing`` is reused under ``fit_from``).
+DBA_TIMING_STEPS = ("preprocessing", "dba_initialization", "dba_iterations", "retiming")
+
+
+def _dba_update(barycenter_length, series, paths):
+    """Petitjean's update: each barycenter frame becomes the mean of its matched samples.
+
+    Parameters
+    ----------
+    barycenter_length : int
+        R.
+    series : list of ndarray (N_m, D)
+    paths : list of ndarray (P_m, 2) int
+        Warping paths ``(u, v)`` with u a barycenter frame, v a frame of series m.
+
+    Returns
+    -------
+    ndarray (R, D)
+    """
+    D = series[0].shape[1]
+    sums = np.zeros((barycenter_length, D))
+    counts = np.zeros(barycenter_length)
+    for x, path in zip(series, paths):
+        u, v = path[:, 0], path[:, 1]
+        np.add.at(sums, u, x[v])
+        counts += np.bincount(u, minlength=barycenter_length)
+    return sums / counts[:, None]
+
+
+def _as_columns(x, name):
+    """``x`` as a finite (N, D) float array; a 1-D input is one column."""
+    arr = np.asarray(x, dtype=float)
+    arr = arr[:, None] if arr.ndim == 1 else arr
+    return check_array(arr, name, ndim=2)
+
+
+def _medoid(aligned, band):
+    """Index of the series with the least summed DTW cost to the others (upper triangle)."""
+    M = len(aligned)
+    cost = np.zeros((M, M))
+    for i in range(M):
+        for k in range(i + 1, M):
+            cost[i, k] = cost[k, i] = _dtw.dtw(aligned[i], aligned[k], band=band,
+                                               return_path=False)
+    return int(np.argmin(cost.sum(axis=1)))
+
+
+def dtw_barycenter(series, *, init="medoid", align_columns=None, band=None, max_iter=10,
+                   tol=1e-4):
+    """DTW barycenter averaging (DBA) of several multidimensional series.
+
+    Iterates Petitjean et al. (2011): align every series to the current average
+    ``B`` (R frames) with :func:`keytraj.dtw.dtw` (``B`` the reference), then set
+    each frame ``B[u]`` to the mean of all samples matched to ``u``.  The cost
+    is the sum over the series of their DTW costs to ``B`` (the eq. (4)
+    city-block cost over ``align_columns``); iterations stop when it falls by less
+    than ``tol`` (relative) or after ``max_iter`` updates, and the average with the
+    lowest cost seen is returned.
+
+    Parameters
+    ----------
+    series : list of array_like (N_m, D)
+        At least one series, all with the same D, finite.  Scale the columns
+        beforehand if their units differ (the cost adds them up).
+    init : "medoid", int or array_like (R, D), default "medoid"
+        The starting average: the medoid (the series with the least summed DTW
+        cost to the others, ``M (M - 1) / 2`` alignments), the series of that index,
+        or an explicit array.  R, the average's length, is the initial one's.
+    align_columns : sequence of int, optional
+        The columns in the DTW cost (default: all); every column is averaged.
+    band : float or None, default None
+        DTW band (:func:`keytraj.dtw.dtw`); ``None``: unconstrained.
+    max_iter : int, default 10
+        Maximum number of updates (>= 0; 0 returns the initial average).
+    tol : float, default 1e-4
+        Relative cost decrease below which the iterations stop.
+
+    Returns
+    -------
+    barycenter : ndarray (R, D)
+    info : dict
+        ``init`` (the medoid's or given index, or None for an array), ``costs``
+        (the cost of the initial average and after each update, list of float),
+        ``n_iter`` (updates made), ``converged`` (bool: stopped by ``tol``).
+
+    Examples
+    --------
+    The average of a series and a slower copy of it is the series:
+
+    >>> b, info = dtw_barycenter([[0., 1., 2., 1.], [0., 0., 1., 2., 2., 1.]], init=0)
+    >>> b.ravel().tolist(), info["costs"][-1]
+    ([0.0, 1.0, 2.0, 1.0], 0.0)
+    """
+    if not isinstance(series, (list, tuple)) or not series:
+        raise ValueError("series should be a non-empty list of (N_m, D) arrays, got "
+                         f"{type(series).__name__} of length "
+                         f"{len(series) if hasattr(series, '__len__') else '?'}.")
+    arrays = [_as_columns(x, f"series[{m}]") for m, x in enumerate(series)]
+    D = arrays[0].shape[1]
+    for m, x in enumerate(arrays):
+        if x.shape[1] != D:
+            raise ValueError(f"series[{m}] should have D={D} columns like series[0], got "
+                             f"{x.shape[1]}.")
+    cols = (np.arange(D) if align_columns is None
+            else np.array([check_int(c, "align_columns[...]", min_value=0, max_value=D - 1)
+                           for c in align_columns], dtype=int))
+    if cols.size == 0:
+        raise ValueError("align_columns should name at least one column, got [].")
+    max_iter = check_int(max_iter, "max_iter", min_value=0)
+    tol = check_float(tol, "tol", min_value=0.0)
+    if band is not None:
+        band = check_float(band, "band", min_value=0.0)
+    aligned = [np.ascontiguousarray(x[:, cols]) for x in arrays]
+    start = None
+    if isinstance(init, str):
+        if init != "medoid":
+            raise ValueError(f"init should be 'medoid', an index or an (R, D) array, got "
+                             f"{init!r}.")
+        start = _medoid(aligned, band)
+        bary = arrays[start].copy()
+    elif isinstance(init, (int, np.integer)):
+        start = check_int(init, "init", min_value=0, max_value=len(arrays) - 1)
+        bary = arrays[start].copy()
+    else:
+        bary = _as_columns(init, "init").copy()
+        if bary.shape[1] != D:
+            raise ValueError(f"init should have D={D} columns, got {bary.shape[1]}.")
+
+    def align(b):
+        ref = np.ascontiguousarray(b[:, cols])
+        results = [_dtw.dtw(ref, x, band=band) for x in aligned]
+        return float(sum(c for c, _ in results)), [p for _, p in results]
+
+    cost, paths = align(bary)
+    costs, best, best_cost, converged, n_iter = [cost], bary, cost, False, 0
+    for n_iter in range(1, max_iter + 1):
+        bary = _dba_update(bary.shape[0], arrays, paths)
+        cost, paths = align(bary)
+        costs.append(cost)
+        if cost < best_cost:
+            best, best_cost = bary, cost
+        previous = costs[-2]
+        if previous - cost <= tol * max(previous, 1e-300):
+            converged = True
+            break
+    return best, {"init": start, "costs": costs, "n_iter": n_iter, "converged": converged}
+
+
+class DBABaseline(TrajectoryEstimator):
+    """DBA (Petitjean et al. 2011): the DTW barycenter of the demonstrations, re-timed.
+
+    The demonstrations are preprocessed as by :class:`TrajectoryLearner`
+    (unwrapping, resampling to ``learning_rate``, smoothing), standardised per
+    column (pooled mean and standard deviation), and averaged by
+    :func:`dtw_barycenter` from the medoid demonstration, aligned on the position
+    columns (the non-angle columns; all columns if every one is an angle).  The
+    average has the medoid's number of frames; it is re-timed uniformly to the
+    demonstrations' mean duration and sampled at ``rate`` like the learner's output.
+
+    Parameters
+    ----------
+    band : float or None, default 0.1
+        DTW band (:func:`keytraj.dtw.dtw`); ``None``: unconstrained.
+    max_iter : int, default 10
+        Maximum DBA updates.
+    tol : float, default 1e-3
+        Relative decrease of the summed DTW cost that ends the iterations.
+    rate : float, optional
+        Output rate (Hz); ``None``: the median rate of the recordings.
+    learning_rate : float, optional, default 100
+        Rate the demonstrations are averaged at (as :class:`TrajectoryLearner`).
+    smoothing_window : int, default 10
+
+    Attributes
+    ----------
+    demonstrations_ : list of ndarray (N_m, D)
+        The preprocessed demonstrations.
+    medoid_ : int
+        The initial average's demonstration.
+    barycenter_ : ndarray (R, D)
+        The DTW barycenter at the learning rate, before re-timing.
+    costs_ : list of float
+        Summed DTW cost (standardised units) initially and after each update.
+    n_iter_ : int
+    converged_ : bool
+    time_ : ndarray (n,)
+        ``0, 1/rate, ...`` over the mean demonstration duration.
+    trajectory_ : ndarray (n, D)
+    columns_ : tuple of str
+    rate_ : float
+    dt_ : float
+        The learning period.
+    timings_ : dict
+        ``(cpu_s, wall_s)`` per step of :data:`DBA_TIMING_STEPS`.
+    """
+
+    def __init__(self, *, band=0.1, max_iter=10, tol=1e-3, rate=None, learning_rate=100.0,
+                 smoothing_window=10):
+        self.band = band
+        self.max_iter = max_iter
+        self.tol = tol
+        self.rate = rate
+        self.learning_rate = learning_rate
+        self.smoothing_window = smoothing_window
+
+    def _validate_params(self):
+        if self.band is not None:
+            check_float(self.band, "band", min_value=0.0)
+        check_int(self.max_iter, "max_iter", min_value=0)
+        check_float(self.tol, "tol", min_value=0.0)
+        for name in ("rate", "learning_rate"):
+            if getattr(self, name) is not None:
+                check_float(getattr(self, name), name, min_value=0.0, min_inclusive=False)
+        check_int(self.smoothing_window, "smoothing_window", min_value=0)
+
+    def fit(self, demonstrations, *, times=None, columns=None):
+        """Preprocess the demonstrations and average them.
+
+        Parameters
+        ----------
+        demonstrations : list of Demonstration or list of array-like (N_m, D)
+            As in :meth:`TrajectoryLearner.fit`.
+        times : list of array-like (N_m,), optional
+        columns : sequence of str, optional
+
+        Returns
+        -------
+        self
+        """
+        from .learner import median_rate
+
+        self._validate_params()
+        self.timings_ = {}
+        raw = as_demonstration_arrays(demonstrations, times=times, columns=columns,
+                                      rate=100.0 if self.rate is None else self.rate)
+        rate = float(self.rate) if self.rate is not None else median_rate(raw)
+        learning = float(self.learning_rate) if self.learning_rate is not None else rate
+        with self._timed("preprocessing"):
+            demos, _ = _preprocess(raw, learning, self.smoothing_window)
+        self.columns_ = tuple(raw[0].columns)
+        return self._fit_preprocessed(demos, 1.0 / learning, rate)
+
+    def fit_from(self, learner):
+        """Average a fitted learner's preprocessed demonstrations (at its rates).
+
+        Parameters
+        ----------
+        learner : TrajectoryLearner
+            Fitted; ``demonstrations_``, ``dt_``, ``rate_`` and ``columns_`` are read.
+
+        Returns
+        -------
+        self
+        """
+        _check_learner(learner, ("demonstrations_", "dt_", "rate_", "columns_"),
+                       "DBABaseline")
+        self._validate_params()
+        self.timings_ = _reused_timings(learner, ("preprocessing",))
+        self.columns_ = tuple(learner.columns_)
+        demos = [np.ascontiguousarray(d, dtype=float) for d in learner.demonstrations_]
+        self.learner_ = learner
+        return self._fit_preprocessed(demos, float(learner.dt_), float(learner.rate_))
+
+    @classmethod
+    def from_learner(cls, learner, **params):
+        """``cls(**params).fit_from(learner)``."""
+        return cls(**params).fit_from(learner)
+
+    def _fit_preprocessed(self, demos, dt, rate):
+        from .preprocessing import ANGLE_COLUMNS
+
+        self.demonstrations_ = demos
+        self.dt_ = dt
+        self.rate_ = rate
+        mu, sd = _pooled_standardization(demos)
+        normalized = [np.ascontiguousarray((x - mu) / sd) for x in demos]
+        cols = [i for i, c in enumerate(self.columns_) if str(c).lower() not in ANGLE_COLUMNS]
+        cols = cols or list(range(len(self.columns_)))
+        with self._timed("dba_initialization"):
+            self.medoid_ = _medoid([x[:, cols] for x in normalized], self.band)
+        with self._timed("dba_iterations"):
+            bary, info = dtw_barycenter(normalized, init=self.medoid_, align_columns=cols,
+                                        band=self.band, max_iter=self.max_iter, tol=self.tol)
+        self.barycenter_ = bary * sd + mu
+        self.costs_ = info["costs"]
+        self.n_iter_ = info["n_iter"]
+        self.converged_ = info["converged"]
+        with self._timed("retiming"):
+            duration = float(np.mean([(x.shape[0] - 1) * dt for x in demos]))
+            R = self.barycenter_.shape[0]
+            source = np.linspace(0.0, duration, R) if R > 1 else np.zeros(1)
+            n_out = int(round(duration * rate)) + 1
+            self.time_ = np.arange(n_out) / rate
+            self.trajectory_ = np.column_stack(
+                [np.interp(self.time_, source, self.barycenter_[:, d])
+                 for d in range(self.barycenter_.shape[1])])
+        return self
+
+
+# ---------------------------------------------------------------------------
 # Registry
 # ---------------------------------------------------------------------------
-#: Command-line names of the baselines.
+#: Command-line names of the baselines of the paper's Section VI.
 BASELINES = {"calinon": CalinonBaseline, "asfour": AsfourBaseline, "gmr": GMRBaseline}
 
+#: Baselines beyond the paper's (``make_method`` and ``fit_baselines`` accept them too).
+EXTRA_BASELINES = {"dba": DBABaseline}
+
 #: The paper's labels (Figs. 14-15) for each method name.
-PAPER_LABELS = {"keytraj": "Gen1", "calinon": "Gen2", "asfour": "Gen3", "gmr": "GMM/GMR"}
+PAPER_LABELS = {"keytraj": "Gen1", "calinon": "Gen2", "asfour": "Gen3", "gmr": "GMM/GMR",
+                "dba": "DBA"}
 
 
 def make_method(name: str, **params):
@@ -751,8 +1070,8 @@ def make_method(name: str, **params):
     Parameters
     ----------
     name : str
-        ``"keytraj"`` (:class:`TrajectoryLearner`), ``"calinon"``, ``"asfour"`` or
-        ``"gmr"``; case-insensitive.
+        ``"keytraj"`` (:class:`TrajectoryLearner`), ``"calinon"``, ``"asfour"``,
+        ``"gmr"`` or ``"dba"``; case-insensitive.
     **params
         Constructor parameters of that class.
 
@@ -766,9 +1085,10 @@ def make_method(name: str, **params):
     key = name.strip().lower()
     if key == "keytraj":
         return TrajectoryLearner(**params)
-    if key not in BASELINES:
-        raise ValueError(f"name should be one of {['keytraj', *BASELINES]}, got {name!r}.")
-    return BASELINES[key](**params)
+    known = {**BASELINES, **EXTRA_BASELINES}
+    if key not in known:
+        raise ValueError(f"name should be one of {['keytraj', *known]}, got {name!r}.")
+    return known[key](**params)
 
 
 def fit_baselines(learner, methods=("calinon", "asfour", "gmr"), params=None):
@@ -779,7 +1099,7 @@ def fit_baselines(learner, methods=("calinon", "asfour", "gmr"), params=None):
     learner : TrajectoryLearner
         Fitted.
     methods : sequence of str
-        Keys of :data:`BASELINES`.
+        Keys of :data:`BASELINES` or :data:`EXTRA_BASELINES`.
     params : dict, optional
         ``method -> dict`` of constructor parameters.
 

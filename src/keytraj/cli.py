@@ -202,8 +202,9 @@ def _groups(files, regex):
               type=click.Choice(["csv", "json", "npz", "rosbag2"]),
               help="Output format (default: from the extension).")
 @click.option("--method", default="keytraj", show_default=True,
-              type=click.Choice(["keytraj", "calinon", "asfour", "gmr"]),
-              help="The paper's method, or a baseline of Section VI.")
+              type=click.Choice(["keytraj", "calinon", "asfour", "gmr", "dba"]),
+              help="The paper's method, a baseline of Section VI, or DBA (DTW barycenter "
+                   "averaging).")
 @click.option("--gmr-components", type=int, default=None,
               help="GMM components for --method gmr (default: BIC over 5..40).")
 @click.option("--columns", default=None, help="Learn only these columns, e.g. x,y,z.")
@@ -421,9 +422,9 @@ def compare(files, methods, refs, gmr_components, columns, as_json, plot_dir, ti
             fmt, markers, topic, frame, orientation, units, input_units, **params):
     """Compare keytraj with the baselines and the demonstrations by eq. (8) (Figs. 14-15)."""
     names = [m.strip().lower() for m in methods.split(",") if m.strip()]
-    unknown = [m for m in names if m not in ("keytraj", "calinon", "asfour", "gmr")]
+    unknown = [m for m in names if m not in ("keytraj", "calinon", "asfour", "gmr", "dba")]
     if unknown or not names:
-        raise click.UsageError(f"--methods should name keytraj, calinon, asfour or gmr, "
+        raise click.UsageError(f"--methods should name keytraj, calinon, asfour, gmr or dba, "
                                f"got {methods!r}")
     references = None
     if refs:
