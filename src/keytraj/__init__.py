@@ -32,12 +32,20 @@ w_j
 X_gen
     The generalized trajectory.
 """
-__version__ = "0.1.0"
-
+from ._version import __version__  # noqa: E402
 from ._validation import InputError, KeytrajWarning  # noqa: E402
 from .io import Demonstration, load_demonstration, load_demonstrations, write_trajectory
 from .learner import TrajectoryLearner
-from .model_io import load_model, save_model
+from .model_io import save_model
+
+
+def load_model(path):
+    """Read a model written by :func:`save_model`: ``TrajectoryLearner.load(path)``.
+
+    See :func:`keytraj.model_io.load_model` for the format and the errors.
+    """
+    return TrajectoryLearner.load(path)
+
 
 __all__ = [
     "TrajectoryLearner",

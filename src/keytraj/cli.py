@@ -331,18 +331,11 @@ def check_output(output, output_format, model_path=None):
 
 def fit_methods(demos, names, *, rate=None, gmr_components=None, random_state=0,
                 params=None):
-    """Fit the learner once, then every baseline in ``names`` from it (``fit_from``).
+    """See :func:`keytraj.methods.fit_methods`."""
+    from .methods import fit_methods as _fit_methods
 
-    Returns ``(learner, {name: estimator})``; ``"keytraj"`` maps to the learner.
-    """
-    from .baselines import fit_baselines
-    from .learner import TrajectoryLearner
-
-    model = TrajectoryLearner(rate=rate, **(params or {})).fit(demos)
-    base = [n for n in names if n != "keytraj"]
-    bparams = {"gmr": {"n_components": gmr_components, "random_state": random_state}}
-    fitted = fit_baselines(model, methods=base, params=bparams) if base else {}
-    return model, {n: model if n == "keytraj" else fitted[n] for n in names}
+    return _fit_methods(demos, names, rate=rate, gmr_components=gmr_components,
+                        random_state=random_state, params=params)
 
 
 def fit_method(method, demos, *, rate=None, gmr_components=None, **params):
@@ -353,15 +346,10 @@ def fit_method(method, demos, *, rate=None, gmr_components=None, **params):
 
 
 def format_timings(timings):
-    """Table II as text: CPU and wall seconds per step."""
-    rows = [f"{'step':<28}{'CPU s':>10}{'wall s':>10}"]
-    total_c = total_w = 0.0
-    for step, (c, w) in timings.items():
-        rows.append(f"{step.replace('_', ' '):<28}{c:>10.3f}{w:>10.3f}")
-        total_c += c
-        total_w += w
-    rows.append(f"{'total':<28}{total_c:>10.3f}{total_w:>10.3f}")
-    return "\n".join(rows)
+    """Table II as text; see :func:`keytraj._timings.format_timings`."""
+    from ._timings import format_timings as _format_timings
+
+    return _format_timings(timings)
 
 
 @cli.command()
@@ -443,48 +431,28 @@ def compare(files, methods, refs, gmr_components, columns, as_json, plot_dir, ti
 
 def run_comparison(demos, names, *, references=None, rate=None, gmr_components=None,
                    params=None, random_state=0):
-    """Fit keytraj and the named baselines, then compare them (eq. 8) with the demos."""
-    from .baselines import PAPER_LABELS
-    from .compare import compare_all
+    """See :func:`keytraj.methods.run_comparison`."""
+    from .methods import run_comparison as _run_comparison
 
-    model, fitted = fit_methods(demos, names, rate=rate, gmr_components=gmr_components,
-                                random_state=random_state, params=params)
-    trajectories = {f"{n} ({PAPER_LABELS[n]})": fitted[n] for n in names}
-    results = compare_all(trajectories, model, references=references)
-    timing = {f"{n} ({PAPER_LABELS[n]})": fitted[n].timings_
-              for n in names if n in ("keytraj", "gmr")}
-    estimators = {n: e for n, e in fitted.items() if n != "keytraj"}
-    return {"model": model, "estimators": estimators, "results": results, "timings": timing}
+    return _run_comparison(demos, names, references=references, rate=rate,
+                           gmr_components=gmr_components, params=params,
+                           random_state=random_state)
 
 
 def emit_comparison(report, *, as_json=False, plot_dir=None, timings=False, echo=click.echo):
     """Print (or write) the outcome of :func:`run_comparison`."""
     import json
 
-    from .compare import format_summary
+    from .methods import comparison_to_dict, format_comparison
 
-    results = report["results"]
     if as_json:
-        out = {"cases": [r.to_dict() for r in results]}
-        if timings:
-            out["timings"] = {k: {s: {"cpu": c, "wall": w} for s, (c, w) in v.items()}
-                              for k, v in report["timings"].items()}
-        echo(json.dumps(out, indent=2))
+        echo(json.dumps(comparison_to_dict(report, timings=timings), indent=2))
     else:
-        echo(format_summary(results))
-        if timings:
-            for name, t in report["timings"].items():
-                echo(f"\nCPU times, {name} (Table {'II' if 'Gen1' in name else 'III'}):")
-                echo(format_timings(t))
+        echo(format_comparison(report, timings=timings))
     if plot_dir is not None:
-        from .plotting import plot_comparison_heatmap, plot_cumulative
+        from .plotting import plot_comparison
 
-        plot_dir = Path(plot_dir)
-        plot_dir.mkdir(parents=True, exist_ok=True)
-        plot_comparison_heatmap(results[0].names, results[0].matrix,
-                                plot_dir / "fig14_rms_differences.png")
-        plot_cumulative(results[0].names, {r.label: r.cumulative for r in results},
-                        plot_dir / "fig15_cumulative.png")
+        plot_comparison(report["results"], plot_dir)
 
 
 @cli.command()

@@ -61,8 +61,9 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
         ``{name: fitted TrajectoryLearner}``.
     """
     from . import __version__
-    from .cli import emit_comparison, format_timings, run_comparison
+    from ._timings import format_timings
     from .io import load_demonstrations, write_trajectory
+    from .methods import format_comparison, run_comparison
     from .synthetic import nonplanar_panel, painting_panel, save_csv_set
 
     out = Path(out)
@@ -110,7 +111,7 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
             echo("corner errors (mm): " + ", ".join(f"{e:.1f}" for e in errs))
         echo(f"wrote {target}")
         echo("")
-        emit_comparison(report, echo=echo)
+        echo(format_comparison(report))
         echo("")
         for label, t in report["timings"].items():
             echo(f"CPU times, {label}:")
@@ -118,9 +119,9 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
         echo(f"(learning and comparing took {elapsed:.1f} s)")
         echo("")
         if plot_dir is not None:
-            from .plotting import plot_all
+            from .plotting import plot_all, plot_comparison
 
             plot_all(model, Path(plot_dir) / name, screening=screening)
-            emit_comparison(report, echo=lambda *_: None, plot_dir=Path(plot_dir) / name)
+            plot_comparison(report["results"], Path(plot_dir) / name)
         models[name] = model
     return models

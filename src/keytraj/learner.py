@@ -659,7 +659,7 @@ class TrajectoryLearner(TrajectoryEstimator):
     def load(cls, path):
         """Load a model written by :meth:`save`."""
         from .model_io import load_model
-        return load_model(path)
+        return load_model(path, cls)
 
 
 #: The paper's mean state duration (s): 5522 frames over N_s = 83 states at 100 Hz

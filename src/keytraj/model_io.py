@@ -57,7 +57,7 @@ _JSON = ("columns_", "sources_", "timings_", "adaptations_")
 
 
 def _version():
-    from . import __version__
+    from ._version import __version__
     return __version__
 
 
@@ -121,17 +121,22 @@ def save_model(model, path):
     return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
 
 
-def load_model(path):
+def load_model(path, cls):
     """Read a model written by :func:`save_model`.
 
     Parameters
     ----------
     path : str or Path
+    cls : type
+        The class to build, called with the saved constructor arguments:
+        :class:`~keytraj.learner.TrajectoryLearner`, whose ``load`` passes itself
+        (so that this module never imports the learner; ``keytraj.load_model(path)``
+        is ``TrajectoryLearner.load(path)``).
 
     Returns
     -------
-    TrajectoryLearner
-        With every fitted attribute restored; ``hmm_`` is a fitted
+    cls
+        A TrajectoryLearner with every fitted attribute restored; ``hmm_`` is a fitted
         :class:`~keytraj.hmm.BakisHMM`.
 
     Raises
@@ -149,16 +154,15 @@ def load_model(path):
         raise InputError(f"not a keytraj model file ({exc})", path=str(path)) from None
     try:
         with npz:
-            return _read(npz, path)
+            return _read(npz, path, cls)
     except InputError:
         raise
     except (KeyError, ValueError, TypeError, OSError, zipfile.BadZipFile) as exc:
         raise InputError(f"not a readable keytraj model file ({exc})", path=str(path)) from None
 
 
-def _read(npz, path):
+def _read(npz, path, cls):
     from .hmm import BakisHMM
-    from .learner import TrajectoryLearner
 
     if "__meta__" not in npz.files:
         raise InputError("not a keytraj model file (no __meta__ entry)", path=str(path))
@@ -170,7 +174,7 @@ def _read(npz, path):
         raise InputError(f"format_version {meta['format_version']} is newer than this "
                          f"keytraj reads ({FORMAT_VERSION}); upgrade keytraj",
                          path=str(path))
-    model = TrajectoryLearner(**meta["params"])
+    model = cls(**meta["params"])
     for name in _ARRAYS:
         setattr(model, name, npz[name])
     for name in _RAGGED:

@@ -20,6 +20,7 @@ function                           paper
 :func:`plot_screening`             Figs. 5 and 10, box plots
 :func:`plot_comparison_heatmap`    Fig. 14, RMS differences
 :func:`plot_cumulative`            Fig. 15, cumulative RMS differences
+:func:`plot_comparison`            Figs. 14 and 15 of a comparison
 :func:`plot_all`                   the model figures into one folder
 =================================  ========================================
 """
@@ -42,6 +43,7 @@ __all__ = [
     "plot_screening",
     "plot_comparison_heatmap",
     "plot_cumulative",
+    "plot_comparison",
     "plot_all",
     "generalized_motion",
 ]
@@ -485,6 +487,35 @@ def plot_cumulative(names, cumulative_by_case: dict, path, *,
         ax.set_xticks(x, names if ax is axes[-1] else [""] * len(names),
                       rotation=45, ha="right", fontsize="small")
     return _save(fig, path)
+
+
+def plot_comparison(results, folder) -> dict:
+    """Write Fig. 14 (of the first case) and Fig. 15 (all cases) into ``folder``.
+
+    Parameters
+    ----------
+    results : list of keytraj.compare.ComparisonResult
+        e.g. :func:`keytraj.compare.compare_all`'s ``[linear, dtw(ref), ...]``.
+    folder : str or path-like
+        Created if missing.
+
+    Returns
+    -------
+    dict of str -> pathlib.Path
+        ``{"rms_differences", "cumulative"}``.
+    """
+    results = list(results)
+    if not results:
+        raise ValueError("results should hold at least one ComparisonResult, got [].")
+    folder = Path(os.fspath(folder))
+    folder.mkdir(parents=True, exist_ok=True)
+    first = results[0]
+    return {
+        "rms_differences": plot_comparison_heatmap(first.names, first.matrix,
+                                                   folder / "fig14_rms_differences.png"),
+        "cumulative": plot_cumulative(first.names, {r.label: r.cumulative for r in results},
+                                      folder / "fig15_cumulative.png"),
+    }
 
 
 def plot_all(model, folder, *, screening=None) -> dict:
