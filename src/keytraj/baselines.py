@@ -713,8 +713,10 @@ class GMRBaseline(TrajectoryEstimator):
         if not cands:
             raise ValueError(f"candidate_components={tuple(self.candidate_components)} should "
                              f"hold a value <= the {sub.shape[0]} samples available.")
+        from ._progress import track
+
         bic = {}
-        for c in cands:
+        for c in track(cands, desc="GMM/GMR: BIC over components", unit="GMM"):
             gmm = _fit_gmm(sub, c, init=self.init, reg_covar=self.reg_covar,
                            max_iter=self.max_iter, tol=self.tol, random_state=rng)
             bic[c] = float(gmm.bic(sub))

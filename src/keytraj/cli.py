@@ -62,6 +62,22 @@ def handle_errors(func):
     return wrapper
 
 
+def with_progress(func):
+    """Progress bars on stderr (tqdm) when stderr is a terminal and ``-q`` is not given;
+    also records every warning of the run for ``--report``."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        from ._progress import enabled
+        from .report import record_warnings
+
+        with enabled(sys.stderr.isatty() and not kwargs.get("quiet", False)), \
+                record_warnings() as seen:
+            click.get_current_context().meta["keytraj.warnings"] = seen
+            return func(*args, **kwargs)
+    return wrapper
+
+
 _LEARNER_OPTIONS = (
     ("--learning-rate", "learning_rate", float, 100.0,
      "Rate (Hz) the pipeline learns at; the paper's frame-based defaults are at 100 Hz. "
@@ -221,18 +237,27 @@ def _groups(files, regex):
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, help="Write the paper's figures (PNG) into this folder.")
 @click.option("--timings", is_flag=True, help="Print the CPU time of each step (Table II).")
+@click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Also write the HTML report of this run (keytraj report).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors and warnings.")
 @input_options
 @learner_options
 @handle_errors
+@with_progress
 def learn(files, output, output_format, method, gmr_components, columns, model_path,
-          drop_outliers, group_regex, max_speed, max_acc, retime, plot_dir, timings, quiet,
-          rate, fmt, markers, topic, frame, orientation, units, input_units, **params):
-    """Learn a generalized trajectory from demonstration FILES (one per demonstration)."""
+          drop_outliers, group_regex, max_speed, max_acc, retime, plot_dir, timings, report_path,
+          quiet, rate, fmt, markers, topic, frame, orientation, units, input_units, **params):
+    """Learn a generalized trajectory from demonstration FILES (one per demonstration).
+
+    \b
+    Example:
+      keytraj learn demos/*.csv -o generalized.csv --max-speed 250 --report run.html
+    """
     from . import __version__
     from .io import write_trajectory
 
     output_format = check_output(output, output_format, model_path)
+    check_report_path(report_path)
     if group_regex is not None and not drop_outliers:
         raise click.UsageError("--group is used by --drop-outliers; add --drop-outliers "
                                "(or run 'keytraj screen --group')")
@@ -242,6 +267,7 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
                         orientation=orientation, units=units,
                         input_units=input_units)
     demos = select_columns(demos, columns)
+    loaded = demos
     sources = [str(f) for f in files]
     if drop_outliers:
         from .screening import screen
@@ -290,6 +316,15 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
             table = " (Table III)" if method == "gmr" else ""
             click.echo(f"CPU times, {method}{table}:")
             click.echo(format_timings(est.timings_))
+    if report_path is not None:
+        write_run_report(report_path, demos=loaded, model=model, estimator=est, method=method,
+                         screening=result if drop_outliers else None,
+                         kept=result.kept() if drop_outliers else None, files=files,
+                         group_regex=group_regex, rate=rate, max_speed=max_speed,
+                         max_acc=max_acc, result=(time_, traj), retimed=time_ is not est.time_,
+                         smoothing_window=params["smoothing_window"])
+        if not quiet:
+            click.echo(f"wrote {report_path}")
 
 
 def check_output(output, output_format, model_path=None):
@@ -508,6 +543,159 @@ def demo(out, seed, quick, plot_dir):
 
     run_demo(out, seed=seed, duration_scale=0.3 if quick else 1.0, echo=click.echo,
              with_gmr=not quick, plot_dir=plot_dir)
+
+
+def check_report_path(path):
+    """Before fitting: the report's folder exists and the name is not a folder."""
+    if path is None:
+        return
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise DataError(f"{path}: the folder {path.parent} for the report does not exist")
+    if path.is_dir():
+        raise DataError(f"{path}: is a directory, expected a report file name (.html)")
+
+
+def command_line(ctx=None):
+    """The command line that reproduces this run: every option that differs from its default."""
+    import shlex
+
+    ctx = ctx or click.get_current_context()
+    words = ctx.command_path.split()
+    args = []
+    for param in ctx.command.params:
+        value = ctx.params.get(param.name)
+        if isinstance(param, click.Argument):
+            args += [str(v) for v in (value if isinstance(value, (tuple, list)) else [value])]
+            continue
+        if value is None or value is False or value == param.default or param.name == "quiet":
+            continue
+        flag = max(param.opts, key=len)
+        if param.is_flag:
+            words.append(flag)
+        else:
+            for v in (value if param.multiple else [value]):
+                words += [flag, str(v)]
+    return shlex.join(words + args)
+
+
+def write_run_report(path, *, demos, model, files, estimator=None, method="keytraj",
+                     screening=None, kept=None, group_regex=None, rate=None, max_speed=None, max_acc=None,
+                     result=None, retimed=False, comparison=None, smoothing_window=10):
+    """Write the HTML report (:mod:`keytraj.report`) of the run of this command."""
+    from .report import RunRecord, write_report
+
+    ctx = click.get_current_context()
+    if screening is None:
+        from .screening import screen as _screen
+
+        screening = _screen(demos, groups=_groups(files, group_regex), rate=rate,
+                            smoothing_window=smoothing_window)
+    est = estimator if estimator is not None else model
+    unit = getattr(demos[0], "units", None) or "units"
+    limits = {"max_speed": max_speed, "max_acc": max_acc, "unit": unit, "violations": [],
+              "retimed": bool(retimed)}
+    if max_speed is not None or max_acc is not None:
+        from .limits import check_limits
+
+        limits["violations"] = check_limits(est.time_, est.trajectory_, est.columns_,
+                                            max_speed=max_speed, max_acc=max_acc, unit=unit)
+    t, X = result if result is not None else (est.time_, est.trajectory_)
+    options = {k: (str(v) if isinstance(v, Path) else
+                   [str(x) for x in v] if isinstance(v, tuple) else v)
+               for k, v in ctx.params.items() if k != "files"}
+    rec = RunRecord(model=model, demos=demos, command=command_line(ctx), kept=kept,
+                    screening=screening, method=method, estimator=est, result_time=t,
+                    result_trajectory=X, limits=limits, comparison=comparison,
+                    warnings=list(ctx.meta.get("keytraj.warnings", [])), options=options)
+    write_report(path, rec)
+
+
+@cli.command()
+@click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="The HTML report to write (one self-contained file).")
+@click.option("--method", default="keytraj", show_default=True,
+              type=click.Choice(["keytraj", "calinon", "asfour", "gmr"]),
+              help="The generalized trajectory the report is about, as in learn.")
+@click.option("--gmr-components", type=int, default=None,
+              help="GMM components for gmr (default: BIC over 5..40).")
+@click.option("--columns", default=None, help="Learn only these columns, e.g. x,y,z.")
+@click.option("--drop-outliers", is_flag=True,
+              help="Learn only from the demonstrations the screening keeps.")
+@screen_options
+@click.option("--max-speed", type=float, default=None,
+              help="Robot speed limit (position units/s) checked on the result.")
+@click.option("--max-acc", type=float, default=None,
+              help="Robot acceleration limit (position units/s^2) checked on the result.")
+@click.option("--retime", is_flag=True,
+              help="Slow the result down along the same path until it meets the limits.")
+@click.option("--compare", "with_compare", is_flag=True,
+              help="Add the eq. (8) comparison with the baselines (slow with gmr).")
+@click.option("--methods", default="keytraj,calinon,asfour,gmr", show_default=True,
+              help="With --compare: the generalized trajectories to compare.")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors and warnings.")
+@input_options
+@learner_options
+@handle_errors
+@with_progress
+def report(files, output, method, gmr_components, columns, drop_outliers, group_regex,
+           max_speed, max_acc, retime, with_compare, methods, quiet, rate, fmt, markers, topic,
+           frame, orientation, units, input_units, **params):
+    """Learn from FILES and write one self-contained HTML report of the run.
+
+    The report shows the inputs and warnings, the trajectory in 3-D with the
+    demonstrations' variability, the screening, how it was learned (key points,
+    HMM, DTW, weights), the robot limits, the timings and every parameter; with
+    --compare also the eq. (8) comparison (Figs. 14 and 15).
+
+    \b
+    Example:
+      keytraj report demos/*.csv -o report.html --max-speed 250 --retime
+    """
+    from .screening import screen as _screen
+
+    check_report_path(output)
+    if group_regex is not None and not drop_outliers:
+        raise click.UsageError("--group is used by --drop-outliers; add --drop-outliers")
+    if retime and max_speed is None and max_acc is None:
+        raise click.UsageError("--retime needs a limit: --max-speed and/or --max-acc")
+    names = [m.strip().lower() for m in methods.split(",") if m.strip()]
+    if with_compare and (not names or any(m not in ("keytraj", "calinon", "asfour", "gmr")
+                                          for m in names)):
+        raise click.UsageError(f"--methods should name keytraj, calinon, asfour or gmr, "
+                               f"got {methods!r}")
+    demos = load_inputs(files, rate=rate, fmt=fmt, markers=markers, topic=topic, frame=frame,
+                        orientation=orientation, units=units, input_units=input_units)
+    demos = select_columns(demos, columns)
+    screening = _screen(demos, groups=_groups(files, group_regex), rate=rate,
+                        smoothing_window=params["smoothing_window"])
+    kept = screening.kept() if drop_outliers else list(range(len(demos)))
+    learn_from = [demos[i] for i in kept]
+    comparison = None
+    if with_compare:
+        wanted = list(dict.fromkeys(["keytraj"] + names + [method]))
+        comparison = run_comparison(learn_from, wanted, rate=rate,
+                                    gmr_components=gmr_components, params=params)
+        model = comparison["model"]
+        est = model if method == "keytraj" else comparison["estimators"][method]
+    else:
+        model, est = fit_method(method, learn_from, rate=rate, gmr_components=gmr_components,
+                                **params)
+    time_, traj = est.time_, est.trajectory_
+    if retime:
+        from .limits import check_limits, retime as _retime
+
+        if check_limits(time_, traj, est.columns_, max_speed=max_speed, max_acc=max_acc):
+            time_, traj = _retime(time_, traj, max_speed=max_speed, max_acc=max_acc,
+                                  columns=est.columns_)
+    write_run_report(output, demos=demos, model=model, estimator=est, method=method,
+                     screening=screening, kept=kept, files=files,
+                     group_regex=group_regex, rate=rate, max_speed=max_speed, max_acc=max_acc,
+                     result=(time_, traj), retimed=time_ is not est.time_,
+                     comparison=comparison, smoothing_window=params["smoothing_window"])
+    if not quiet:
+        click.echo(f"wrote {output}")
 
 
 def main(argv=None):

@@ -60,8 +60,8 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
     dict
         ``{name: fitted TrajectoryLearner}``.
     """
-    from . import __version__
     from ._timings import format_timings
+    from ._version import __version__
     from .io import load_demonstrations, write_trajectory
     from .methods import format_comparison, run_comparison
     from .synthetic import nonplanar_panel, painting_panel, save_csv_set
@@ -77,7 +77,10 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
     }
     methods = ["keytraj", "calinon", "asfour"] + (["gmr"] if with_gmr else [])
     models = {}
-    for name, s in sets.items():
+    from ._progress import track
+
+    for name, s in track(sets.items(), desc="keytraj demo", total=len(sets),
+                         unit="experiment"):
         folder = out / name
         folder.mkdir(exist_ok=True)
         files = save_csv_set(s, folder, name)

@@ -8,6 +8,7 @@ module holds that sequence so that none of them repeats it.
 """
 from __future__ import annotations
 
+from ._progress import bar
 from ._timings import format_timings, timings_to_dict
 
 __all__ = ["METHODS", "fit_methods", "fit_method", "run_comparison", "comparison_to_dict",
@@ -43,10 +44,16 @@ def fit_methods(demos, names, *, rate=None, gmr_components=None, random_state=0,
     from .baselines import fit_baselines
     from .learner import TrajectoryLearner
 
-    model = TrajectoryLearner(rate=rate, **(params or {})).fit(demos)
     base = [n for n in names if n != "keytraj"]
     bparams = {"gmr": {"n_components": gmr_components, "random_state": random_state}}
-    fitted = fit_baselines(model, methods=base, params=bparams) if base else {}
+    fitted = {}
+    with bar(total=1 + len(base), desc="learning keytraj") as progress:
+        model = TrajectoryLearner(rate=rate, **(params or {})).fit(demos)
+        progress.update()
+        for name in base:
+            progress.set_description(f"fitting {name}")
+            fitted.update(fit_baselines(model, methods=[name], params=bparams))
+            progress.update()
     return model, {n: model if n == "keytraj" else fitted[n] for n in names}
 
 
@@ -75,7 +82,8 @@ def run_comparison(demos, names, *, references=None, rate=None, gmr_components=N
     model, fitted = fit_methods(demos, names, rate=rate, gmr_components=gmr_components,
                                 random_state=random_state, params=params)
     trajectories = {f"{n} ({PAPER_LABELS[n]})": fitted[n] for n in names}
-    results = compare_all(trajectories, model, references=references)
+    with bar(total=None, desc="comparing by eq. (8)"):
+        results = compare_all(trajectories, model, references=references)
     timing = {f"{n} ({PAPER_LABELS[n]})": fitted[n].timings_
               for n in names if n in ("keytraj", "gmr")}
     estimators = {n: e for n, e in fitted.items() if n != "keytraj"}

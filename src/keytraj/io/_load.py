@@ -140,7 +140,10 @@ def load_demonstrations(paths, **kwargs) -> list[Demonstration]:
     if len(paths) < 2:
         raise InputError(f"need at least 2 demonstrations to learn from, got {len(paths)}",
                          path=os.fspath(paths[0]) if paths else None)
-    demos = [load_demonstration(p, **kwargs) for p in paths]
+    from .._progress import track
+
+    demos = [load_demonstration(p, **kwargs)
+             for p in track(paths, desc="reading", unit="file")]
     first = demos[0]
     for d in demos[1:]:
         if d.columns != first.columns:
