@@ -561,7 +561,7 @@ def command_line(ctx=None):
     import shlex
 
     ctx = ctx or click.get_current_context()
-    words = ctx.command_path.split()
+    words = ["keytraj"] + ctx.command_path.split()[1:]
     args = []
     for param in ctx.command.params:
         value = ctx.params.get(param.name)

@@ -1,0 +1,161 @@
+"""The HTML report (keytraj report / learn --report), checked in a real browser.
+
+One report is made once per session from the built-in synthetic data, with the
+comparison and the robot limits, and loaded in Debian's headless Chromium through
+Playwright (pointed at the system browser, never a browser build of its own).
+"""
+import json
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from keytraj.cli import cli
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+METHODS = "keytraj,calinon"
+
+
+def _run(args):
+    result = CliRunner().invoke(cli, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    return result
+
+
+@pytest.fixture(scope="session")
+def report_case(tmp_path_factory):
+    """CSV files of the short built-in panel, their report, and the --json outputs."""
+    from keytraj.synthetic import painting_panel, save_csv_set
+
+    folder = tmp_path_factory.mktemp("report")
+    s = painting_panel(random_state=1, duration_scale=0.3)
+    files = [str(f) for f in save_csv_set(s, folder, "panel")]
+    html_path = folder / "report.html"
+    _run(["report", *files, "-o", str(html_path), "--compare", "--methods", METHODS,
+          "--max-speed", "300", "--retime", "-q"])
+    screen_json = json.loads(_run(["screen", *files, "--json"]).stdout)
+    compare_json = json.loads(_run(["compare", *files, "--json", "--methods", METHODS]).stdout)
+    return {"files": files, "html": html_path, "screen": screen_json, "compare": compare_json}
+
+
+@pytest.fixture(scope="session")
+def browser():
+    if CHROMIUM is None:
+        pytest.skip("no chromium on PATH (.ci/run installs Debian's chromium)")
+    sync_api = pytest.importorskip("playwright.sync_api",
+                                   reason="playwright is in the test extra")
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=[
+            "--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"])
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="session")
+def loaded(browser, report_case):
+    """The report opened once, with every request routed (and counted) and the console kept."""
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    console, requests = [], []
+    page.on("console", lambda m: console.append((m.type, m.text)))
+    page.on("pageerror", lambda e: console.append(("pageerror", str(e))))
+    url = report_case["html"].resolve().as_uri()
+
+    def route(r):
+        requests.append(r.request.url)
+        if r.request.url == url:
+            r.continue_()
+        else:
+            r.abort()
+
+    page.route("**/*", route)
+    page.goto(url)
+    page.wait_for_function("document.querySelectorAll('.js-plotly-plot').length >= 8 && "
+                           "document.querySelector('#fig-trajectory-3d canvas') !== null",
+                           timeout=120_000)
+    page.wait_for_timeout(1500)  # let WebGL draw the scene
+    yield {"page": page, "console": console, "requests": requests, "url": url}
+    page.close()
+
+
+def test_report_is_one_file_under_10_mb(report_case):
+    text = report_case["html"].read_text(encoding="utf-8")
+    assert report_case["html"].stat().st_size < 10e6
+    # everything inline: no external script, style sheet or image
+    assert not re.search(r"<(script|img|link)[^>]+(src|href)=", text)
+    assert "<section id=\"summary\">" in text and text.index("id=\"summary\"") < text.index(
+        "id=\"trajectory\"") < text.index("id=\"screening\"") < text.index(
+        "id=\"learned\"") < text.index("id=\"comparison\"") < text.index(
+        "id=\"limits\"") < text.index("id=\"timings\"")
+
+
+def test_no_console_error(loaded):
+    errors = [(t, m) for t, m in loaded["console"] if t in ("error", "pageerror")]
+    assert errors == []
+
+
+def test_no_network_request(loaded):
+    others = [u for u in loaded["requests"] if u != loaded["url"]]
+    assert others == []
+    assert loaded["requests"] == [loaded["url"]]  # the routing saw the page itself
+
+
+def test_3d_plot_draws_pixels(loaded, tmp_path):
+    from PIL import Image
+
+    canvas = loaded["page"].locator("#fig-trajectory-3d canvas").first  # the WebGL scene
+    shot = tmp_path / "scene.png"
+    canvas.screenshot(path=str(shot))
+    rgb = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    background = rgb[0, 0]
+    differs = np.abs(rgb - background).sum(axis=2) > 60
+    assert differs.mean() > 0.01, f"only {differs.mean():.4f} of the scene's pixels drawn"
+    dark = rgb.sum(axis=2) < 150  # the black X_gen line
+    assert dark.sum() > 200
+
+
+def _values(page, table_id):
+    return page.eval_on_selector_all(
+        f"#{table_id} tbody tr",
+        "rows => rows.map(r => Array.from(r.cells).map(c => "
+        "c.dataset.value !== undefined ? Number(c.dataset.value) : c.textContent))")
+
+
+def test_screening_table_matches_screen_json(loaded, report_case):
+    rows = _values(loaded["page"], "screening-table")
+    js = report_case["screen"]
+    assert [r[0] for r in rows] == report_case["files"]
+    crit = js["rule"]["criteria"]
+    for r in rows:
+        st = js["statistics"][r[0]]["position"]
+        np.testing.assert_array_equal(
+            r[2:5], [st["speed"]["median"], st["acceleration"]["median"],
+                     st["jerk"]["median"]])
+        np.testing.assert_array_equal(r[6:6 + len(crit)],
+                                      [js["scores"][r[0]][c]["z"] for c in crit])
+        assert (r[6 + len(crit)] == "flagged") == (r[0] in js["flagged"])
+
+
+def test_comparison_table_matches_compare_json(loaded, report_case):
+    rows = _values(loaded["page"], "comparison-table")
+    cases = report_case["compare"]["cases"]
+    assert [r[0] for r in rows] == cases[0]["names"]
+    got = np.array([r[1:] for r in rows], dtype=float)
+    want = np.array([c["cumulative"] for c in cases]).T
+    np.testing.assert_allclose(got, want, rtol=1e-12)
+
+
+def test_summary_without_javascript(browser, report_case):
+    ctx = browser.new_context(java_script_enabled=False)
+    page = ctx.new_page()
+    page.goto(report_case["html"].resolve().as_uri())
+    assert page.locator("#summary").is_visible()
+    text = page.locator("#summary").inner_text()
+    assert "keytraj report" in page.locator("#command").inner_text()
+    assert page.locator("#inputs tbody tr").count() == len(report_case["files"])
+    from keytraj import __version__
+    assert __version__ in text
+    assert "JavaScript" in text  # the noscript note
+    ctx.close()
