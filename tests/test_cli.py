@@ -141,3 +141,81 @@ def test_demo_quick_writes_csvs(tmp_path):
     assert "learning from the other 12 demonstrations" in res.output
     assert "corner errors" in res.output
     assert "cumulative eq. (8)" in res.output and "CPU times" in res.output
+
+
+def test_version_option():
+    from keytraj import __version__
+
+    result = CliRunner().invoke(cli, ["--version"])
+    assert result.exit_code == 0
+    assert result.output.strip() == f"keytraj, version {__version__}"
+
+
+def test_every_subcommand_help_has_an_example():
+    for name in cli.commands:
+        result = CliRunner().invoke(cli, [name, "--help"])
+        assert result.exit_code == 0, name
+        example = result.output.split("Example:")
+        assert len(example) == 2, f"keytraj {name} --help has no example"
+        assert example[1].strip().startswith(f"keytraj {name}"), name
+
+
+def test_package_imports_have_no_cycle():
+    """No module of keytraj imports one that imports it back, even lazily (inside a
+    function): the CLI and the demo, the learner and model_io, depend one way."""
+    import ast
+    import graphlib
+
+    root = Path(__file__).resolve().parents[1] / "src" / "keytraj"
+    mods = {}
+    for p in root.rglob("*.py"):
+        parts = list(p.relative_to(root.parent).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        mods[".".join(parts)] = p
+    graph = {}
+    for name, p in mods.items():
+        pkg = name.split(".") if p.name == "__init__.py" else name.split(".")[:-1]
+        deps = set()
+        for node in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = ".".join(pkg[:len(pkg) - node.level + 1]
+                                + ([node.module] if node.module else []))
+                subs = [f"{base}.{a.name}" for a in node.names if f"{base}.{a.name}" in mods]
+                deps.update(subs)
+                if base in mods and len(subs) < len(node.names):
+                    deps.add(base)
+        graph[name] = deps
+    assert graph["keytraj.demo"] and "keytraj.cli" not in graph["keytraj.demo"]
+    assert "keytraj.learner" not in graph["keytraj.model_io"]
+    graphlib.TopologicalSorter(graph).prepare()  # raises CycleError on any cycle
+
+
+def test_progress_goes_to_stderr_only(monkeypatch, tmp_path):
+    import json
+
+    import keytraj.cli as cli_module
+    from keytraj.synthetic import painting_panel, save_csv_set
+
+    files = [str(f) for f in save_csv_set(painting_panel(random_state=2, duration_scale=0.1),
+                                          tmp_path, "p")]
+    monkeypatch.setattr(cli_module, "progress_wanted", lambda quiet=False: not quiet)
+    result = CliRunner().invoke(cli, ["screen", *files, "--json"])
+    assert result.exit_code == 0, result.output
+    json.loads(result.stdout)  # nothing but the JSON on stdout
+    assert "reading" in result.stderr  # the bar over the files
+
+
+def test_progress_only_on_a_terminal_and_never_with_quiet(monkeypatch):
+    import io
+
+    import keytraj.cli as cli_module
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    monkeypatch.setattr(cli_module.sys, "stderr", Tty())
+    assert cli_module.progress_wanted() and not cli_module.progress_wanted(quiet=True)
+    monkeypatch.setattr(cli_module.sys, "stderr", io.StringIO())
+    assert not cli_module.progress_wanted()

@@ -159,3 +159,82 @@ def test_summary_without_javascript(browser, report_case):
     assert __version__ in text
     assert "JavaScript" in text  # the noscript note
     ctx.close()
+
+
+# ----------------------------------------------------------------------------- no browser
+def test_learn_report_records_every_warning(report_case, tmp_path):
+    out = tmp_path / "run.html"
+    result = CliRunner().invoke(cli, ["learn", *report_case["files"], "-o",
+                                      str(tmp_path / "gen.csv"), "--report", str(out)])
+    assert result.exit_code == 0, result.output
+    assert f"wrote {out}" in result.stdout
+    shown = [ln.removeprefix("keytraj: warning: ") for ln in result.stderr.splitlines()
+             if ln.startswith("keytraj: warning: ")]
+    assert shown, "the short panel should make the learner adapt Q (a warning)"
+    import html as _html
+
+    text = out.read_text(encoding="utf-8")
+    listed = [_html.unescape(m) for m in re.findall(r"<li>(.*?)</li>",
+                                                    text.split('id="warnings"')[1]
+                                                    .split("</ul>")[0])]
+    assert listed == shown
+    command = _html.unescape(re.search(r'<pre id="command">(.*?)</pre>', text).group(1))
+    assert command.startswith("keytraj learn --output ")
+    assert "--report" in command and command.endswith(report_case["files"][-1])
+
+
+def test_report_folder_checked_before_fitting(report_case, tmp_path):
+    result = CliRunner().invoke(cli, ["report", *report_case["files"][:2], "-o",
+                                      str(tmp_path / "missing" / "r.html")])
+    assert result.exit_code == 2
+    assert result.stderr.strip().count("\n") == 0
+    assert result.stderr.startswith("keytraj: error: ") and "does not exist" in result.stderr
+
+
+def test_paper_size_report_under_10_mb(panel_set, panel_model):
+    from keytraj.io import Demonstration
+    from keytraj.report import RunRecord, render_report
+    from keytraj.screening import screen
+
+    demos = [Demonstration(time=t, data=X, columns=tuple(panel_set.columns),
+                           source=f"X{m + 1}.csv", units="mm")
+             for m, (t, X) in enumerate(zip(panel_set.times, panel_set.demonstrations))]
+    assert sum(d.data.shape[0] for d in demos) > 60_000  # the paper's size
+    text = render_report(RunRecord(model=panel_model, demos=demos, command="keytraj report",
+                                   screening=screen(demos),
+                                   limits={"max_speed": 200.0, "max_acc": None,
+                                           "unit": "mm", "violations": []}))
+    assert len(text.encode("utf-8")) < 10e6
+    for fig in ("fig-trajectory-3d", "fig-dimensions", "fig-screening", "fig-key-points",
+                "fig-clusters", "fig-dtw", "fig-weights", "fig-limits"):
+        assert f'id="{fig}"' in text
+
+
+def test_missing_learner_attribute_skips_its_panel(small_set, small_model):
+    import copy
+
+    from keytraj.io import Demonstration
+    from keytraj.report import RunRecord, render_report
+
+    model = copy.copy(small_model)
+    del model.dtw_paths_
+    demos = [Demonstration(time=t, data=X, columns=tuple(small_set.columns), source=f"X{m}",
+                           units=None)
+             for m, (t, X) in enumerate(zip(small_set.times, small_set.demonstrations))]
+    text = render_report(RunRecord(model=model, demos=demos))
+    assert 'id="fig-dtw"' not in text and 'id="fig-dimensions"' not in text
+    assert "has no dtw_paths_" in text
+    assert 'id="fig-trajectory-3d"' in text and 'id="fig-weights"' in text
+
+
+def test_aligned_band_follows_the_dtw_paths(small_model):
+    from keytraj.report import aligned_band
+
+    t, aligned = aligned_band(small_model)
+    L = int(small_model.reference_length_)
+    assert t.shape == (L,) and aligned.shape == (len(small_model.demonstrations_), L,
+                                                 len(small_model.columns_))
+    # by hand for one demonstration: the mean of the samples matched to each frame u
+    X, path = small_model.demonstrations_[0], np.asarray(small_model.dtw_paths_[0])
+    for u in (0, L // 2, L - 1):
+        np.testing.assert_allclose(aligned[0, u], X[path[path[:, 0] == u, 1]].mean(axis=0))

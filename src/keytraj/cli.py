@@ -14,6 +14,7 @@ from pathlib import Path
 import click
 
 from ._validation import InputError, KeytrajWarning
+from ._version import __version__
 
 __all__ = ["main", "cli"]
 
@@ -62,6 +63,11 @@ def handle_errors(func):
     return wrapper
 
 
+def progress_wanted(quiet=False):
+    """Progress bars only on a terminal, never with ``-q``."""
+    return sys.stderr.isatty() and not quiet
+
+
 def with_progress(func):
     """Progress bars on stderr (tqdm) when stderr is a terminal and ``-q`` is not given;
     also records every warning of the run for ``--report``."""
@@ -71,8 +77,7 @@ def with_progress(func):
         from ._progress import enabled
         from .report import record_warnings
 
-        with enabled(sys.stderr.isatty() and not kwargs.get("quiet", False)), \
-                record_warnings() as seen:
+        with enabled(progress_wanted(kwargs.get("quiet", False))), record_warnings() as seen:
             click.get_current_context().meta["keytraj.warnings"] = seen
             return func(*args, **kwargs)
     return wrapper
@@ -166,7 +171,7 @@ def load_inputs(files, *, rate, fmt, markers, topic, frame, orientation, units,
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="keytraj")
+@click.version_option(__version__, prog_name="keytraj")
 def cli():
     """Learn one generalized robot trajectory from a few human demonstrations.
 
@@ -398,9 +403,15 @@ def format_timings(timings):
               help="Gaussian smoothing window in samples, as in learn.")
 @input_options
 @handle_errors
+@with_progress
 def screen(files, group_regex, as_json, plot_path, columns, smoothing_window, rate, fmt,
            markers, topic, frame, orientation, units, input_units):
-    """Screen demonstrators by speed, acceleration and jerk (Section V-A, Fig. 5)."""
+    """Screen demonstrators by speed, acceleration and jerk (Section V-A, Fig. 5).
+
+    \b
+    Example:
+      keytraj screen demos/*.csv --group '_s(\\d+)_' --plot screening.png
+    """
     import json
 
     from .screening import screen as _screen
@@ -440,9 +451,15 @@ def screen(files, group_regex, as_json, plot_path, columns, smoothing_window, ra
 @input_options
 @learner_options
 @handle_errors
+@with_progress
 def compare(files, methods, refs, gmr_components, columns, as_json, plot_dir, timings, rate,
             fmt, markers, topic, frame, orientation, units, input_units, **params):
-    """Compare keytraj with the baselines and the demonstrations by eq. (8) (Figs. 14-15)."""
+    """Compare keytraj with the baselines and the demonstrations by eq. (8) (Figs. 14-15).
+
+    \b
+    Example:
+      keytraj compare demos/*.csv --methods keytraj,calinon,asfour --json
+    """
     names = [m.strip().lower() for m in methods.split(",") if m.strip()]
     unknown = [m for m in names if m not in ("keytraj", "calinon", "asfour", "gmr")]
     if unknown or not names:
@@ -501,9 +518,15 @@ def emit_comparison(report, *, as_json=False, plot_dir=None, timings=False, echo
 @input_options
 @learner_options
 @handle_errors
+@with_progress
 def plot(files, model_path, out, group_regex, columns, rate, fmt, markers, topic, frame,
          orientation, units, input_units, **params):
-    """Write the paper's figures (Figs. 2, 5-10) as PNG files, from FILES or a saved model."""
+    """Write the paper's figures (Figs. 2, 5-10) as PNG files, from FILES or a saved model.
+
+    \b
+    Example:
+      keytraj plot --model model.npz --out figures
+    """
     from .learner import TrajectoryLearner
     from .plotting import plot_all
 
@@ -537,8 +560,14 @@ def plot(files, model_path, out, group_regex, columns, rate, fmt, markers, topic
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, help="Also write the paper's figures for both experiments here.")
 @handle_errors
+@with_progress
 def demo(out, seed, quick, plot_dir):
-    """Generate the paper's two painting experiments, learn each, compare, and write CSVs."""
+    """Generate the paper's two painting experiments, learn each, compare, and write CSVs.
+
+    \b
+    Example:
+      keytraj demo --quick --out keytraj-demo
+    """
     from .demo import run_demo
 
     run_demo(out, seed=seed, duration_scale=0.3 if quick else 1.0, echo=click.echo,
