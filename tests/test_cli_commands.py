@@ -601,7 +601,7 @@ def test_help_lists_every_command_and_each_help_works():
     assert proc.returncode == 0
     listed = re.findall(r"^  (\w+)\s", proc.stdout.split("Commands:")[1], flags=re.M)
     assert sorted(listed) == sorted(cli.commands) == ["compare", "demo", "learn", "plot",
-                                                      "screen"]
+                                                      "report", "screen"]
     for name in cli.commands:
         res = ok(invoke([name, "--help"]))
         assert res.stdout.startswith("Usage: ") and f" {name} " in res.stdout.splitlines()[0]

@@ -71,7 +71,8 @@ def loaded(browser, report_case):
             r.abort()
 
     page.route("**/*", route)
-    page.goto(url)
+    page.set_default_timeout(240_000)  # a contended machine parses 5 MB of script slowly
+    page.goto(url, timeout=240_000)
     page.wait_for_function("document.querySelectorAll('.js-plotly-plot').length >= 8 && "
                            "document.querySelector('#fig-trajectory-3d canvas') !== null",
                            timeout=120_000)
@@ -150,7 +151,7 @@ def test_comparison_table_matches_compare_json(loaded, report_case):
 def test_summary_without_javascript(browser, report_case):
     ctx = browser.new_context(java_script_enabled=False)
     page = ctx.new_page()
-    page.goto(report_case["html"].resolve().as_uri())
+    page.goto(report_case["html"].resolve().as_uri(), timeout=240_000)
     assert page.locator("#summary").is_visible()
     text = page.locator("#summary").inner_text()
     assert "keytraj report" in page.locator("#command").inner_text()

@@ -363,10 +363,12 @@ def _summary(rec):
                  else '<p id="warnings">No warning.</p>')
     dur = float(t[-1] - t[0]) if t.size > 1 else 0.0
     unit = getattr(rec.demos[0], "units", None) if rec.demos else None
-    result = _table(["method", "samples", "duration (s)", "rate (Hz)", "columns", "units"],
+    retimed = "yes (see Robot limits)" if (rec.limits or {}).get("retimed") else "no"
+    result = _table(["method", "samples", "duration (s)", "rate (Hz)", "columns", "units",
+                     "retimed"],
                     [[rec.method, _num(t.size), _num(dur),
                       _num((t.size - 1) / dur if dur > 0 else float("nan")),
-                      ", ".join(model.columns_), str(unit or "not stated")]],
+                      ", ".join(model.columns_), str(unit or "not stated"), retimed]],
                     table_id="result")
     return f"""
 <section id="summary"><h2>1. Summary</h2>
@@ -549,7 +551,9 @@ def _clusters(figs, model):
         fig.update_yaxes(title_text=model.columns_[d], row=r, col=1)
     fig.update_xaxes(title_text="t (s)", row=len(dims), col=1)
     fig.update_layout(title="Fig. 7: key points of all demonstrations after DTW alignment, "
-                            "coloured by their cluster's weight")
+                            "coloured by their cluster's weight",
+                      legend=dict(orientation="h", y=1.0, yanchor="bottom", x=1.0,
+                                  xanchor="right"))
     return ("<h3>Aligned key-point clusters (Fig. 7)</h3>"
             + figs.html(fig, "fig-clusters", height=max(400, 210 * len(dims))))
 
