@@ -239,3 +239,20 @@ def test_aligned_band_follows_the_dtw_paths(small_model):
     X, path = small_model.demonstrations_[0], np.asarray(small_model.dtw_paths_[0])
     for u in (0, L // 2, L - 1):
         np.testing.assert_allclose(aligned[0, u], X[path[path[:, 0] == u, 1]].mean(axis=0))
+
+
+def test_screening_reasons_are_shown_when_the_result_has_them(small_set, small_model):
+    from keytraj.io import Demonstration
+    from keytraj.report import RunRecord, render_report
+    from keytraj.screening import screen
+
+    demos = [Demonstration(time=t, data=X, columns=tuple(small_set.columns), source=f"X{m}",
+                           units="mm")
+             for m, (t, X) in enumerate(zip(small_set.times, small_set.demonstrations))]
+    res = screen(demos)
+    text = render_report(RunRecord(model=small_model, demos=demos, screening=res))
+    assert "jerk 9.9 x the median" not in text
+    res.reasons = {res.units[1]: ["jerk 9.9 x the median", "roughness"]}
+    text = render_report(RunRecord(model=small_model, demos=demos, screening=res))
+    row = text.split('id="screening-table"')[1].split("</tr>")[2]  # header, unit 0, unit 1
+    assert res.units[1] in row and "jerk 9.9 x the median; roughness" in row

@@ -250,8 +250,8 @@ def _groups(files, regex):
 @handle_errors
 @with_progress
 def learn(files, output, output_format, method, gmr_components, columns, model_path,
-          drop_outliers, group_regex, max_speed, max_acc, retime, plot_dir, timings, report_path,
-          quiet, rate, fmt, markers, topic, frame, orientation, units, input_units, **params):
+          drop_outliers, group_regex, max_speed, max_acc, retime, plot_dir, timings, quiet,
+          rate, fmt, markers, topic, frame, orientation, units, input_units, **params):
     """Learn a generalized trajectory from demonstration FILES (one per demonstration).
 
     \b
@@ -261,6 +261,7 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
     from . import __version__
     from .io import write_trajectory
 
+    report_path = params.pop("report_path")
     output_format = check_output(output, output_format, model_path)
     check_report_path(report_path)
     if group_regex is not None and not drop_outliers:

@@ -388,6 +388,8 @@ def _screening(figs, rec):
     if res is None:
         return ('<section id="screening"><h2>3. Screening</h2><p>Not run.</p></section>')
     reasons = getattr(res, "reasons", None) or {}
+    if isinstance(reasons, (list, tuple)) and len(reasons) == len(res.units):
+        reasons = dict(zip(res.units, reasons))
     crit = list(res.rule.get("criteria", ()))
     rows = []
     for u in res.units:
