@@ -36,7 +36,7 @@ import numpy as np
 from . import dtw as _dtw
 
 __all__ = ["coarse_indices", "upsample_map", "map_to_path", "dba_update", "refine_reference", "matched_frames", "average_progress",
-           "median_progress", "snap_to_turns",
+           "median_progress", "snap_to_turns", "geometric_median",
            "turning_frames", "select_key_frames", "cluster_members"]
 
 
@@ -329,7 +329,7 @@ def _merge_close(frames, min_separation):
 
 def select_key_frames(base, turns, n_reference: int, *, min_separation: float,
                       max_gap: float) -> np.ndarray:
-    """Key frames on the reference: turns first, then the base key points, gaps filled.
+    """Key frames on the reference: the ends, then turns, then the base key points.
 
     Parameters
     ----------
@@ -340,8 +340,10 @@ def select_key_frames(base, turns, n_reference: int, *, min_separation: float,
     n_reference : int
         R; frames 0 and R - 1 are always key frames.
     min_separation : float
-        Turns closer than this are merged (their median); a base key frame closer
-        than this to a turn is dropped.
+        Turns closer than this are merged (their median). Then, in the order
+        ends, turns, base, a frame is kept only if it lies at least
+        ``min_separation / 2`` from every frame kept so far: two clusters a frame
+        apart would make the spline zig-zag between their centres.
     max_gap : float
         Consecutive key frames further apart get evenly spaced frames between them.
 
@@ -349,16 +351,21 @@ def select_key_frames(base, turns, n_reference: int, *, min_separation: float,
     -------
     ndarray (K,) float
         Strictly increasing, from 0 to R - 1.
+
+    Examples
+    --------
+    >>> select_key_frames([10, 30, 31], [29.0, 29.5], 50, min_separation=4,
+    ...                   max_gap=0).tolist()
+    [0.0, 10.0, 29.25, 49.0]
     """
     last = float(n_reference - 1)
     turns = _merge_close(np.asarray(turns, dtype=float), min_separation)
-    turns = turns[(turns > 0) & (turns < last)]
     base = np.asarray(base, dtype=float)
-    base = base[(base > 0) & (base < last)]
-    if turns.size:
-        near = np.abs(base[:, None] - turns[None, :]).min(axis=1) < min_separation
-        base = base[~near]
-    frames = np.unique(np.concatenate([[0.0], base, turns, [last]]))
+    kept = [0.0, last]
+    for f in np.concatenate([turns, base]):
+        if 0 < f < last and min(abs(f - k) for k in kept) >= 0.5 * min_separation:
+            kept.append(float(f))
+    frames = np.unique(kept)
     if max_gap > 0:
         pieces = [frames[:1]]
         for f0, f1 in zip(frames[:-1], frames[1:]):
@@ -407,6 +414,27 @@ def snap_to_turns(frames, turns, u_of_v, key_frames, window: float) -> np.ndarra
         out[m, close] = t[best[close]]
         out[m] = np.maximum.accumulate(out[m])
     return out
+
+
+def geometric_median(points, *, n_iter: int = 50, tol: float = 1e-9) -> np.ndarray:
+    """Geometric median of every cluster (Weiszfeld's algorithm), (M, K, D) -> (K, D).
+
+    The point that minimises the sum of Euclidean distances to the M members, the
+    quantity eq. (8) sums; unlike the mean, one member far from the others moves it
+    little.  Starts from the mean; a member the iterate lands on counts with the
+    tiny distance ``tol`` (the usual safeguard).
+    """
+    P = np.asarray(points, dtype=float)
+    g = P.mean(axis=0)
+    for _ in range(int(n_iter)):
+        d = np.maximum(np.linalg.norm(P - g[None], axis=2), tol)
+        w = 1.0 / d
+        new = (w[..., None] * P).sum(axis=0) / w.sum(axis=0)[..., None]
+        if np.max(np.abs(new - g)) <= tol * (1.0 + np.max(np.abs(g))):
+            g = new
+            break
+        g = new
+    return g
 
 
 def cluster_members(series, v_of_u, key_frames) -> tuple[np.ndarray, np.ndarray]:

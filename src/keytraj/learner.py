@@ -64,10 +64,12 @@ TIMING_STEPS = (
 PRESETS = {
     "keytraj": {"correspondence": "dtw", "refine_iter": 3, "turn_angle": 45.0,
                 "turn_radius": 0.01, "key_gap": 0.2, "timing": "median",
-                "angle_weight": 0.25, "alignment_band": 0.25, "alignment_frames": 1000},
+                "angle_weight": 0.25, "alignment_band": 0.25, "alignment_frames": 1000,
+                "center": "median"},
     "paper": {"correspondence": "state", "refine_iter": 0, "turn_angle": 0.0,
               "turn_radius": 0.01, "key_gap": 0.0, "timing": "mean",
-              "angle_weight": 1.0, "alignment_band": 0.1, "alignment_frames": 0},
+              "angle_weight": 1.0, "alignment_band": 0.1, "alignment_frames": 0,
+              "center": "mean"},
 }
 
 
@@ -333,7 +335,8 @@ class TrajectoryLearner(TrajectoryEstimator):
 
     def __init__(self, *, preset="keytraj", correspondence=None, refine_iter=None,
                  turn_angle=None, turn_radius=None, key_gap=None, timing=None,
-                 angle_weight=None, alignment_band=None, alignment_frames=None, rate=None,
+                 angle_weight=None, alignment_band=None, alignment_frames=None, center=None,
+                 rate=None,
                  learning_rate=100.0, smoothing_window=10, delay=20, n_clusters=64,
                  n_symbols=256, min_frames_per_symbol=250, lbg_epsilon=0.01, lbg_tol=1e-3,
                  lbg_max_samples=20000,
@@ -350,6 +353,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.angle_weight = angle_weight
         self.alignment_band = alignment_band
         self.alignment_frames = alignment_frames
+        self.center = center
         self.rate = rate
         self.learning_rate = learning_rate
         self.smoothing_window = smoothing_window
@@ -375,7 +379,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         """Return the constructor parameters as a dict (scikit-learn style)."""
         return {k: getattr(self, k) for k in (
             "preset", "correspondence", "refine_iter", "turn_angle", "turn_radius", "key_gap",
-            "timing", "angle_weight", "alignment_band", "alignment_frames",
+            "timing", "angle_weight", "alignment_band", "alignment_frames", "center",
             "rate", "learning_rate", "smoothing_window", "delay", "n_clusters", "n_symbols",
             "min_frames_per_symbol", "lbg_epsilon", "lbg_tol", "lbg_max_samples",
             "min_key_point_separation", "n_iter", "tol", "band", "eps_low", "eps_high",
@@ -399,6 +403,8 @@ class TrajectoryLearner(TrajectoryEstimator):
                     min_inclusive=False)
         check_float(resolved["alignment_band"], "alignment_band", min_value=0.0)
         check_int(resolved["alignment_frames"], "alignment_frames", min_value=0)
+        if resolved["center"] not in ("mean", "median"):
+            raise ValueError(f"center should be 'mean' or 'median', got {resolved['center']!r}.")
         if resolved["timing"] not in ("mean", "median"):
             raise ValueError(f"timing should be 'mean' or 'median', got {resolved['timing']!r}.")
         self.params_ = resolved
@@ -817,6 +823,14 @@ class TrajectoryLearner(TrajectoryEstimator):
         x = self.aligned_key_times_[ok]
         Y = self.key_points_[ok]
         w = np.broadcast_to(self.weights_, self.null_mask_.shape)[ok]
+        if self.params_["correspondence"] == "dtw" and self.params_["center"] == "median":
+            # one point per cluster, its geometric median, with the cluster's M weights
+            pos = self._position_columns()
+            centers = self.key_points_.mean(axis=0)
+            centers[:, pos] = _corr.geometric_median(self.key_points_[:, :, pos])
+            self.cluster_centers_ = centers
+            M = self.key_points_.shape[0]
+            x, Y, w = self.aligned_key_times_[0], centers, self.weights_ * M
         duration = (self.reference_length_ - 1) * self.dt_
         n_out = int(round(duration * self.rate_)) + 1
         self.time_ = np.arange(n_out) / self.rate_
