@@ -600,8 +600,8 @@ def test_help_lists_every_command_and_each_help_works():
     proc = run_keytraj(["--help"])
     assert proc.returncode == 0
     listed = re.findall(r"^  (\w+)\s", proc.stdout.split("Commands:")[1], flags=re.M)
-    assert sorted(listed) == sorted(cli.commands) == ["compare", "demo", "learn", "plot",
-                                                      "screen"]
+    assert sorted(listed) == sorted(cli.commands) == ["batch", "compare", "demo", "learn",
+                                                      "plot", "screen"]
     for name in cli.commands:
         res = ok(invoke([name, "--help"]))
         assert res.stdout.startswith("Usage: ") and f" {name} " in res.stdout.splitlines()[0]

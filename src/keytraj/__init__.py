@@ -34,10 +34,22 @@ X_gen
 """
 __version__ = "0.1.0"
 
-from ._validation import InputError, KeytrajWarning  # noqa: E402
-from .io import Demonstration, load_demonstration, load_demonstrations, write_trajectory
-from .learner import TrajectoryLearner
-from .model_io import load_model, save_model
+from . import _numba_cache  # noqa: F401,E402  (NUMBA_CACHE_DIR before numba is imported)
+
+#: Public names and the submodule that defines each; imported on first use
+#: (PEP 562), so ``import keytraj`` and ``keytraj --help`` do not pay for NumPy,
+#: numba and SciPy (about 0.6 s) before anything needs them.
+_LAZY = {
+    "TrajectoryLearner": "learner",
+    "Demonstration": "io",
+    "load_demonstration": "io",
+    "load_demonstrations": "io",
+    "write_trajectory": "io",
+    "save_model": "model_io",
+    "load_model": "model_io",
+    "InputError": "_validation",
+    "KeytrajWarning": "_validation",
+}
 
 __all__ = [
     "TrajectoryLearner",
@@ -51,3 +63,18 @@ __all__ = [
     "KeytrajWarning",
     "__version__",
 ]
+
+
+def __getattr__(name):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'keytraj' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

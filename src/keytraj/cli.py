@@ -13,7 +13,8 @@ from pathlib import Path
 
 import click
 
-from ._validation import InputError, KeytrajWarning
+# NumPy (via keytraj._validation) and every other heavy module are imported inside
+# the commands, so that `keytraj --help` starts in a fraction of a second.
 
 __all__ = ["main", "cli"]
 
@@ -28,6 +29,8 @@ class DataError(click.ClickException):
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
+    from ._validation import KeytrajWarning
+
     if issubclass(category, KeytrajWarning):
         click.echo(f"keytraj: warning: {message}", err=True)
     else:  # pragma: no cover - foreign warnings keep their usual form
@@ -45,6 +48,8 @@ def handle_errors(func):
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
+        from ._validation import InputError, KeytrajWarning
+
         with warnings.catch_warnings():
             warnings.simplefilter("always", KeytrajWarning)
             old = warnings.showwarning
@@ -124,6 +129,7 @@ def load_inputs(files, *, rate, fmt, markers, topic, frame, orientation, units,
     """
     from dataclasses import replace
 
+    from ._validation import KeytrajWarning
     from .io import convert_units, load_demonstrations
 
     demos = load_demonstrations(
@@ -163,6 +169,8 @@ def select_columns(demos, columns):
     """Keep only the named columns (``--columns x,y,z``) of every demonstration."""
     if not columns:
         return demos
+    from ._validation import InputError
+
     names = [c.strip() for c in columns.split(",") if c.strip()]
     out = []
     for d in demos:
@@ -335,13 +343,16 @@ def fit_methods(demos, names, *, rate=None, gmr_components=None, random_state=0,
 
     Returns ``(learner, {name: estimator})``; ``"keytraj"`` maps to the learner.
     """
-    from .baselines import fit_baselines
     from .learner import TrajectoryLearner
 
     model = TrajectoryLearner(rate=rate, **(params or {})).fit(demos)
     base = [n for n in names if n != "keytraj"]
     bparams = {"gmr": {"n_components": gmr_components, "random_state": random_state}}
-    fitted = fit_baselines(model, methods=base, params=bparams) if base else {}
+    fitted = {}
+    if base:  # the baselines import scikit-learn: only when asked for
+        from .baselines import fit_baselines
+
+        fitted = fit_baselines(model, methods=base, params=bparams)
     return model, {n: model if n == "keytraj" else fitted[n] for n in names}
 
 
@@ -540,6 +551,57 @@ def demo(out, seed, quick, plot_dir):
 
     run_demo(out, seed=seed, duration_scale=0.3 if quick else 1.0, echo=click.echo,
              with_gmr=not quick, plot_dir=plot_dir)
+
+
+@cli.command()
+@click.argument("task_dirs", nargs=-1, required=True,
+                type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("-o", "--output", "out_dir", required=True,
+              type=click.Path(file_okay=False, path_type=Path),
+              help="Output folder: <task>/trajectory.csv, model.npz, summary.json, and "
+                   "batch.json.")
+@click.option("--scheduler", default=None,
+              help="Address of a running Dask scheduler (tcp://HOST:PORT); default: a "
+                   "local cluster.")
+@click.option("--workers", type=int, default=None,
+              help="Worker processes of the local cluster (default: one per core).")
+@click.option("--serial", is_flag=True, help="Learn the tasks one after another, without Dask.")
+@click.option("--force", is_flag=True, help="Re-learn tasks whose inputs have not changed.")
+@click.option("--columns", default=None, help="Learn only these columns, e.g. x,y,z.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar and no table.")
+@input_options
+@learner_options
+@handle_errors
+def batch(task_dirs, out_dir, scheduler, workers, serial, force, columns, quiet, rate, fmt,
+          markers, topic, frame, orientation, units, input_units, **params):
+    """Learn one task per TASK_DIR (its demonstration files), many at once on Dask."""
+    from .batch import format_table, learn_many
+
+    if workers is not None and workers < 1:
+        raise click.BadParameter(f"should be >= 1, got {workers}", param_hint="'--workers'")
+    if serial and scheduler is not None:
+        raise click.UsageError("--serial and --scheduler exclude each other")
+    if not out_dir.parent.is_dir():
+        raise DataError(f"{out_dir}: the folder {out_dir.parent} does not exist")
+    load = {"fmt": fmt, "markers": markers, "topic": topic, "frame": frame,
+            "orientation": orientation, "units": units, "input_units": input_units,
+            "columns": columns}
+    show = not quiet and sys.stderr.isatty()
+    bar = click.progressbar(length=len(task_dirs), label="learning", file=sys.stderr) \
+        if show else None
+    client = False if serial else scheduler
+    if bar is not None:
+        bar.__enter__()
+    try:
+        rows = learn_many(list(task_dirs), client, out_dir=out_dir, rate=rate,
+                          load_options=load, force=force, n_workers=workers,
+                          on_result=(lambda row: bar.update(1)) if bar else None, **params)
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+    if not quiet:
+        click.echo(format_table(rows))
+        click.echo(f"wrote {out_dir / 'batch.json'}")
 
 
 def main(argv=None):

@@ -43,7 +43,7 @@ from numpy.typing import ArrayLike
 
 from ._validation import InputError, KeytrajWarning, check_array, check_float, check_int
 
-__all__ = ["dtw", "dtw_path_to_map", "band_width"]
+__all__ = ["dtw", "dtw_path_to_map", "band_width", "MULTISCALE_RADIUS"]
 
 # Direction codes stored (as int8) for the backtracking.
 _START, _DIAG, _UP, _LEFT = 0, 1, 2, 3
@@ -293,6 +293,191 @@ def _backtrack_kernel(directions, lo, n_test):
     return path[k:].copy()
 
 
+@numba.njit(cache=True, nogil=True)
+def _dtw_window_kernel(reference, test, lo, hi, starts):
+    """DTW restricted to an arbitrary window, eqs. (3) and (4), with ragged storage.
+
+    Same recurrence and tie order as :func:`_dtw_band_kernel`, but row ``u`` holds
+    the test indices ``lo[u] .. hi[u]`` of a window of any shape (the projection
+    of a coarse path in :func:`_multiscale_dtw`), and the direction codes are
+    stored flat: cell ``(u, v)`` at ``starts[u] + v - lo[u]``, ``starts`` (R + 1,)
+    the cumulative row widths.  Memory is the number of cells in the window,
+    never ``R x max width``.  ``lo`` and ``hi`` must be non-decreasing with a path
+    inside them.
+
+    Returns ``(cost, directions)``; ``directions`` (starts[R],) int8.
+    """
+    n_ref, n_dim = reference.shape
+    inf = np.inf
+    width = 0
+    for u in range(n_ref):
+        if hi[u] - lo[u] + 1 > width:
+            width = hi[u] - lo[u] + 1
+    prev = np.full(width, inf)
+    cur = np.full(width, inf)
+    directions = np.zeros(starts[n_ref], dtype=np.int8)
+    plo = 0
+    phi = -1
+    for u in range(n_ref):
+        ulo = lo[u]
+        uhi = hi[u]
+        base = starts[u]
+        for v in range(ulo, uhi + 1):
+            h = 0.0
+            for d in range(n_dim):
+                h += abs(reference[u, d] - test[v, d])
+            if u == 0 and v == 0:
+                best = 0.0
+                code = _START
+            else:
+                best = inf
+                code = _START
+                if plo <= v - 1 <= phi:
+                    x = prev[v - 1 - plo]
+                    if x < best:
+                        best = x
+                        code = _DIAG
+                if plo <= v <= phi:
+                    x = prev[v - plo]
+                    if x < best:
+                        best = x
+                        code = _UP
+                if v - 1 >= ulo:
+                    x = cur[v - 1 - ulo]
+                    if x < best:
+                        best = x
+                        code = _LEFT
+            cur[v - ulo] = h + best
+            directions[base + v - ulo] = code
+        prev, cur = cur, prev
+        plo = ulo
+        phi = uhi
+    return prev[hi[n_ref - 1] - lo[n_ref - 1]], directions
+
+
+@numba.njit(cache=True, nogil=True)
+def _backtrack_window_kernel(directions, lo, starts, n_test):
+    """:func:`_backtrack_kernel` for the flat storage of :func:`_dtw_window_kernel`."""
+    n_ref = lo.shape[0]
+    path = np.empty((n_ref + n_test - 1, 2), dtype=np.int64)
+    u = n_ref - 1
+    v = n_test - 1
+    k = n_ref + n_test - 2
+    while True:
+        path[k, 0] = u
+        path[k, 1] = v
+        code = directions[starts[u] + v - lo[u]]
+        if code == _START:
+            break
+        if code == _DIAG:
+            u -= 1
+            v -= 1
+        elif code == _UP:
+            u -= 1
+        else:
+            v -= 1
+        k -= 1
+    return path[k:].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def _project_path(path, n_ref, n_test, radius):
+    """Window (lo, hi), each (R,) int64, around a path of the half-length sequences.
+
+    Coarse cell ``(U, V)`` covers the fine rows ``2U, 2U + 1`` and columns ``2V,
+    2V + 1`` (clipped to ``R - 1``, ``F - 1``); the covered cells are then widened
+    by ``radius`` rows and columns each way.  Both bounds are non-decreasing and the
+    projected cells form a connected staircase, so a warping path lies inside.
+    """
+    lo = np.full(n_ref, n_test, dtype=np.int64)
+    hi = np.full(n_ref, -1, dtype=np.int64)
+    for k in range(path.shape[0]):
+        for du in range(2):
+            u = 2 * path[k, 0] + du
+            if u >= n_ref:
+                continue
+            v0 = 2 * path[k, 1]
+            v1 = min(v0 + 1, n_test - 1)
+            if v0 < lo[u]:
+                lo[u] = v0
+            if v1 > hi[u]:
+                hi[u] = v1
+    # a fine row can be missed only past the coarse end (odd R): copy its neighbour
+    for u in range(1, n_ref):
+        if hi[u] < 0:
+            lo[u] = lo[u - 1]
+            hi[u] = hi[u - 1]
+    out_lo = np.empty(n_ref, dtype=np.int64)
+    out_hi = np.empty(n_ref, dtype=np.int64)
+    for u in range(n_ref):
+        out_lo[u] = max(0, lo[max(0, u - radius)] - radius)
+        out_hi[u] = min(n_test - 1, hi[min(n_ref - 1, u + radius)] + radius)
+    out_lo[0] = 0
+    out_hi[n_ref - 1] = n_test - 1
+    return out_lo, out_hi
+
+
+def _window_ok(lo, hi, n_test):
+    """Whether a warping path from (0, 0) to (R-1, F-1) lies inside the window."""
+    return bool(lo[0] == 0 and hi[-1] == n_test - 1 and np.all(lo <= hi)
+                and np.all(lo[1:] <= hi[:-1] + 1) and np.all(np.diff(lo) >= 0)
+                and np.all(np.diff(hi) >= 0))
+
+
+def _halve(x):
+    """Mean of consecutive frame pairs, (N, D) -> (ceil(N / 2), D); an odd last frame stays."""
+    n = x.shape[0]
+    h = n // 2
+    out = np.empty(((n + 1) // 2, x.shape[1]))
+    out[:h] = 0.5 * (x[0:2 * h:2] + x[1:2 * h:2])
+    if n % 2:
+        out[h] = x[n - 1]
+    return out
+
+
+def _window_dtw(ref, tst, lo, hi):
+    """Cost and path of DTW inside the window ``lo .. hi`` (ragged storage)."""
+    starts = np.zeros(lo.shape[0] + 1, dtype=np.int64)
+    np.cumsum(hi - lo + 1, out=starts[1:])
+    cost, directions = _dtw_window_kernel(ref, tst, lo, hi, starts)
+    return float(cost), _backtrack_window_kernel(directions, lo, starts, tst.shape[0])
+
+
+def _multiscale_dtw(ref, tst, band, max_cells, radius):
+    """Coarse-to-fine DTW (as FastDTW, Salvador and Chan 2007) inside the band.
+
+    Both sequences are halved (pair means) until the band of the coarse pair holds
+    at most ``max_cells`` cells; that level is solved exactly with the same
+    fractional ``band``; each finer level is then solved inside the projection of
+    the coarser path widened by ``radius`` frames, intersected with its own band
+    (kept unintersected in the rare case the intersection would leave no path).
+    Cost and memory are ``O((R + F) radius)`` per level, so linear in the length.
+    Returns ``(cost, path)`` at full resolution.
+    """
+    levels = [(ref, tst)]
+    while True:
+        r, f = levels[-1]
+        w = _resolve_band(r.shape[0], f.shape[0], band)[0]
+        cells = r.shape[0] * (2 * w + 1)
+        if cells <= max_cells or min(r.shape[0], f.shape[0]) <= 4 * radius + 4:
+            break
+        levels.append((_halve(r), _halve(f)))
+    r, f = levels[-1]
+    w = _resolve_band(r.shape[0], f.shape[0], band)[0]
+    lo, hi = _band_bounds(r.shape[0], f.shape[0], w)
+    cost, path = _window_dtw(r, f, lo, hi)
+    for r, f in reversed(levels[:-1]):
+        n_r, n_f = r.shape[0], f.shape[0]
+        lo, hi = _project_path(path, n_r, n_f, int(radius))
+        w = _resolve_band(n_r, n_f, band)[0]
+        blo, bhi = _band_bounds(n_r, n_f, w)
+        lo2, hi2 = np.maximum(lo, blo), np.minimum(hi, bhi)
+        if _window_ok(lo2, hi2, n_f):
+            lo, hi = lo2, hi2
+        cost, path = _window_dtw(r, f, lo, hi)
+    return cost, path
+
+
 # ---------------------------------------------------------------------------
 # Validating wrappers
 # ---------------------------------------------------------------------------
@@ -316,8 +501,13 @@ def _as_series(x, name: str) -> np.ndarray:
         raise InputError(str(exc)) from None
 
 
+#: Default ``radius`` (frames at each level) of the coarse-to-fine solver.
+MULTISCALE_RADIUS = 16
+
+
 def dtw(reference: ArrayLike, test: ArrayLike, *, band: float | None = 0.1,
-        return_path: bool = True):
+        return_path: bool = True, max_cells: int | None = None,
+        radius: int = MULTISCALE_RADIUS):
     """Banded multidimensional DTW of ``test`` against ``reference`` (eqs. 3 and 4).
 
     Parameters
@@ -334,6 +524,17 @@ def dtw(reference: ArrayLike, test: ArrayLike, *, band: float | None = 0.1,
     return_path : bool, default True
         Also backtrack the path.  ``False`` returns the cost alone and stores only
         two cost rows (O(w) memory).
+    max_cells : int, optional
+        Cell budget of the exact banded solver.  ``None`` (default): always exact,
+        whatever the size.  Otherwise, when the band holds more than ``max_cells``
+        cells (``R (2w + 1)``, which grows with the square of the length for a
+        fractional band), the coarse-to-fine solver is used instead (see Notes):
+        its cost is linear in ``R + F``.  The learner passes
+        ``TrajectoryLearner.dtw_max_cells`` (default 2**24: exact at the paper's
+        size, 5500 frames with ``band = 0.1``).
+    radius : int, default 16
+        Half-width (frames) by which the coarse-to-fine solver widens the projected
+        path at each level; only used above ``max_cells``.
 
     Returns
     -------
@@ -363,6 +564,18 @@ def dtw(reference: ArrayLike, test: ArrayLike, *, band: float | None = 0.1,
     ``(R,)`` row bounds.  Time is ``O(R W D)``.  Ties are broken diagonal first, then
     ``(u-1, v)``, then ``(u, v-1)``.
 
+    ``band`` stays a *fraction* of the length, so the exact band holds
+    ``~ 2 band R F`` cells: quadratic.  Above ``max_cells`` the coarse-to-fine solver
+    (FastDTW's scheme, Salvador and Chan 2007) halves both sequences (means of frame
+    pairs) until their band fits in ``max_cells``, solves that level exactly with
+    the same fractional band, and refines level by level inside the projected path
+    widened by ``radius`` frames and intersected with that level's band: time and
+    memory ``O((R + F) radius D)`` per level, linear in the length.  It is an
+    approximation of the exact banded optimum: on the synthetic painting panel
+    (12 demonstrations, forced to the multiscale solver) the key-point times it gives
+    differ from the exact solver's by at most a few frames (see ``tests/test_dtw.py``
+    and ``benchmarks/bench_scale.py``).
+
     Examples
     --------
     >>> cost, path = dtw([1, 2, 3], [1., 2., 2., 3.], band=None)
@@ -384,10 +597,16 @@ def dtw(reference: ArrayLike, test: ArrayLike, *, band: float | None = 0.1,
                          f"D, got reference.shape={ref.shape} and test.shape={tst.shape}.")
     if not isinstance(return_path, (bool, np.bool_)):
         raise TypeError(f"return_path should be a bool, got {return_path!r}.")
+    if max_cells is not None:
+        max_cells = check_int(max_cells, "max_cells", min_value=1)
+    radius = check_int(radius, "radius", min_value=1)
     n_ref, n_test = ref.shape[0], tst.shape[0]
     w, w_req, w_min = _resolve_band(n_ref, n_test, band)
     if w_req < w_min and n_ref > 1:
         _warn_widened(n_ref, n_test, band, w_req, w_min, stacklevel=2)
+    if max_cells is not None and n_ref * (2 * w + 1) > max_cells:
+        cost, path = _multiscale_dtw(ref, tst, band, max_cells, radius)
+        return (cost, path) if return_path else cost
     lo, hi = _band_bounds(n_ref, n_test, w)
     width = int((hi - lo).max()) + 1
     cost, directions, _ = _dtw_band_kernel(ref, tst, lo, hi, width, bool(return_path))

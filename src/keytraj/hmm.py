@@ -318,7 +318,8 @@ def _viterbi_log(log_startprob, log_band, log_emis, seq, final_state=-1):
     t_len = seq.shape[0]
     delta = np.empty(n)
     new = np.empty(n)
-    psi = np.zeros((t_len, n), dtype=np.int64)
+    # back-pointers as the step d = j - predecessor in {0, 1, 2}: int8, (T, N) bytes
+    psi = np.zeros((t_len, n), dtype=np.int8)
     o = seq[0]
     for i in range(n):
         delta[i] = log_startprob[i] + log_emis[i, o]
@@ -338,7 +339,7 @@ def _viterbi_log(log_startprob, log_band, log_emis, seq, final_state=-1):
                     best = v
                     arg = j - 2
             new[j] = best + log_emis[j, o]
-            psi[t, j] = arg
+            psi[t, j] = j - arg
         for j in range(n):
             delta[j] = new[j]
     path = np.empty(t_len, dtype=np.int64)
@@ -353,7 +354,7 @@ def _viterbi_log(log_startprob, log_band, log_emis, seq, final_state=-1):
         arg = final_state
     path[t_len - 1] = arg
     for t in range(t_len - 1, 0, -1):
-        arg = psi[t, arg]
+        arg = arg - psi[t, arg]
         path[t - 1] = arg
     return path, best
 
@@ -859,11 +860,60 @@ def _check_sequences(sequences, n_symbols):
 
 
 def _expected_counts(startprob, band, emis, concat, offsets):
-    """Summed expected counts, per-sequence log-likelihoods (M,) and ``used_log`` (M,)."""
-    drive = _accumulate_many_parallel if concat.shape[0] >= _PARALLEL_MIN_FRAMES \
-        else _accumulate_many
-    start, trans, emis_c, loglik, used_log = drive(startprob, band, emis, concat, offsets)
-    return start.sum(axis=0), trans.sum(axis=0), emis_c.sum(axis=0), loglik, used_log
+    """Summed expected counts, per-sequence log-likelihoods (M,) and ``used_log`` (M,).
+
+    The drivers return per-sequence counts, ``(M, N_s, Q)`` for the emissions: with
+    many short demonstrations that is more memory than the data (2000 sequences,
+    N_s = 128, Q = 256: 0.5 GB).  So the sequences go through the kernel in groups
+    of at most ``_GROUP_FRAMES`` frames (one group per task on a thread per core
+    above ``_PARALLEL_MIN_FRAMES``), and the counts are summed as the groups come
+    back: memory ``O(workers N_s Q)`` besides the per-sequence forward variables.
+    """
+    n, q = emis.shape
+    m_seq = offsets.shape[0] - 1
+    lengths = np.diff(offsets)
+    groups, first = [], 0
+    for m in range(1, m_seq + 1):
+        if m == m_seq or offsets[m + 1] - offsets[first] > _GROUP_FRAMES:
+            groups.append((first, m))
+            first = m
+    start = np.zeros(n)
+    trans = np.zeros((n, 3))
+    emis_c = np.zeros((n, q))
+    loglik = np.zeros(m_seq)
+    used_log = np.zeros(m_seq, dtype=np.bool_)
+
+    def one(group):
+        a, b = group
+        return _accumulate_many(startprob, band, emis, concat[offsets[a]:offsets[b]],
+                                offsets[a:b + 1] - offsets[a])
+
+    order = sorted(range(len(groups)), key=lambda g: -int(lengths[groups[g][0]:groups[g][1]]
+                                                          .sum()))
+    workers = max(1, min(len(groups), os.cpu_count() or 1))
+    if concat.shape[0] < _PARALLEL_MIN_FRAMES or workers == 1:
+        results = map(one, [groups[g] for g in order])
+        pool = None
+    else:
+        pool = ThreadPoolExecutor(max_workers=workers)
+        results = pool.map(one, [groups[g] for g in order])
+    try:
+        for g, (s_c, t_c, e_c, ll, ul) in zip(order, results):
+            a, b = groups[g]
+            start += s_c.sum(axis=0)
+            trans += t_c.sum(axis=0)
+            emis_c += e_c.sum(axis=0)
+            loglik[a:b] = ll
+            used_log[a:b] = ul
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    return start, trans, emis_c, loglik, used_log
+
+
+#: Most frames per group of sequences in :func:`_expected_counts` (a long sequence
+#: is a group of its own).
+_GROUP_FRAMES = 20000
 
 
 # --------------------------------------------------------------------------------------
@@ -1096,8 +1146,11 @@ class BakisHMM:
     Attributes
     ----------
     startprob_ : ndarray, shape (N_s,)
+    band_ : ndarray, shape (N_s, 3)
+        The transitions in band form, ``band_[i, d] = a_{i, i+d}``: what is stored.
     transmat_ : ndarray, shape (N_s, N_s)
-        Dense; exactly zero outside ``i -> i, i+1, i+2``.
+        Dense view of ``band_`` (a property; exactly zero outside ``i -> i, i+1,
+        i+2``), for plots and small models.
     emissionprob_ : ndarray, shape (N_s, Q)
     log_likelihood_history_ : list of float
         Total ``sum_m log P(O_m | lambda)`` of the parameters entering each
@@ -1202,7 +1255,7 @@ class BakisHMM:
             else:
                 history.append(total)
         self.startprob_ = s
-        self.transmat_ = band_to_dense(band)
+        self.band_ = band
         self.emissionprob_ = e
         self.log_likelihood_history_ = history
         self.n_log_space_history_ = n_log
@@ -1210,10 +1263,25 @@ class BakisHMM:
         self.converged_ = converged
         return self
 
+    @property
+    def transmat_(self):
+        """Dense ``A`` (N_s, N_s), built from ``band_`` on each access.
+
+        The model itself is stored in band form only (``band_``, (N_s, 3)): at
+        N_s = 88,000 states the dense matrix would take 57.6 GiB.
+        """
+        if not hasattr(self, "band_"):
+            raise AttributeError("This BakisHMM is not fitted yet; call fit(sequences) first.")
+        return band_to_dense(self.band_)
+
+    @transmat_.setter
+    def transmat_(self, value):
+        self.band_ = dense_to_band(value)
+
     def _fitted(self):
         if not hasattr(self, "emissionprob_"):
             raise AttributeError("This BakisHMM is not fitted yet; call fit(sequences) first.")
-        return self.startprob_, dense_to_band(self.transmat_), self.emissionprob_
+        return self.startprob_, self.band_, self.emissionprob_
 
     def score_samples(self, sequences) -> np.ndarray:
         """Forward log-likelihood ``log P(O_m | lambda)`` of each sequence, shape (M,)."""

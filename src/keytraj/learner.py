@@ -37,6 +37,7 @@ from ._estimator import TrajectoryEstimator
 from ._validation import InputError, KeytrajWarning, check_float, check_int
 
 __all__ = ["TrajectoryLearner", "as_demonstration_arrays", "preprocess_demonstrations",
+           "bounded_key_points",
            "median_rate",
            "effective_smoothing", "PAPER_STATE_DURATION", "retimed_key_times",
            "TIMING_STEPS"]
@@ -198,6 +199,21 @@ class TrajectoryLearner(TrajectoryEstimator):
         Lower bound on the weights of the start and end key-point clusters, so that
         the trajectory starts and ends where the demonstrations do on average even
         though those clusters are scattered (eq. 7 alone would give them ~0).
+    max_states : int or None, default 128
+        Upper bound on N_s. X_delta's key points are pruned at
+        ``min_key_point_separation`` frames; on a long or slowly demonstrated task
+        that leaves more and more of them (the synthetic panel slowed down 2x: 236
+        states, 4x: 633, against 97 at the paper's size; the paper had 83), and
+        Baum-Welch costs O(N_s) per frame. When more than ``max_states - 1`` key
+        points remain, the separation is raised to the smallest value that leaves at
+        most that many (with a note in ``adaptations_``), so the cost per frame stays
+        bounded. 128 leaves the paper-sized tasks untouched. ``None``: no bound.
+    dtw_max_cells : int or None, default 2**24
+        Cell budget of the exact banded DTW; longer alignments use the linear-cost
+        coarse-to-fine solver (``max_cells`` of :func:`keytraj.dtw.dtw`). The
+        default keeps the paper-sized alignments exact (5500 frames, band 0.1: 6
+        million cells). ``None``: always exact (memory and time quadratic in the
+        length).
 
     Attributes
     ----------
@@ -294,7 +310,7 @@ class TrajectoryLearner(TrajectoryEstimator):
                  lbg_max_samples=20000,
                  min_key_point_separation=20, n_iter=100, tol=1e-4, band=0.1,
                  eps_low=0.5, eps_high=2.0, min_weight=0.1, smooth=0.975,
-                 endpoint_weight=1.0):
+                 endpoint_weight=1.0, max_states=128, dtw_max_cells=2 ** 24):
         self.rate = rate
         self.learning_rate = learning_rate
         self.smoothing_window = smoothing_window
@@ -314,6 +330,8 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.min_weight = min_weight
         self.smooth = smooth
         self.endpoint_weight = endpoint_weight
+        self.max_states = max_states
+        self.dtw_max_cells = dtw_max_cells
 
     # ------------------------------------------------------------------ helpers
     def get_params(self):
@@ -322,7 +340,7 @@ class TrajectoryLearner(TrajectoryEstimator):
             "rate", "learning_rate", "smoothing_window", "delay", "n_clusters", "n_symbols",
             "min_frames_per_symbol", "lbg_epsilon", "lbg_tol", "lbg_max_samples",
             "min_key_point_separation", "n_iter", "tol", "band", "eps_low", "eps_high",
-            "min_weight", "smooth", "endpoint_weight")}
+            "min_weight", "smooth", "endpoint_weight", "max_states", "dtw_max_cells")}
 
     def _validate_params(self):
         if self.rate is not None:
@@ -350,6 +368,10 @@ class TrajectoryLearner(TrajectoryEstimator):
         check_float(self.smooth, "smooth", min_value=0.0, max_value=1.0, min_inclusive=False)
         check_float(self.endpoint_weight, "endpoint_weight", min_value=0.0)
         check_float(self.min_weight, "min_weight", min_value=0.0, max_value=1.0)
+        if self.max_states is not None:
+            check_int(self.max_states, "max_states", min_value=2)
+        if self.dtw_max_cells is not None:
+            check_int(self.dtw_max_cells, "dtw_max_cells", min_value=1)
 
     def _adapt(self, message):
         self.adaptations_.append(message)
@@ -487,9 +509,14 @@ class TrajectoryLearner(TrajectoryEstimator):
             float(np.mean(np.sum((a - self.candidate_centroids_[lab]) ** 2, axis=1)))
             for a, lab in zip(self.features_, self.candidate_labels_)])
         self.delta_ = int(np.argmin(self.distortions_))
-        kp = prune_key_points(self.candidate_key_points_[self.delta_],
-                              self.min_key_point_separation,
-                              int(self.lengths_[self.delta_]))
+        kp, sep = bounded_key_points(self.candidate_key_points_[self.delta_],
+                                     self.min_key_point_separation,
+                                     int(self.lengths_[self.delta_]), self.max_states)
+        self.key_point_separation_ = sep
+        if sep != self.min_key_point_separation:
+            self.adaptations_.append(
+                f"N_s bounded at max_states={self.max_states}: X_delta's key points were "
+                f"pruned at {sep} frames instead of {self.min_key_point_separation}.")
         if kp.size == 0:
             n = int(self.lengths_[self.delta_])
             kp = np.array([n // 2])
@@ -580,7 +607,9 @@ class TrajectoryLearner(TrajectoryEstimator):
             warnings.simplefilter("always", KeytrajWarning)
             workers = max(1, min(len(tests), os.cpu_count() or 1))
             with ThreadPoolExecutor(max_workers=workers) as pool:
-                results = list(pool.map(lambda x: _dtw.dtw(ref, x, band=self.band), tests))
+                results = list(pool.map(lambda x: _dtw.dtw(ref, x, band=self.band,
+                                                            max_cells=self.dtw_max_cells),
+                                        tests))
         for w in caught:
             if issubclass(w.category, KeytrajWarning):
                 self._adapt(f"DTW: {w.message}")
@@ -856,6 +885,41 @@ def prune_key_points(key_points, min_separation, n_frames):
             kept.append(int(k))
             last = int(k)
     return np.asarray(kept, dtype=np.int64)
+
+
+def bounded_key_points(key_points, min_separation, n_frames, max_states):
+    """:func:`prune_key_points` with N_s = K' + 1 at most ``max_states``.
+
+    The separation is raised from ``min_separation`` to the smallest value (found by
+    bisection) at which at most ``max_states - 1`` key points remain.
+
+    Parameters
+    ----------
+    key_points : ndarray (K,) int
+        Increasing candidate frame indices.
+    min_separation : int
+    n_frames : int
+    max_states : int or None
+        ``None``: no bound (plain :func:`prune_key_points`).
+
+    Returns
+    -------
+    kept : ndarray (K',) int
+    separation : int
+        The separation used (``min_separation`` unless the bound was active).
+    """
+    sep = int(min_separation)
+    kept = prune_key_points(key_points, sep, n_frames)
+    if max_states is None or kept.size <= max_states - 1:
+        return kept, sep
+    lo, hi = sep, max(sep + 1, int(n_frames))      # prune(hi) keeps nothing
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if prune_key_points(key_points, mid, n_frames).size <= max_states - 1:
+            hi = mid
+        else:
+            lo = mid
+    return prune_key_points(key_points, hi, n_frames), hi
 
 
 def key_point_frames(path, n_states):
