@@ -395,3 +395,61 @@ def test_rejects_bad_band_and_flags():
         dtw(x, x, return_path=1)
     with pytest.raises(ValueError, match=r"n_ref=0 should be >= 1"):
         band_width(0, 5, 0.1)
+
+
+# ---------------------------------------------------------------------------
+# Coarse-to-fine (multiscale) solver above the cell budget
+# ---------------------------------------------------------------------------
+def _smooth_pair(rng, n_ref, n_test, d=3):
+    t = np.linspace(0, 1, 400)
+    base = np.cumsum(rng.normal(size=(400, d)), axis=0)
+    warp = np.cumsum(rng.uniform(0.3, 1.7, size=n_test))
+    warp = (warp - warp[0]) / (warp[-1] - warp[0])
+    ref = np.stack([np.interp(np.linspace(0, 1, n_ref), t, base[:, k]) for k in range(d)], 1)
+    test = np.stack([np.interp(warp, t, base[:, k]) for k in range(d)], 1)
+    return ref, test + rng.normal(scale=0.01, size=test.shape)
+
+
+def test_window_kernel_on_the_band_is_the_exact_solver():
+    from keytraj.dtw import _band_bounds, _resolve_band, _window_dtw
+
+    rng = np.random.default_rng(4)
+    for n_ref, n_test in ((50, 73), (90, 41), (64, 64)):
+        r, f = rng.normal(size=(n_ref, 2)), rng.normal(size=(n_test, 2))
+        w = _resolve_band(n_ref, n_test, 0.2)[0]
+        lo, hi = _band_bounds(n_ref, n_test, w)
+        cost, path = _window_dtw(r, f, lo, hi)
+        ref_cost, ref_path = dtw(r, f, band=0.2)
+        assert cost == ref_cost
+        np.testing.assert_array_equal(path, ref_path)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_multiscale_is_a_valid_band_path_close_to_the_exact_optimum(seed):
+    rng = np.random.default_rng(seed)
+    ref, test = _smooth_pair(rng, 1500, 1900)
+    exact, exact_path = dtw(ref, test, band=0.1)
+    cost, path = dtw(ref, test, band=0.1, max_cells=20_000, radius=8)
+    # a path of the band: valid steps and ends (dtw_path_to_map checks them), cost
+    # recomputed from its cells, never below the exact banded optimum
+    dtw_path_to_map(path, len(test))
+    assert cost == pytest.approx(np.abs(ref[path[:, 0]] - test[path[:, 1]]).sum(), rel=1e-12)
+    assert cost >= exact - 1e-9
+    assert cost <= exact * 1.01
+    w = band_width(len(ref), len(test), 0.1)
+    centre = path[:, 0] * (len(test) - 1) / (len(ref) - 1)
+    assert np.all(np.abs(path[:, 1] - centre) <= w + 1e-9)
+    u_exact = dtw_path_to_map(exact_path, len(test))
+    u_ms = dtw_path_to_map(path, len(test))
+    assert np.median(np.abs(u_exact - u_ms)) <= 1.0
+
+
+def test_multiscale_only_above_the_budget_and_cost_only_mode():
+    rng = np.random.default_rng(7)
+    ref, test = _smooth_pair(rng, 300, 280)
+    exact = dtw(ref, test, band=0.1)
+    assert dtw(ref, test, band=0.1, max_cells=10**9)[0] == exact[0]
+    ms_cost, _ = dtw(ref, test, band=0.1, max_cells=500, radius=4)
+    assert dtw(ref, test, band=0.1, max_cells=500, radius=4, return_path=False) == ms_cost
+    with pytest.raises(ValueError, match="max_cells"):
+        dtw(ref, test, max_cells=0)

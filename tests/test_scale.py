@@ -1,0 +1,76 @@
+"""Bounds that keep learning linear in the data: N_s, and the numba cache location."""
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from keytraj import _numba_cache
+from keytraj.learner import TrajectoryLearner, bounded_key_points, prune_key_points
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "keytraj"
+
+
+def test_bounded_key_points_by_hand():
+    kp = np.array([10, 30, 50, 70, 90])
+    # separation 20 keeps 30, 50, 70 (10 is too near the start, 90 the end)
+    assert prune_key_points(kp, 20, 100).tolist() == [30, 50, 70]
+    kept, sep = bounded_key_points(kp, 20, 100, None)
+    assert kept.tolist() == [30, 50, 70] and sep == 20
+    kept, sep = bounded_key_points(kp, 20, 100, 4)        # 3 key points = 4 states: fits
+    assert kept.tolist() == [30, 50, 70] and sep == 20
+    kept, sep = bounded_key_points(kp, 20, 100, 3)        # at most 2: 21 drops 50
+    assert kept.tolist() == [30, 70] and sep == 21
+    kept, sep = bounded_key_points(kp, 20, 100, 2)        # at most 1
+    assert kept.size == 1 and prune_key_points(kp, sep - 1, 100).size > 1
+
+
+def test_learner_bounds_the_state_count():
+    from keytraj.synthetic import painting_panel
+
+    s = painting_panel(n_subjects=1, demos_per_subject=3, duration_scale=0.3, random_state=2)
+    free = TrajectoryLearner(max_states=None, n_symbols=8).fit(s.demonstrations, times=s.times,
+                                                  columns=s.columns)
+    assert free.n_states_ > 12
+    bounded = TrajectoryLearner(max_states=12, n_symbols=8).fit(s.demonstrations, times=s.times,
+                                                   columns=s.columns)
+    assert bounded.n_states_ <= 12
+    assert bounded.key_point_separation_ > 20
+    assert any("max_states=12" in a for a in bounded.adaptations_)
+    assert bounded.hmm_.band_.shape == (bounded.n_states_, 3)
+    assert np.isfinite(bounded.trajectory_).all()
+
+
+def test_cache_dir_left_alone_when_the_package_is_writable(tmp_path, monkeypatch):
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    assert _numba_cache.package_cache_writable(tmp_path)
+    assert _numba_cache.configure(tmp_path) is None
+    assert "NUMBA_CACHE_DIR" not in os.environ
+
+
+def test_numba_cache_goes_to_the_user_dir_when_the_package_is_read_only(tmp_path):
+    """A copy of the package whose __pycache__ cannot be created (a plain file is in
+    its way: this holds for root too, unlike permission bits): the kernels are cached
+    under $XDG_CACHE_HOME/keytraj/numba, and a second process loads them from there."""
+    site = tmp_path / "site"
+    shutil.copytree(SRC, site / "keytraj", ignore=shutil.ignore_patterns("__pycache__"))
+    (site / "keytraj" / "__pycache__").write_text("not a folder")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NUMBA_CACHE_DIR", "KEYTRAJ_CACHE_DIR")}
+    env.update(PYTHONPATH=str(site), XDG_CACHE_HOME=str(tmp_path / "cache"),
+               PYTHONDONTWRITEBYTECODE="1")
+    code = ("import os, keytraj.dtw as d; d.dtw([1., 2., 3.], [1., 2.]); "
+            "print(os.environ['NUMBA_CACHE_DIR']); "
+            "print(sum(d._dtw_band_kernel.stats.cache_hits.values()))")
+    runs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=300) for _ in range(2)]
+    for r in runs:
+        assert r.returncode == 0, r.stderr
+    cache = tmp_path / "cache" / "keytraj" / "numba"
+    assert runs[0].stdout.split()[0] == str(cache)
+    assert list(cache.rglob("*_dtw_band_kernel*.nbi"))
+    assert runs[0].stdout.split()[1] == "0"      # compiled the first time
+    assert int(runs[1].stdout.split()[1]) >= 1   # loaded from the user cache
