@@ -205,7 +205,8 @@ def _dtw_band_kernel(reference, test, lo, hi, width, store_directions):
 
     Prior validation is assumed: ``reference`` (R, D) and ``test`` (F, D) C-contiguous
     float64 and finite; ``lo``, ``hi`` (R,) int64 band bounds with a path inside them;
-    ``width >= max(hi - lo + 1)``.
+    ``width >= max(hi - lo + 1)``.  :func:`_dtw_window_kernel` with rows of a
+    fixed stride ``width``.
 
     Returns
     -------
@@ -217,52 +218,10 @@ def _dtw_band_kernel(reference, test, lo, hi, width, store_directions):
     last_row : ndarray, float64, (width,)
         Accumulated costs of the last row (one of the two rows ever stored).
     """
-    n_ref, n_dim = reference.shape
-    inf = np.inf
-    prev = np.full(width, inf)
-    cur = np.full(width, inf)
-    if store_directions:
-        directions = np.zeros((n_ref, width), dtype=np.int8)
-    else:
-        directions = np.zeros((0, width), dtype=np.int8)
-    plo = 0
-    phi = -1
-    for u in range(n_ref):
-        ulo = lo[u]
-        uhi = hi[u]
-        for v in range(ulo, uhi + 1):
-            h = 0.0
-            for d in range(n_dim):
-                h += abs(reference[u, d] - test[v, d])
-            if u == 0 and v == 0:
-                best = 0.0
-                code = _START
-            else:
-                best = inf
-                code = _START
-                if plo <= v - 1 <= phi:
-                    x = prev[v - 1 - plo]
-                    if x < best:
-                        best = x
-                        code = _DIAG
-                if plo <= v <= phi:
-                    x = prev[v - plo]
-                    if x < best:
-                        best = x
-                        code = _UP
-                if v - 1 >= ulo:
-                    x = cur[v - 1 - ulo]
-                    if x < best:
-                        best = x
-                        code = _LEFT
-            cur[v - ulo] = h + best
-            if store_directions:
-                directions[u, v - ulo] = code
-        prev, cur = cur, prev
-        plo = ulo
-        phi = uhi
-    cost = prev[hi[n_ref - 1] - lo[n_ref - 1]]
-    return cost, directions, prev
+    n_ref = reference.shape[0]
+    starts = np.arange(n_ref + 1) * width
+    cost, flat, last = _dtw_window_kernel(reference, test, lo, hi, starts, store_directions)
+    return cost, flat.reshape((n_ref if store_directions else 0, width)), last
 
 
 @numba.njit(cache=True, nogil=True)
@@ -271,30 +230,12 @@ def _backtrack_kernel(directions, lo, n_test):
 
     Returns the path, ``(P, 2)`` int64 of ``(u, v)`` in increasing order.
     """
-    n_ref = directions.shape[0]
-    path = np.empty((n_ref + n_test - 1, 2), dtype=np.int64)
-    u = n_ref - 1
-    v = n_test - 1
-    k = n_ref + n_test - 2
-    while True:
-        path[k, 0] = u
-        path[k, 1] = v
-        code = directions[u, v - lo[u]]
-        if code == _START:
-            break
-        if code == _DIAG:
-            u -= 1
-            v -= 1
-        elif code == _UP:
-            u -= 1
-        else:
-            v -= 1
-        k -= 1
-    return path[k:].copy()
+    starts = np.arange(directions.shape[0] + 1) * directions.shape[1]
+    return _backtrack_window_kernel(directions.reshape(-1), lo, starts, n_test)
 
 
 @numba.njit(cache=True, nogil=True)
-def _dtw_window_kernel(reference, test, lo, hi, starts):
+def _dtw_window_kernel(reference, test, lo, hi, starts, store_directions):
     """DTW restricted to an arbitrary window, eqs. (3) and (4), with ragged storage.
 
     Same recurrence and tie order as :func:`_dtw_band_kernel`, but row ``u`` holds
@@ -305,7 +246,9 @@ def _dtw_window_kernel(reference, test, lo, hi, starts):
     never ``R x max width``.  ``lo`` and ``hi`` must be non-decreasing with a path
     inside them.
 
-    Returns ``(cost, directions)``; ``directions`` (starts[R],) int8.
+    Returns ``(cost, directions, last_row)``: ``directions`` (starts[R],) int8, or
+    empty when not ``store_directions`` (then memory is two cost rows), and the
+    accumulated costs of the last row.
     """
     n_ref, n_dim = reference.shape
     inf = np.inf
@@ -315,7 +258,7 @@ def _dtw_window_kernel(reference, test, lo, hi, starts):
             width = hi[u] - lo[u] + 1
     prev = np.full(width, inf)
     cur = np.full(width, inf)
-    directions = np.zeros(starts[n_ref], dtype=np.int8)
+    directions = np.zeros(starts[n_ref] if store_directions else 0, dtype=np.int8)
     plo = 0
     phi = -1
     for u in range(n_ref):
@@ -348,11 +291,12 @@ def _dtw_window_kernel(reference, test, lo, hi, starts):
                         best = x
                         code = _LEFT
             cur[v - ulo] = h + best
-            directions[base + v - ulo] = code
+            if store_directions:
+                directions[base + v - ulo] = code
         prev, cur = cur, prev
         plo = ulo
         phi = uhi
-    return prev[hi[n_ref - 1] - lo[n_ref - 1]], directions
+    return prev[hi[n_ref - 1] - lo[n_ref - 1]], directions, prev
 
 
 @numba.njit(cache=True, nogil=True)
@@ -439,7 +383,7 @@ def _window_dtw(ref, tst, lo, hi):
     """Cost and path of DTW inside the window ``lo .. hi`` (ragged storage)."""
     starts = np.zeros(lo.shape[0] + 1, dtype=np.int64)
     np.cumsum(hi - lo + 1, out=starts[1:])
-    cost, directions = _dtw_window_kernel(ref, tst, lo, hi, starts)
+    cost, directions, _ = _dtw_window_kernel(ref, tst, lo, hi, starts, True)
     return float(cost), _backtrack_window_kernel(directions, lo, starts, tst.shape[0])
 
 
