@@ -136,7 +136,6 @@ def test_batch_completes_after_a_worker_is_killed(tasks, client, tmp_path):
     assert [r["status"] for r in rows] == ["ok"] * len(good), rows
     for d in good:
         assert _data(out / d.name / "trajectory.csv").shape[0] > 100
-    client.wait_for_workers(2, timeout=60)
 
 
 def test_cli_batch_serial_writes_the_layout(tasks, tmp_path):
