@@ -74,3 +74,22 @@ def test_numba_cache_goes_to_the_user_dir_when_the_package_is_read_only(tmp_path
     assert list(cache.rglob("*_dtw_band_kernel*.nbi"))
     assert runs[0].stdout.split()[1] == "0"      # compiled the first time
     assert int(runs[1].stdout.split()[1]) >= 1   # loaded from the user cache
+
+
+def test_import_and_help_load_nothing_heavy():
+    """`import keytraj` and `keytraj --help` import neither NumPy nor numba, SciPy,
+    scikit-learn, matplotlib or dask (they load when a command needs them)."""
+    code = ("import sys; import keytraj, keytraj.cli; from click.testing import CliRunner; "
+            "r = CliRunner().invoke(keytraj.cli.cli, ['--help']); assert r.exit_code == 0; "
+            "print(' '.join(m for m in ('numpy', 'numba', 'scipy', 'sklearn', 'matplotlib', "
+            "'dask') if m in sys.modules))")
+    env = {**os.environ, "PYTHONPATH": str(SRC.parent)}
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == ""
+    # and the names are still there, on first use
+    r = subprocess.run([sys.executable, "-c", "import keytraj; print(keytraj.TrajectoryLearner"
+                        ".__name__, keytraj.load_model.__module__)"], env=env,
+                       capture_output=True, text=True, timeout=120)
+    assert r.stdout.split() == ["TrajectoryLearner", "keytraj.model_io"], r.stderr
