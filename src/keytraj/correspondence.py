@@ -115,15 +115,17 @@ def map_to_path(v_of_u, n_test: int) -> np.ndarray:
     v = np.clip(np.rint(np.maximum.accumulate(np.asarray(v_of_u, float))), 0, n_test - 1)
     v = v.astype(np.int64)
     v[0], v[-1] = 0, n_test - 1
-    rows = [np.array([[0, 0]], dtype=np.int64)]
-    for u in range(1, v.size):
-        jump = v[u] - v[u - 1]
-        if jump <= 1:
-            rows.append(np.array([[u, v[u]]], dtype=np.int64))
-        else:  # diagonal step into the row, then along it
-            vs = np.arange(v[u - 1] + 1, v[u] + 1)
-            rows.append(np.column_stack([np.full(vs.size, u), vs]))
-    return np.concatenate(rows)
+    v = np.maximum.accumulate(v)
+    # row u >= 1 holds v[u-1]+1 .. v[u] (a diagonal step into it, then along it), or
+    # v[u] alone when the map does not advance
+    jump = np.diff(v)
+    counts = np.maximum(jump, 1)
+    start = np.where(jump >= 1, v[:-1] + 1, v[1:])
+    offset = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+    u_col = np.repeat(np.arange(1, v.size, dtype=np.int64), counts)
+    v_col = np.repeat(start, counts) + offset
+    return np.concatenate([np.zeros((1, 2), dtype=np.int64),
+                           np.column_stack([u_col, v_col]).astype(np.int64)])
 
 
 def dba_update(paths, series, n_reference: int) -> np.ndarray:
