@@ -89,6 +89,10 @@ def with_progress(func):
 
 
 _LEARNER_OPTIONS = (
+    ("--preset", "preset", click.Choice(["keytraj", "paper"]), "keytraj",
+     "keytraj: key points grouped through the DTW alignment to a DBA-refined reference, "
+     "with key points at sharp turns (docs/quality.md); paper: the paper's pipeline, key "
+     "points grouped by HMM state index."),
     ("--learning-rate", "learning_rate", float, 100.0,
      "Rate (Hz) the pipeline learns at; the paper's frame-based defaults are at 100 Hz. "
      "The result is sampled at --rate (default: the recordings' rate)."),
@@ -97,7 +101,9 @@ _LEARNER_OPTIONS = (
     ("--delay", "delay", int, 20, "Velocity delay p in frames (paper: 20)."),
     ("--smoothing-window", "smoothing_window", int, 10,
      "Gaussian smoothing window in samples (paper: 10)."),
-    ("--band", "band", float, 0.1, "DTW band half-width as a fraction of the length."),
+    ("--band", "band", float, 0.1, "DTW band half-width as a fraction of the length, for the "
+     "paper's alignment to X_y,warped (--preset paper; the default preset's correspondence "
+     "DTW uses 0.25)."),
     ("--smooth", "smooth", float, 0.975, "Spline smoothing p, MATLAB csaps sense (paper: 0.975)."),
     ("--min-separation", "min_key_point_separation", int, 20,
      "Prune key points of X_delta closer than this many frames (paper: 20)."),
@@ -569,9 +575,13 @@ def plot(files, model_path, out, group_regex, columns, rate, fmt, markers, topic
               help="Shorter demonstrations (30%% of the length), no GMM/GMR baseline.")
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, help="Also write the paper's figures for both experiments here.")
+@click.option("--preset", type=click.Choice(["keytraj", "paper"]), default="keytraj",
+              show_default=True,
+              help="The learner's preset; 'paper' reproduces the paper's pipeline exactly "
+                   "(docs/experiments.md).")
 @handle_errors
 @with_progress
-def demo(out, seed, quick, plot_dir):
+def demo(out, seed, quick, plot_dir, preset):
     """Generate the paper's two painting experiments, learn each, compare, and write CSVs.
 
     \b
@@ -581,6 +591,7 @@ def demo(out, seed, quick, plot_dir):
     from .demo import run_demo
 
     run_demo(out, seed=seed, duration_scale=0.3 if quick else 1.0, echo=click.echo,
+             preset=preset,
              with_gmr=not quick, plot_dir=plot_dir)
 
 

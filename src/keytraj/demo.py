@@ -32,7 +32,8 @@ def corner_errors(trajectory, corners):
 GMR_COMPONENTS = {"panel": 40, "nonplanar": 75}
 
 
-def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot_dir=None):
+def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot_dir=None,
+             preset="keytraj"):
     """Generate both synthetic experiments, learn and compare each, write CSVs.
 
     For each experiment: the demonstrations as CSV files, keytraj's generalized
@@ -54,6 +55,9 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
         Include the GMM/GMR baseline (the slowest part: tens of seconds).
     plot_dir : path, optional
         Also write the paper's figures, one sub-folder per experiment.
+    preset : {"keytraj", "paper"}
+        The learner's preset (:class:`~keytraj.learner.TrajectoryLearner`); ``"paper"``
+        is the paper's pipeline, as docs/experiments.md reproduces it.
 
     Returns
     -------
@@ -100,7 +104,7 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
             demos = [demos[i] for i in kept]
         t0 = time.perf_counter()
         report = run_comparison(demos, methods, gmr_components=GMR_COMPONENTS[name],
-                                random_state=seed)
+                                random_state=seed, params={"preset": preset})
         elapsed = time.perf_counter() - t0
         model = report["model"]
         target = out / f"{name}_generalized.csv"
