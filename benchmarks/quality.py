@@ -232,9 +232,14 @@ GMR_CANDIDATE_COMPONENTS = (10, 20, 40)
 
 
 def fit_gmr(case):
-    est = _quiet(lambda: GMRBaseline(candidate_components=GMR_CANDIDATE_COMPONENTS,
-                                     selection_samples=2000).fit(case.demos,
-                                                                 **_fit_args(case)))
+    from threadpoolctl import threadpool_limits
+
+    # scikit-learn's EM on small matrices: a multi-threaded BLAS only adds
+    # synchronisation (measured 6x slower in wall time on the contended 2 cores)
+    with threadpool_limits(limits=1):
+        est = _quiet(lambda: GMRBaseline(candidate_components=GMR_CANDIDATE_COMPONENTS,
+                                         selection_samples=2000).fit(case.demos,
+                                                                     **_fit_args(case)))
     return est.trajectory_, est.time_
 
 
@@ -422,7 +427,8 @@ def evaluate_all(fit_fns, case) -> list[dict]:
 
     The same rows as :func:`evaluate`, with one :func:`keytraj.compare.compare_all`
     over all the candidates' trajectories (the demonstrations' DTW scalings are
-    then computed once, not once per candidate).
+    then computed once, not once per candidate).  The fitted ``(trajectory,
+    time)`` pairs are kept in ``case.cache["fitted"]``.
     """
     fitted, rows = {}, []
     for name, fn in fit_fns.items():
@@ -430,6 +436,7 @@ def evaluate_all(fit_fns, case) -> list[dict]:
         rows.append(row)
         if result is not None:
             fitted[name] = result
+    case.cache.setdefault("fitted", {}).update(fitted)   # (trajectory, time) per name
     if not fitted:
         return rows
     demo = _demo_metrics(case)
