@@ -99,13 +99,19 @@ class Case:
     cache: dict = field(default_factory=dict, repr=False)
 
 
+#: Stroke spacing (mm) of the fill task by ``seed % 3``: the issue's 30, then 20 and 40.
+FILL_SPACINGS = (30.0, 20.0, 40.0)
+
+
 def _synthetic_case(family, seed):
-    s = TASK_FAMILIES[family](random_state=seed)
+    kw = {"spacing": FILL_SPACINGS[seed % 3]} if family == "fill" else {}
+    s = TASK_FAMILIES[family](random_state=seed, **kw)
     d = s.waypoints.shape[1]
     phases = np.array([wt / t[-1] for wt, t in zip(s.waypoint_times, s.times)])
     truth = {"waypoints": s.waypoints, "dims": list(range(d)),
              "phase_lo": phases.min(axis=0), "phase_hi": phases.max(axis=0)}
-    return Case(f"{family}/seed{seed}", family, [np.asarray(x) for x in s.demonstrations],
+    tag = f"/{kw['spacing']:.0f}mm" if kw else ""
+    return Case(f"{family}/seed{seed}{tag}", family, [np.asarray(x) for x in s.demonstrations],
                 [np.asarray(t) for t in s.times], tuple(s.columns), truth, seed, s.subjects)
 
 
