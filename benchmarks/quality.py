@@ -85,7 +85,8 @@ class Case:
 
     ``truth``: ``{"waypoints": (K, d), "dims": [0..d-1], "phase_lo": (K,),
     "phase_hi": (K,)}`` (phases: the demonstrations' earliest and latest arrival
-    at each waypoint as a fraction of their duration) or ``None``.
+    at each waypoint as a fraction of their duration; optional, default 0 and 1)
+    or ``None``.
     """
 
     name: str
@@ -341,8 +342,9 @@ def _ordered_waypoint_errors(P, t, truth):
     pos = P[:, truth["dims"]]
     phase = (t - t[0]) / max(t[-1] - t[0], 1e-12)
     dist = np.linalg.norm(pos[None, :, :] - W[:, None, :], axis=2)          # (K, n)
-    lo = np.asarray(truth["phase_lo"])[:, None] - PHASE_MARGIN
-    hi = np.asarray(truth["phase_hi"])[:, None] + PHASE_MARGIN
+    # without known phases, the order alone keeps the matching in the right part
+    lo = np.asarray(truth.get("phase_lo", np.zeros(len(W))))[:, None] - PHASE_MARGIN
+    hi = np.asarray(truth.get("phase_hi", np.ones(len(W))))[:, None] + PHASE_MARGIN
     cost = np.where((phase[None] >= lo) & (phase[None] <= hi), dist, np.inf)
     K, n = cost.shape
     idx = np.arange(n)
