@@ -11,7 +11,7 @@ from keytraj._validation import InputError, KeytrajWarning
 from keytraj.io import (Demonstration, convert_units, load_demonstration, load_demonstrations,
                         write_trajectory)
 
-TOOL_DEMOS = Path("/work/shared/data/tool-demos/contour")
+TOOL_DEMOS = Path(__file__).resolve().parents[2] / "shared" / "data" / "tool-demos" / "contour"
 
 
 def _csv(tmp_path, text, name="d.csv"):

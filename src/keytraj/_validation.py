@@ -96,3 +96,78 @@ def check_array(x, name: str, *, ndim: int | None = None, dtype=np.float64,
             raise ValueError(f"{name} should not contain {what} values "
                              f"({int(bad.sum())} found).")
     return arr
+
+
+# ------------------------------------------------------------------ resource bounds
+#: Memory the learning pipeline needs per frame (at the learning rate), in bytes: an
+#: upper estimate from peak-RSS measurements of fits (see docs/reliability.md), so that
+#: :func:`default_max_frames` frames fit in the machine's memory.
+BYTES_PER_FRAME = 4_000
+#: Never less than this, whatever the machine says.
+_MIN_DEFAULT_FRAMES = 100_000
+
+
+def _physical_memory() -> int:
+    """Bytes of physical memory (``os.sysconf``), or 4 GiB when it cannot be told."""
+    import os
+
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 4 << 30
+
+
+def default_max_frames() -> int:
+    """The default ``max_frames``: half the physical memory over :data:`BYTES_PER_FRAME`.
+
+    Environment variable ``KEYTRAJ_MAX_FRAMES`` overrides it.
+    """
+    import os
+
+    env = os.environ.get("KEYTRAJ_MAX_FRAMES")
+    if env:
+        try:
+            return check_int(int(env), "KEYTRAJ_MAX_FRAMES", min_value=1)
+        except ValueError:
+            raise ValueError(f"KEYTRAJ_MAX_FRAMES should be a positive integer, got "
+                             f"{env!r}.") from None
+    return max(_MIN_DEFAULT_FRAMES, _physical_memory() // 2 // BYTES_PER_FRAME)
+
+
+def resolve_max_frames(max_frames=None) -> int:
+    """``max_frames`` checked, or :func:`default_max_frames` for None."""
+    if max_frames is None:
+        return default_max_frames()
+    return check_int(max_frames, "max_frames", min_value=1)
+
+
+def check_frames(n_frames, max_frames, path, what="frames"):
+    """Raise :class:`InputError` naming ``path`` if ``n_frames > max_frames``."""
+    if n_frames > max_frames:
+        raise InputError(f"{n_frames} {what} is more than the limit of {max_frames} "
+                         "(--max-frames, default sized to this machine's memory); split "
+                         "the recording, resample it, or raise --max-frames", path=path)
+
+
+def out_of_memory_message(what="learning") -> str:
+    """What to say on a ``MemoryError``."""
+    return (f"out of memory while {what}; use shorter or fewer demonstrations, a lower "
+            "--learning-rate, or a lower --max-frames so that such input is refused "
+            "before it is read")
+
+
+def name_the_file(exc, sources):
+    """Return ``exc`` as an :class:`InputError` naming the file for ``X_list[i]`` messages.
+
+    Deep checks name the i-th array (``X_list[1] should ...``); the user knows files.
+    Other exceptions are returned unchanged.
+    """
+    import re
+
+    if isinstance(exc, InputError) and exc.path is not None:
+        return exc
+    m = re.match(r"^\s*\w+\[(\d+)\]\s*(.*)$", str(exc), re.S)
+    if m and sources is not None and int(m.group(1)) < len(sources) \
+            and sources[int(m.group(1))] is not None:
+        return InputError(m.group(2).rstrip("."), path=str(sources[int(m.group(1))]))
+    return exc

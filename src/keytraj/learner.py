@@ -34,7 +34,7 @@ from . import preprocessing as _prep
 from . import spline as _spline
 from . import weighting as _weighting
 from ._estimator import TrajectoryEstimator
-from ._validation import InputError, KeytrajWarning, check_float, check_int
+from ._validation import InputError, KeytrajWarning, check_float, check_int, name_the_file
 
 __all__ = ["TrajectoryLearner", "as_demonstration_arrays", "preprocess_demonstrations",
            "median_rate",
@@ -379,7 +379,10 @@ class TrajectoryLearner(TrajectoryEstimator):
         raw = as_demonstration_arrays(demonstrations, times=times, columns=columns,
                                       rate=100.0 if self.rate is None else self.rate)
         with self._timed("preprocessing"):
-            self._preprocess(raw)
+            try:
+                self._preprocess(raw)
+            except ValueError as exc:  # deep checks say X_list[m]: name the file
+                raise name_the_file(exc, [r.source for r in raw]) from None
         with self._timed("lbg_clustering"):
             self._cluster()
         with self._timed("hmm_initialization"):

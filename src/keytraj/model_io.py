@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -137,32 +136,153 @@ def load_model(path):
     Raises
     ------
     InputError
-        If the file is missing, not a keytraj model, or of a newer format version.
+        If the file is missing, not a regular file, not a keytraj model, of a newer
+        format version, declares arrays larger than it holds or than memory allows,
+        or holds arrays whose types and shapes disagree (see ``_check_arrays``).
     """
+    from ._files import check_input_path
+    from .io._npzsafe import read_npz_arrays
+
     path = Path(path)
-    if not path.is_file():
-        raise InputError("no such model file" if not path.exists() else "is not a file",
-                         path=str(path))
+    if not path.exists():
+        raise InputError("no such model file", path=str(path))
+    st = check_input_path(path)
+    if st.st_size == 0:
+        raise InputError("not a keytraj model file (the file is empty)", path=str(path))
+    arrays = read_npz_arrays(path, what="keytraj model file")
     try:
-        npz = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
-        raise InputError(f"not a keytraj model file ({exc})", path=str(path)) from None
-    try:
-        with npz:
-            return _read(npz, path)
+        return _read(arrays, path)
     except InputError:
         raise
-    except (KeyError, ValueError, TypeError, OSError, zipfile.BadZipFile) as exc:
-        raise InputError(f"not a readable keytraj model file ({exc})", path=str(path)) from None
+    except MemoryError:
+        raise InputError("out of memory reading the model file", path=str(path)) from None
+    except (KeyError, ValueError, TypeError, AttributeError, IndexError,
+            OverflowError) as exc:
+        text = " ".join(str(exc).split())[:200]
+        raise InputError(f"not a readable keytraj model file ({type(exc).__name__}: {text})",
+                         path=str(path)) from None
+
+
+def _bad(path, message):
+    return InputError(f"not a valid keytraj model file: {message}", path=str(path))
+
+
+def _check_arrays(npz, meta, path, max_frames):
+    """Check types, shapes and bounds of a model's arrays before any is used.
+
+    Every array must be numeric; the per-demonstration lists must have offsets that
+    start at 0, never decrease and end at the length of their data; the plotted
+    arrays must agree with each other and with ``columns_``; no frame count may
+    exceed ``max_frames``.
+    """
+    from ._validation import check_frames
+
+    for name in _ARRAYS + tuple(n + s for n in _RAGGED for s in (".data", ".offsets")):
+        if name not in npz:
+            raise _bad(path, f"array {name!r} is missing")
+        if npz[name].dtype.kind not in "biuf":
+            raise _bad(path, f"array {name!r} should be numeric, got dtype {npz[name].dtype}")
+    scalars = meta.get("scalars")
+    if not isinstance(scalars, dict):
+        raise _bad(path, "__meta__ 'scalars' should be a JSON object")
+    missing = [n for n in _SCALARS + _JSON if n not in scalars]
+    if missing:
+        raise _bad(path, f"__meta__ 'scalars' has no {missing[0]!r}")
+    columns = scalars["columns_"]
+    if not isinstance(columns, list) or not columns or \
+            not all(isinstance(c, str) for c in columns):
+        raise _bad(path, "'columns_' should be a list of column names")
+    if not isinstance(scalars["timings_"], dict) or not all(
+            isinstance(v, list) and len(v) == 2 and all(_is_number(x) for x in v)
+            for v in scalars["timings_"].values()):
+        raise _bad(path, "'timings_' should map step names to [cpu, wall] seconds")
+    for name in _SCALARS:
+        if not _is_number(scalars[name]):
+            raise _bad(path, f"{name!r} should be a number, got {scalars[name]!r}")
+    D = len(columns)
+    lengths = npz["lengths_"]
+    if lengths.ndim != 1 or lengths.size < 1 or lengths.dtype.kind not in "iu" \
+            or (lengths < 1).any():
+        raise _bad(path, f"'lengths_' should be positive frame counts, got {lengths!r:.80}")
+    M = lengths.size
+    check_frames(int(lengths.sum()), max_frames, str(path), "frames (lengths_)")
+    for name in _RAGGED:
+        data, off = npz[name + ".data"], npz[name + ".offsets"]
+        rows = data.shape[0] if data.ndim else -1
+        if off.ndim != 1 or off.size != M + 1 or off.dtype.kind not in "iu" or off[0] != 0 \
+                or (np.diff(off) < 0).any() or off[-1] != rows:
+            raise _bad(path, f"'{name}' offsets should be {M + 1} non-decreasing row "
+                             f"offsets from 0 to {max(rows, 0)}")
+        check_frames(int(data.shape[0]), 100 * max_frames, str(path), f"rows of {name!r}")
+    for name in ("demonstrations_",):
+        data, off = npz[name + ".data"], npz[name + ".offsets"]
+        if data.ndim != 2 or data.shape[1] != D or not np.array_equal(np.diff(off), lengths):
+            raise _bad(path, f"'{name}' should be {M} arrays of lengths_ rows and {D} columns, "
+                             f"got shape {data.shape}")
+    n = npz["trajectory_"].shape[0] if npz["trajectory_"].ndim else 0
+    check_frames(n, max_frames, str(path), "frames (trajectory_)")
+    shapes = {"trajectory_": (n, D), "time_": (n,), "position_mean_": None,
+              "position_scale_": None}
+    for name, shape in shapes.items():
+        if shape is not None and npz[name].shape != shape:
+            raise _bad(path, f"{name!r} should have shape {shape} (columns_ has {D} names), "
+                             f"got {npz[name].shape}")
+    if n < 2:
+        raise _bad(path, f"'trajectory_' should have at least 2 rows, got {n}")
+    kp, akt = npz["key_points_"], npz["aligned_key_times_"]
+    if kp.ndim != 3 or kp.shape[0] != M or kp.shape[2] != D:
+        raise _bad(path, f"'key_points_' should have shape ({M}, K, {D}), got {kp.shape}")
+    for name in ("aligned_key_times_", "null_mask_", "key_point_frames_"):
+        if npz[name].shape != kp.shape[:2]:
+            raise _bad(path, f"{name!r} should have shape {kp.shape[:2]}, got "
+                             f"{npz[name].shape}")
+    try:
+        np.broadcast_to(npz["weights_"], akt.shape)
+    except ValueError:
+        raise _bad(path, f"'weights_' of shape {npz['weights_'].shape} does not match "
+                         f"'aligned_key_times_' {akt.shape}") from None
+    for name in ("angle_columns_",):
+        a = npz[name]
+        if a.ndim != 1 or a.dtype.kind not in "iu" or ((a < 0) | (a >= D)).any():
+            raise _bad(path, f"{name!r} should be column indices below {D}")
+    delta = scalars["delta_"]
+    if not isinstance(delta, int) or not 0 <= delta < M:
+        raise _bad(path, f"'delta_' should be a demonstration index below {M}, got {delta!r}")
+    frames = [("delta_key_points_", npz["delta_key_points_"], int(lengths[delta]))]
+    data, off = npz["candidate_key_points_.data"], npz["candidate_key_points_.offsets"]
+    frames += [("candidate_key_points_", data[off[m]:off[m + 1]], int(lengths[m]))
+               for m in range(M)]
+    for name, a, limit in frames:
+        if a.ndim != 1 or a.dtype.kind not in "iu" or ((a < 0) | (a >= limit)).any():
+            raise _bad(path, f"{name!r} should be frame indices below {limit}")
+    for name in ("trajectory_", "time_", "dt_"):
+        if not np.isfinite(np.asarray(npz[name] if name in npz else scalars[name],
+                                      dtype=float)).all():
+            raise _bad(path, f"{name!r} should be finite")
+    if not scalars["dt_"] > 0:
+        raise _bad(path, f"'dt_' should be > 0, got {scalars['dt_']!r}")
+
+
+def _is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def _read(npz, path):
     from .hmm import BakisHMM
     from .learner import TrajectoryLearner
 
-    if "__meta__" not in npz.files:
+    from ._validation import resolve_max_frames
+
+    if "__meta__" not in npz:
         raise InputError("not a keytraj model file (no __meta__ entry)", path=str(path))
-    meta = json.loads(str(npz["__meta__"]))
+    if npz["__meta__"].dtype.kind != "U" or npz["__meta__"].ndim != 0:
+        raise _bad(path, "__meta__ should be a JSON string")
+    try:
+        meta = json.loads(str(npz["__meta__"]))
+    except ValueError as exc:
+        raise _bad(path, f"__meta__ is not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise _bad(path, f"__meta__ should be a JSON object, got a {type(meta).__name__}")
     if meta.get("format") != FORMAT_NAME:
         raise InputError(f"format is {meta.get('format')!r}, expected {FORMAT_NAME!r}",
                          path=str(path))
@@ -170,6 +290,9 @@ def _read(npz, path):
         raise InputError(f"format_version {meta['format_version']} is newer than this "
                          f"keytraj reads ({FORMAT_VERSION}); upgrade keytraj",
                          path=str(path))
+    if not isinstance(meta.get("params"), dict) or not isinstance(meta.get("hmm"), dict):
+        raise _bad(path, "__meta__ 'params' and 'hmm' should be JSON objects")
+    _check_arrays(npz, meta, path, resolve_max_frames())
     model = TrajectoryLearner(**meta["params"])
     for name in _ARRAYS:
         setattr(model, name, npz[name])
@@ -182,6 +305,8 @@ def _read(npz, path):
     model.columns_ = tuple(model.columns_)
     model.timings_ = {k: tuple(v) for k, v in model.timings_.items()}
     fields = meta.get("feature_stats_fields", [])
+    if not isinstance(fields, list) or not all(isinstance(f, str) for f in fields):
+        raise _bad(path, "'feature_stats_fields' should be a list of names")
     if fields:
         from .preprocessing import FeatureStats
         kwargs = {}
@@ -193,6 +318,8 @@ def _read(npz, path):
         model.feature_stats_ = None
     model.times_ = [np.arange(n) * model.dt_ for n in model.lengths_]
     h = meta["hmm"]
+    if not isinstance(h.get("log_likelihood_history_"), list):
+        raise _bad(path, "'hmm' should hold 'log_likelihood_history_' as a list")
     hmm = BakisHMM(model.n_states_, model.n_symbols_, n_iter=h["n_iter"], tol=h["tol"])
     hmm.startprob_ = model.startprob_
     hmm.transmat_ = model.transmat_

@@ -21,7 +21,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .. import orientation as _ori
-from .._validation import InputError, check_int
+from .._validation import InputError, check_frames, check_int, resolve_max_frames
 from ._columns import quaternion_block
 from ._demonstration import finalize
 
@@ -78,6 +78,36 @@ def _check_size(path):
         if size < needed:
             raise InputError(f"corrupt or truncated C3D file ({size} bytes, but its header "
                              f"declares {frames} frames needing {needed})", path=path)
+        return frames
+    return None
+
+
+#: Below this ratio of the second to the first singular value of the centred reference
+#: markers, the markers are collinear for all purposes (float32 storage alone leaves
+#: about 1e-7) and refused; below :data:`MARKER_SPREAD_WARN` the orientation about
+#: their line is poorly determined and a warning says so.
+MARKER_SPREAD_MIN = 1e-3
+MARKER_SPREAD_WARN = 0.05
+
+
+def _check_marker_spread(ref, chosen, reference_frame, path):
+    """Refuse (near-)collinear reference markers, scale-aware: s2 / s1 of the centred set."""
+    import warnings
+
+    from .._validation import KeytrajWarning
+
+    s = np.linalg.svd(ref - ref.mean(axis=0), compute_uv=False)
+    ratio = float(s[1] / s[0]) if s[0] > 0 else 0.0
+    if ratio < MARKER_SPREAD_MIN:
+        raise InputError(f"markers {', '.join(chosen)} are collinear in reference_frame="
+                         f"{reference_frame} (spread ratio {ratio:.1e} < {MARKER_SPREAD_MIN:g}): "
+                         "no orientation can be fitted; choose markers that span a plane",
+                         path=path)
+    if ratio < MARKER_SPREAD_WARN:
+        warnings.warn(f"{path}: markers {', '.join(chosen)} are nearly collinear in "
+                      f"reference_frame={reference_frame} (spread ratio {ratio:.3f}); the "
+                      "rotation about their line is poorly determined", KeytrajWarning,
+                      stacklevel=4)
 
 
 def _param(c3d, group, name):
@@ -87,33 +117,147 @@ def _param(c3d, group, name):
         return None
 
 
-def read_c3d(path, *, markers=None, reference_frame=0, orientation="rpy"):
+#: Seconds a child process may take to read a C3D file, plus this per MB of file.
+C3D_TIMEOUT = 60.0
+_C3D_TIMEOUT_PER_MB = 2.0
+
+
+def _ezc3d_arrays(path):
+    """Read ``path`` with ezc3d in this process: the arrays and parameters keytraj uses."""
+    ezc3d = _import_ezc3d(path)
+    c3d = ezc3d.c3d(str(path))
+    out = {"points": np.asarray(c3d["data"]["points"], dtype=float),
+           "labels": np.array([str(v) for v in (_param(c3d, "POINT", "LABELS") or [])], dtype=str)}
+    for key, value in (("rate", _param(c3d, "POINT", "RATE")),
+                       ("units", _param(c3d, "POINT", "UNITS"))):
+        if value is not None and np.size(value):
+            out[key] = np.asarray(np.ravel(value)[0])
+    try:
+        out["residuals"] = np.asarray(c3d["data"]["meta_points"]["residuals"], dtype=float)
+    except (KeyError, TypeError, ValueError):
+        pass
+    return out
+
+
+def _read_isolated(path):
+    """Run :func:`_ezc3d_arrays` in a forked child, so a crash in ezc3d cannot end keytraj.
+
+    The child writes the arrays to a temporary ``.npz`` and exits; the parent reads
+    it back.  A child killed by a signal (ezc3d segfaults on some corrupt parameter
+    sections), one that fails, or one that takes longer than :data:`C3D_TIMEOUT`
+    (ezc3d can loop on some cut files) becomes an :class:`InputError`.  Where
+    ``os.fork`` does not exist the file is read in this process.
+    """
+    import os
+    import signal
+    import tempfile
+    import time
+    import warnings
+
+    if not hasattr(os, "fork"):  # pragma: no cover - Windows
+        return _ezc3d_arrays(path)
+    _import_ezc3d(path)
+    fd, tmp = tempfile.mkstemp(prefix=".keytraj-c3d.", suffix=".npz")
+    os.close(fd)
+    err_r, err_w = os.pipe()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # fork with threads (3.12+)
+            pid = os.fork()
+        if pid == 0:  # the child: never return into the caller's stack
+            code = 1
+            try:
+                os.close(err_r)
+                arrays = _ezc3d_arrays(path)
+                with open(tmp, "wb") as fh:
+                    np.savez(fh, **arrays)
+                code = 0
+            except BaseException as err:  # noqa: BLE001 - reported to the parent
+                msg = (str(err).strip().splitlines() or [type(err).__name__])[0][:300]
+                os.write(err_w, (msg or type(err).__name__).encode("utf-8", "replace"))
+            finally:
+                os._exit(code)
+        os.close(err_w)
+        err_w = None
+        limit = C3D_TIMEOUT + _C3D_TIMEOUT_PER_MB * os.path.getsize(path) / 1e6
+        deadline = time.monotonic() + limit
+        delay = 0.0005
+        while True:
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                break
+            if time.monotonic() > deadline:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+                raise InputError(f"corrupt C3D file (ezc3d did not finish reading it in "
+                                 f"{limit:.0f} s)", path=path)
+            time.sleep(delay)
+            delay = min(delay * 2, 0.05)
+        message = b""
+        while chunk := os.read(err_r, 4096):
+            message += chunk
+        if os.WIFSIGNALED(status):
+            sig = os.WTERMSIG(status)
+            name = signal.Signals(sig).name if sig in signal.Signals._value2member_map_ else sig
+            raise InputError(f"corrupt C3D file (the C3D reader ezc3d crashed on it with "
+                             f"{name})", path=path)
+        if os.WEXITSTATUS(status) != 0:
+            msg = message.decode("utf-8", "replace").split(":")[0].strip() or "unreadable"
+            raise InputError(f"corrupt or truncated C3D file ({msg})", path=path)
+        with np.load(tmp, allow_pickle=False) as npz:
+            return {k: npz[k] for k in npz.files}
+    finally:
+        os.close(err_r)
+        if err_w is not None:
+            os.close(err_w)
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def read_c3d(path, *, markers=None, reference_frame=0, orientation="rpy", max_frames=None,
+             isolated=True):
     """Read a ``.c3d`` file; see the module docstring.
+
+    Parameters
+    ----------
+    max_frames : int, optional
+        Refuse a file whose header declares more frames (default: sized to the machine).
+    isolated : bool, default True
+        Read with ezc3d in a child process (:func:`_read_isolated`), so that a corrupt
+        file cannot crash the caller; False reads in this process.
 
     Returns
     -------
     Demonstration
         Columns ``x, y, z`` (one marker) or ``x, y, z`` plus orientation.
     """
-    ezc3d = _import_ezc3d(path)
-    _check_size(path)
+    _import_ezc3d(path)
+    frames = _check_size(path)
+    if frames is not None:
+        check_frames(frames, resolve_max_frames(max_frames), path)
     try:
-        c3d = ezc3d.c3d(str(path))
-        points = np.asarray(c3d["data"]["points"], dtype=float)
+        c3d = (_read_isolated if isolated else _ezc3d_arrays)(path)
+        points = np.asarray(c3d["points"], dtype=float)
+    except InputError:
+        raise
+    except MemoryError:
+        raise InputError("out of memory reading the C3D file", path=path) from None
     except Exception as err:  # ezc3d raises OSError, RuntimeError, ValueError...
         msg = str(err).split(":")[0].strip() or type(err).__name__
         raise InputError(f"corrupt or truncated C3D file ({msg})", path=path) from None
-    labels = [str(s).strip() for s in (_param(c3d, "POINT", "LABELS") or [])]
-    if points.ndim != 3 or points.shape[1] != len(labels) or not labels:
+    labels = [str(v).strip() for v in c3d["labels"]]
+    if points.ndim != 3 or points.shape[0] < 3 or points.shape[1] != len(labels) or not labels:
         raise InputError(f"C3D file has no usable point data (points of shape {points.shape}, "
                          f"{len(labels)} labels)", path=path)
-    rate = _param(c3d, "POINT", "RATE")
-    rate = float(np.ravel(rate)[0]) if rate is not None and np.size(rate) else 0.0
-    if not rate > 0:
-        raise InputError(f"C3D file has no valid POINT:RATE (got {rate})", path=path)
-    units = _param(c3d, "POINT", "UNITS")
-    units = str(np.ravel(units)[0]).strip().lower() if units is not None and np.size(units) else ""
+    rate = float(c3d["rate"]) if "rate" in c3d else 0.0
+    if not 0 < rate < 1e6:
+        raise InputError(f"C3D file has no valid POINT:RATE (got {rate:g}; expected a rate "
+                         "in Hz between 0 and 1e6)", path=path)
+    units = str(c3d["units"]).strip().lower() if "units" in c3d else ""
     units = units if units in ("mm", "m") else None
+    if np.isinf(points[:3]).any():
+        f = int(np.argwhere(np.isinf(points[:3]))[0][2])
+        raise InputError(f"inf marker coordinate in frame {f}", path=path)
 
     if markers is None:
         chosen = list(labels)
@@ -129,13 +273,10 @@ def read_c3d(path, *, markers=None, reference_frame=0, orientation="rpy"):
                          f"markers=; labels are: {', '.join(labels)}", path=path)
     idx = [labels.index(m) for m in chosen]
     xyz = points[:3][:, idx, :].transpose(2, 1, 0).copy()  # (F, K, 3)
-    try:
-        residuals = np.asarray(c3d["data"]["meta_points"]["residuals"], dtype=float)
-        if residuals.shape == (1,) + points.shape[1:]:
-            gap = residuals[0][idx, :].T < 0  # (F, K)
-            xyz[gap] = np.nan
-    except (KeyError, TypeError):
-        pass
+    residuals = c3d.get("residuals")
+    if residuals is not None and residuals.shape == (1,) + points.shape[1:]:
+        gap = residuals[0][idx, :].T < 0  # (F, K)
+        xyz[gap] = np.nan
     n_frames = xyz.shape[0]
     time = np.arange(n_frames) / rate
 
@@ -151,10 +292,7 @@ def read_c3d(path, *, markers=None, reference_frame=0, orientation="rpy"):
         gone = [chosen[k] for k in range(len(chosen)) if np.isnan(ref[k]).any()]
         raise InputError(f"marker(s) {', '.join(gone)} missing in reference_frame="
                          f"{reference_frame}; choose a frame where all are visible", path=path)
-    centred = ref - ref.mean(axis=0)
-    if np.linalg.matrix_rank(centred, tol=1e-9 * max(1.0, np.abs(centred).max())) < 2:
-        raise InputError(f"markers {', '.join(chosen)} are collinear in reference_frame="
-                         f"{reference_frame}: no orientation can be fitted", path=path)
+    _check_marker_spread(ref, chosen, reference_frame, path)
     rotations, centroids = _ori.rigid_fit(ref, xyz)
     quat = np.full((n_frames, 4), np.nan)
     ok = ~np.isnan(centroids).any(axis=1)

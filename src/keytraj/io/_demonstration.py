@@ -19,6 +19,11 @@ ANGLE_COLUMNS = ("roll", "pitch", "yaw")
 #: Column names of a scalar-first quaternion.
 QUATERNION_COLUMNS = ("qw", "qx", "qy", "qz")
 
+#: Largest magnitude of a measurement: squares and sums of squares of it stay finite.
+MAX_ABS_VALUE = 1e100
+#: Largest magnitude of a time stamp in seconds (float64 still resolves 0.1 ms there).
+MAX_ABS_TIME = 1e12
+
 _UNIT_SCALE = {"m": 1.0, "mm": 1e-3}
 
 
@@ -88,7 +93,9 @@ def finalize(time, data, columns, source, units=None, *, line_numbers=None) -> D
     Raises
     ------
     InputError
-        On inf values, NaN or decreasing time, or fewer than :data:`MIN_SAMPLES` valid rows.
+        On inf values or values beyond :data:`MAX_ABS_VALUE`, NaN, decreasing or
+        out-of-range (:data:`MAX_ABS_TIME`) time, or fewer than :data:`MIN_SAMPLES`
+        valid rows.
     """
     time = np.ascontiguousarray(time, dtype=float)
     data = np.ascontiguousarray(data, dtype=float)
@@ -106,9 +113,21 @@ def finalize(time, data, columns, source, units=None, *, line_numbers=None) -> D
         i, j = inf[0]
         raise InputError(f"inf value at {_row_label(i, line_numbers)}, column {columns[j]!r}",
                          path=source)
+    with np.errstate(invalid="ignore"):
+        huge = np.argwhere(np.abs(data) > MAX_ABS_VALUE)
+    if huge.size:
+        i, j = huge[0]
+        raise InputError(f"value {data[i, j]:g} at {_row_label(i, line_numbers)}, column "
+                         f"{columns[j]!r} is out of range (|value| > {MAX_ABS_VALUE:g}); "
+                         "learning from it would overflow", path=source)
     bad_t = np.flatnonzero(~np.isfinite(time))
     if bad_t.size:
         raise InputError(f"time is {time[bad_t[0]]} at {_row_label(bad_t[0], line_numbers)}",
+                         path=source)
+    far = np.flatnonzero(np.abs(time) > MAX_ABS_TIME)
+    if far.size:
+        raise InputError(f"time {time[far[0]]:g} at {_row_label(far[0], line_numbers)} is out "
+                         f"of range (|t| > {MAX_ABS_TIME:g} s); time stamps should be seconds",
                          path=source)
     back = np.flatnonzero(np.diff(time) < 0)
     if back.size:

@@ -2,10 +2,12 @@
 from __future__ import annotations
 
 import os
+import stat
 from dataclasses import replace
 from pathlib import Path
 
-from .._validation import InputError
+from .._files import check_input_path
+from .._validation import InputError, check_frames, resolve_max_frames
 from ._columns import check_orientation
 from ._demonstration import Demonstration, check_units, convert_units
 
@@ -38,7 +40,8 @@ def guess_format(path) -> str:
 
 
 def load_demonstration(path, *, format=None, rate=None, markers=None, reference_frame=0,
-                       topic=None, frame=None, orientation="rpy", units=None) -> Demonstration:
+                       topic=None, frame=None, orientation="rpy", units=None,
+                       max_frames=None) -> Demonstration:
     """Read one demonstration ``X_m`` (paper Sec. II) from a file.
 
     Parameters
@@ -66,6 +69,9 @@ def load_demonstration(path, *, format=None, rate=None, markers=None, reference_
         ``POINT:UNITS``, bags in metres, the tool-pose text layout in metres)
         positions are converted to ``units``; when it does not (CSV, text, NPZ
         without ``units``) this declares them.  None keeps what the file says.
+    max_frames : int, optional
+        Refuse a file of more samples than this, before its data is allocated
+        (default :func:`keytraj._validation.default_max_frames`, sized to the machine).
 
     Returns
     -------
@@ -83,30 +89,29 @@ def load_demonstration(path, *, format=None, rate=None, markers=None, reference_
     check_units(units)
     spath = os.fspath(path)
     p = Path(spath)
-    if not p.exists():
-        raise InputError("no such file", path=spath)
-    if p.is_dir() and fmt_given not in (None, "rosbag"):
-        raise InputError("is a directory, expected a file", path=spath)
+    max_frames = resolve_max_frames(max_frames)
+    st = check_input_path(spath, folder_ok=fmt_given in (None, "rosbag"))
     fmt = fmt_given or guess_format(p)
-    if p.is_file() and p.stat().st_size == 0:
+    if stat.S_ISREG(st.st_mode) and st.st_size == 0:
         raise InputError("file is empty", path=spath)
 
     if fmt == "csv":
         from ._table import read_csv
-        demo = read_csv(spath, rate=rate, orientation=orientation)
+        demo = read_csv(spath, rate=rate, orientation=orientation, max_frames=max_frames)
     elif fmt == "text":
         from ._table import read_text
-        demo = read_text(spath, rate=rate, orientation=orientation)
+        demo = read_text(spath, rate=rate, orientation=orientation, max_frames=max_frames)
     elif fmt == "npz":
         from ._npz import read_npz
-        demo = read_npz(spath, rate=rate, orientation=orientation)
+        demo = read_npz(spath, rate=rate, orientation=orientation, max_frames=max_frames)
     elif fmt == "c3d":
         from ._c3d import read_c3d
         demo = read_c3d(spath, markers=markers, reference_frame=reference_frame,
-                        orientation=orientation)
+                        orientation=orientation, max_frames=max_frames)
     else:
         from ._rosbag import read_rosbag
-        demo = read_rosbag(spath, topic=topic, frame=frame, orientation=orientation)
+        demo = read_rosbag(spath, topic=topic, frame=frame, orientation=orientation,
+                           max_frames=max_frames)
 
     if units is not None:
         demo = replace(demo, units=units) if demo.units is None else convert_units(demo, units)
@@ -121,7 +126,8 @@ def load_demonstrations(paths, **kwargs) -> list[Demonstration]:
     paths : sequence of path-like
         At least two files.
     **kwargs
-        Passed to :func:`load_demonstration` for every file.
+        Passed to :func:`load_demonstration` for every file; ``max_frames`` bounds
+        the samples of all files together.
 
     Returns
     -------
@@ -140,7 +146,12 @@ def load_demonstrations(paths, **kwargs) -> list[Demonstration]:
     if len(paths) < 2:
         raise InputError(f"need at least 2 demonstrations to learn from, got {len(paths)}",
                          path=os.fspath(paths[0]) if paths else None)
-    demos = [load_demonstration(p, **kwargs) for p in paths]
+    max_frames = resolve_max_frames(kwargs.pop("max_frames", None))
+    demos, total = [], 0
+    for p in paths:
+        demos.append(load_demonstration(p, max_frames=max_frames, **kwargs))
+        total += demos[-1].n_samples
+        check_frames(total, max_frames, os.fspath(p), "frames in this and the files before it")
     first = demos[0]
     for d in demos[1:]:
         if d.columns != first.columns:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validation import InputError
+from .._validation import InputError, check_frames, resolve_max_frames
 from ._columns import quaternion_block
 from ._demonstration import MIN_SAMPLES, finalize
 
@@ -68,7 +68,7 @@ def _pose_row(msgtype, msg, frame):
     return out
 
 
-def read_rosbag(path, *, topic=None, frame=None, orientation="rpy"):
+def read_rosbag(path, *, topic=None, frame=None, orientation="rpy", max_frames=None):
     """Read one pose topic of a ROS bag; see the module docstring."""
     AnyReader, Stores, get_typestore = _import_rosbags(path)
     bag = _bag_path(path)
@@ -92,12 +92,18 @@ def read_rosbag(path, *, topic=None, frame=None, orientation="rpy"):
                 raise InputError(f"topic {topic!r} carries {msgtype}, expected one of "
                                  f"{', '.join(POSE_TYPES)}", path=path)
             conns = [c for c in reader.connections if c.topic == topic]
+            check_frames(sum(int(c.msgcount or 0) for c in conns),
+                         resolve_max_frames(max_frames), path, "messages")
             decoded = [(ts, reader.deserialize(raw, c.msgtype))
                        for c, ts, raw in reader.messages(connections=conns)]
     except InputError:
         raise
+    except MemoryError:
+        raise InputError("out of memory reading the ROS bag", path=path) from None
     except Exception as err:  # rosbags raises several reader/serde error classes
-        raise InputError(f"not a readable ROS bag ({type(err).__name__}: {err})",
+        text = " ".join(str(err).split())  # YAML errors span lines: one line, bounded
+        text = text if len(text) <= 200 else text[:197] + "..."
+        raise InputError(f"not a readable ROS bag ({type(err).__name__}: {text})",
                          path=path) from None
 
     if msgtype == "tf2_msgs/msg/TFMessage":

@@ -1,7 +1,8 @@
 """Readers for delimited text: CSV (``.csv``) and whitespace-separated text (``.dat``, ``.txt``).
 
 Both formats have one header line naming the columns, then one row per sample.
-Blank lines and lines starting with ``#`` are skipped.  An empty cell, ``nan``
+Blank lines and lines starting with ``#`` are skipped; lines may end in ``\n``,
+``\r\n`` or ``\r``, and a file may have at most ``max_frames`` lines.  An empty cell, ``nan``
 or ``NaN`` is a missing value (a dropout), not an error.  How the named
 columns become a :class:`~keytraj.io.Demonstration` is described in
 :mod:`keytraj.io._columns`.
@@ -13,30 +14,36 @@ import io as _io
 
 import numpy as np
 
-from .._validation import InputError
+from .._validation import InputError, check_frames, resolve_max_frames
 from ._columns import build_demonstration
 
 __all__ = ["read_csv", "read_text"]
 
 
-def _read_lines(path):
+def _read_lines(path, max_frames=None):
     try:
         with open(path, "rb") as fh:
             raw = fh.read()
     except OSError as err:
         raise InputError(f"cannot read file: {err.strerror}", path=path) from None
+    if max_frames is not None:
+        # a row per line at most: bound the work before anything is parsed
+        lines = raw.count(b"\n") + raw.count(b"\r") - raw.count(b"\r\n")
+        check_frames(lines, max_frames, path, "lines")
+    if b"\x00" in raw:
+        raise InputError("not a text file (contains NUL bytes)", path=path)
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise InputError("not a text file (cannot decode as UTF-8)", path=path) from None
-    return text
+    # \r\n (Windows) and \r (old Mac) line ends read as \n
+    return text.replace("\r\n", "\n").replace("\r", "\n")
 
 
 def _split(text, path, kind):
     """Return ``(header, rows, line_numbers)`` with tokens as stripped strings."""
     if kind == "csv":
-        reader = csv.reader(_io.StringIO(text))
-        lines = ((reader.line_num, row) for row in reader)
+        lines = _csv_rows(text, path)
     else:
         lines = ((k + 1, line.split()) for k, line in enumerate(text.splitlines()))
     header, rows, numbers = None, [], []
@@ -67,6 +74,22 @@ def _split(text, path, kind):
     if not rows:
         raise InputError("too short to use: a header but no data rows", path=path)
     return names, rows, np.asarray(numbers)
+
+
+def _csv_rows(text, path):
+    """``(line_number, fields)`` of every CSV record; a field may be as long as the file."""
+    old = csv.field_size_limit()
+    csv.field_size_limit(max(old, len(text) + 1))
+    try:
+        reader = csv.reader(_io.StringIO(text, newline=""))
+        try:
+            for row in reader:
+                yield reader.line_num, row
+        except csv.Error as err:
+            raise InputError(f"not a valid CSV file at line {reader.line_num} ({err})",
+                             path=path) from None
+    finally:
+        csv.field_size_limit(old)
 
 
 def _all_numeric(tokens):
@@ -126,8 +149,8 @@ def _fast_table(text, kind):
     return names, table, np.arange(2, table.shape[0] + 2)
 
 
-def _read(path, kind, rate, orientation):
-    text = _read_lines(path)
+def _read(path, kind, rate, orientation, max_frames=None):
+    text = _read_lines(path, resolve_max_frames(max_frames))
     fast = _fast_table(text, kind)
     if fast is not None:
         names, table, numbers = fast
@@ -139,11 +162,11 @@ def _read(path, kind, rate, orientation):
                                line_numbers=numbers)
 
 
-def read_csv(path, *, rate=None, orientation="rpy"):
+def read_csv(path, *, rate=None, orientation="rpy", max_frames=None):
     """Read a comma-separated file with a header row; see the module docstring."""
-    return _read(path, "csv", rate, orientation)
+    return _read(path, "csv", rate, orientation, max_frames)
 
 
-def read_text(path, *, rate=None, orientation="rpy"):
+def read_text(path, *, rate=None, orientation="rpy", max_frames=None):
     """Read a whitespace-separated file with a header row; see the module docstring."""
-    return _read(path, "text", rate, orientation)
+    return _read(path, "text", rate, orientation, max_frames)

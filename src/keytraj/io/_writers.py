@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import atomic_write
+from .._files import atomic_write, stage_commit
 from .._validation import check_array
 from ._demonstration import ANGLE_COLUMNS, QUATERNION_COLUMNS
 
@@ -159,21 +159,32 @@ def _atomic_bag(target: Path, time, data, columns, metadata):
     if target.exists() and not (target.is_dir() and (target / "metadata.yaml").is_file()):
         raise FileExistsError(f"{target} exists and is not a ROS 2 bag folder; not overwriting.")
     tmpdir = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"))
-    try:
-        new = tmpdir / target.name
-        _write_bag(new, time, data, columns, metadata)
-        if target.exists():
-            old = tmpdir / (target.name + ".old")
-            os.replace(target, old)
-            try:
-                os.replace(new, target)
-            except BaseException:
-                os.replace(old, target)
-                raise
-        else:
-            os.replace(new, target)
-    finally:
+    new = tmpdir / target.name
+
+    def abort():
         shutil.rmtree(tmpdir, ignore_errors=True)
+
+    def commit():
+        try:
+            if target.exists():
+                old = tmpdir / (target.name + ".old")
+                os.replace(target, old)
+                try:
+                    os.replace(new, target)
+                except BaseException:
+                    os.replace(old, target)
+                    raise
+            else:
+                os.replace(new, target)
+        finally:
+            abort()
+
+    try:
+        _write_bag(new, time, data, columns, metadata)
+    except BaseException:
+        abort()
+        raise
+    stage_commit(commit, abort)
 
 
 def write_trajectory(path, time, data, columns, *, format=None, metadata=None) -> Path:
