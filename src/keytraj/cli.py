@@ -28,27 +28,57 @@ class DataError(click.ClickException):
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
-    if issubclass(category, KeytrajWarning):
-        click.echo(f"keytraj: warning: {message}", err=True)
-    else:  # pragma: no cover - foreign warnings keep their usual form
-        click.echo(warnings.formatwarning(message, category, filename, lineno, line), err=True)
+    """One ``keytraj: warning:`` line per warning; never a source line or a file position.
+
+    Foreign warnings (NumPy's ``RuntimeWarning: overflow encountered``, ...) say what
+    they are; each distinct one is shown once per command.
+    """
+    text = " ".join(str(message).split())
+    if not issubclass(category, KeytrajWarning):
+        text = f"{category.__name__}: {text}"
+        seen = _SHOWN.get()
+        if seen is not None:
+            if text in seen:
+                return
+            seen.add(text)
+    click.echo(f"keytraj: warning: {text}", err=True)
+
+
+_SHOWN = __import__("contextvars").ContextVar("keytraj_shown_warnings", default=None)
 
 
 def _os_message(exc):
-    if exc.filename is not None and exc.strerror:
-        return f"{exc.filename}: {exc.strerror.lower()}"
-    return str(exc)
+    from ._files import os_error_message
+
+    if exc.filename is not None:
+        return f"{exc.filename}: {os_error_message(exc)}"
+    return os_error_message(exc)
+
+
+def _inputs_named(kwargs):
+    """``a.csv`` or ``a.csv (and 2 more files)``: the inputs of a command, for messages."""
+    files = [str(f) for f in (kwargs.get("files") or ())]
+    if not files:
+        model = kwargs.get("model_path")
+        return str(model) if model is not None else "keytraj"
+    return files[0] + (f" (and {len(files) - 1} more files)" if len(files) > 1 else "")
 
 
 def handle_errors(func):
-    """Turn library input errors into :class:`DataError` (exit status 2)."""
+    """Turn library input errors into :class:`DataError` (exit status 2).
+
+    Also: ``MemoryError`` becomes a one-line error saying what to do, ``EOFError``
+    (a truncated file deep in a reader) a data error, and warnings are one line each.
+    """
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         with warnings.catch_warnings():
             warnings.simplefilter("always", KeytrajWarning)
+            warnings.simplefilter("always", RuntimeWarning)
             old = warnings.showwarning
             warnings.showwarning = _show_warning
+            token = _SHOWN.set(set())
             try:
                 return func(*args, **kwargs)
             except InputError as exc:
@@ -57,9 +87,45 @@ def handle_errors(func):
                 raise DataError(str(exc)) from None
             except OSError as exc:  # writing: missing folder, not a bag folder, disk full...
                 raise DataError(_os_message(exc)) from None
+            except MemoryError:
+                from ._validation import out_of_memory_message
+
+                raise DataError(f"{_inputs_named(kwargs)}: {out_of_memory_message()}") from None
+            except (EOFError, FloatingPointError) as exc:
+                text = " ".join(str(exc).split()) or type(exc).__name__
+                raise DataError(f"{_inputs_named(kwargs)}: {text}") from None
             finally:
+                _SHOWN.reset(token)
                 warnings.showwarning = old
     return wrapper
+
+
+def _remember_max_frames(ctx, param, value):
+    ctx.meta["keytraj.max_frames"] = value
+    return value
+
+
+def current_max_frames():
+    """The ``--max-frames`` of the running command (None: the machine's default)."""
+    ctx = click.get_current_context(silent=True)
+    return None if ctx is None else ctx.meta.get("keytraj.max_frames")
+
+
+def check_targets(targets, inputs=()):
+    """Check every output target (``-o``, ``--model``, ``--plot``, ``--report``...) at once.
+
+    ``targets``: ``(path, what, kind)`` tuples, kind ``"file"``, ``"folder"`` or
+    ``"bag"`` (None paths are skipped); ``inputs``: the input FILES, which no target
+    may be.  Raises :class:`DataError` naming the target; see
+    :func:`keytraj._files.check_output_targets`.  Write the outputs afterwards
+    inside ``keytraj._files.staged_outputs()`` so that all are replaced or none.
+    """
+    from ._files import check_output_targets
+
+    try:
+        return check_output_targets(targets, inputs=[Path(f) for f in inputs])
+    except InputError as exc:
+        raise DataError(str(exc)) from None
 
 
 _LEARNER_OPTIONS = (
@@ -107,6 +173,11 @@ def input_options(func):
         click.option("--input-units", type=click.Choice(["mm", "m"]), default=None,
                      help="Units of x, y, z in files that do not state them (CSV, text, NPZ "
                           "without 'units'); C3D and ROS bags state their own."),
+        click.option("--max-frames", type=click.IntRange(min=1), default=None,
+                     expose_value=False, callback=_remember_max_frames, is_eager=True,
+                     help="Refuse inputs of more samples than this (all files together), "
+                          "before reading them (default: sized to this machine's memory, "
+                          "see docs/reliability.md)."),
     ]
     for o in reversed(opts):
         func = o(func)
@@ -127,7 +198,7 @@ def load_inputs(files, *, rate, fmt, markers, topic, frame, orientation, units,
     from .io import convert_units, load_demonstrations
 
     demos = load_demonstrations(
-        [str(f) for f in files], format=fmt, rate=rate,
+        [str(f) for f in files], format=fmt, rate=rate, max_frames=current_max_frames(),
         markers=None if markers is None else [m.strip() for m in markers.split(",") if m.strip()],
         topic=topic, frame=frame, orientation=orientation, units=None)
     out, unlabelled = [], []
@@ -232,7 +303,8 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
     from . import __version__
     from .io import write_trajectory
 
-    output_format = check_output(output, output_format, model_path)
+    output_format = check_output(output, output_format, model_path, plot_dir=plot_dir,
+                                 inputs=files)
     if group_regex is not None and not drop_outliers:
         raise click.UsageError("--group is used by --drop-outliers; add --drop-outliers "
                                "(or run 'keytraj screen --group')")
@@ -273,13 +345,17 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
     meta = {"keytraj_version": __version__, "method": method,
             "params": model.get_params(), "sources": sources,
             "units": getattr(demos[0], "units", None)}
-    write_trajectory(output, time_, traj, est.columns_, format=output_format, metadata=meta)
-    if model_path is not None:
-        model.save(model_path)
-    if plot_dir is not None:
-        from .plotting import plot_all
+    from ._files import staged_outputs
 
-        plot_all(model, plot_dir)
+    with staged_outputs(new_folders=[plot_dir]):  # every output, or none
+        write_trajectory(output, time_, traj, est.columns_, format=output_format,
+                         metadata=meta)
+        if model_path is not None:
+            model.save(model_path)
+        if plot_dir is not None:
+            from .plotting import plot_all
+
+            plot_all(model, plot_dir)
     if not quiet:
         click.echo(model.summary())
         click.echo(f"wrote {output}")
@@ -292,11 +368,14 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
             click.echo(format_timings(est.timings_))
 
 
-def check_output(output, output_format, model_path=None):
-    """Check before fitting that the output can be written; return the output format.
+def check_output(output, output_format, model_path=None, *, plot_dir=None, inputs=(),
+                 extra=()):
+    """Check before fitting that every output can be written; return the output format.
 
-    Fitting takes seconds to minutes, so an unknown extension, a missing folder, a
-    folder in the way of a file or a missing ``rosbags`` is reported first.
+    Fitting takes seconds to minutes, so an unknown extension, a missing or read-only
+    folder, a folder in the way of a file, an output that is one of the ``inputs``
+    or a missing ``rosbags`` is reported first.  ``extra``: more ``(path, what,
+    kind)`` targets (see :func:`check_targets`).
     """
     from .io import WRITE_FORMATS
 
@@ -309,18 +388,10 @@ def check_output(output, output_format, model_path=None):
                 f"cannot tell the format from the extension {output.suffix or '(none)'!r} of "
                 f"{output}; use .csv, .json or .npz, or --output-format one of "
                 f"{', '.join(WRITE_FORMATS)}", param_hint="'-o' / '--output'")
-    for path, what in ((output, "output"), (model_path, "model")):
-        if path is None:
-            continue
-        path = Path(path)
-        if not path.parent.is_dir():
-            raise DataError(f"{path}: the folder {path.parent} for the {what} does not exist")
-        if path.is_dir() and not (what == "output" and output_format == "rosbag2"):
-            raise DataError(f"{path}: is a directory, expected a {what} file name")
+    check_targets([(output, "output", "bag" if output_format == "rosbag2" else "file"),
+                   (model_path, "model", "file"), (plot_dir, "plot folder", "folder"),
+                   *extra], inputs=inputs)
     if output_format == "rosbag2":
-        if output.exists() and not (output / "metadata.yaml").is_file():
-            raise DataError(f"{output}: exists and is not a ROS 2 bag folder (no "
-                            "metadata.yaml); not overwriting it")
         try:
             import rosbags.rosbag2  # noqa: F401
         except ImportError:
@@ -382,6 +453,7 @@ def screen(files, group_regex, as_json, plot_path, columns, smoothing_window, ra
 
     from .screening import screen as _screen
 
+    check_targets([(plot_path, "plot", "file")], inputs=files)
     demos = load_inputs(files, rate=rate, fmt=fmt, markers=markers, topic=topic, frame=frame,
                         orientation=orientation, units=units,
                         input_units=input_units)
@@ -433,6 +505,7 @@ def compare(files, methods, refs, gmr_components, columns, as_json, plot_dir, ti
             if Path(r).resolve() not in resolved:
                 raise click.BadParameter(f"{r} is not one of the FILES", param_hint="'--ref'")
             references.append(resolved.index(Path(r).resolve()))
+    check_targets([(plot_dir, "plot folder", "folder")], inputs=files)
     demos = load_inputs(files, rate=rate, fmt=fmt, markers=markers, topic=topic, frame=frame,
                         orientation=orientation, units=units, input_units=input_units)
     demos = select_columns(demos, columns)
@@ -477,14 +550,16 @@ def emit_comparison(report, *, as_json=False, plot_dir=None, timings=False, echo
                 echo(f"\nCPU times, {name} (Table {'II' if 'Gen1' in name else 'III'}):")
                 echo(format_timings(t))
     if plot_dir is not None:
+        from ._files import staged_outputs
         from .plotting import plot_comparison_heatmap, plot_cumulative
 
         plot_dir = Path(plot_dir)
-        plot_dir.mkdir(parents=True, exist_ok=True)
-        plot_comparison_heatmap(results[0].names, results[0].matrix,
-                                plot_dir / "fig14_rms_differences.png")
-        plot_cumulative(results[0].names, {r.label: r.cumulative for r in results},
-                        plot_dir / "fig15_cumulative.png")
+        with staged_outputs(new_folders=[plot_dir]):
+            plot_dir.mkdir(parents=True, exist_ok=True)
+            plot_comparison_heatmap(results[0].names, results[0].matrix,
+                                    plot_dir / "fig14_rms_differences.png")
+            plot_cumulative(results[0].names, {r.label: r.cumulative for r in results},
+                            plot_dir / "fig15_cumulative.png")
 
 
 @cli.command()
@@ -504,8 +579,12 @@ def plot(files, model_path, out, group_regex, columns, rate, fmt, markers, topic
     from .learner import TrajectoryLearner
     from .plotting import plot_all
 
+    from ._files import staged_outputs
+
     if (model_path is None) == (not files):
         raise click.UsageError("give either demonstration FILES or --model, not both")
+    check_targets([(out, "plot folder", "folder")],
+                  inputs=list(files) + ([model_path] if model_path is not None else []))
     screening = None
     if model_path is not None:
         model = TrajectoryLearner.load(model_path)
@@ -519,7 +598,15 @@ def plot(files, model_path, out, group_regex, columns, rate, fmt, markers, topic
         model = TrajectoryLearner(rate=rate, **params).fit(demos)
         screening = _screen(demos, groups=_groups(files, group_regex), rate=rate,
                             smoothing_window=params["smoothing_window"])
-    written = plot_all(model, out, screening=screening)
+    try:
+        with staged_outputs(new_folders=[out]):  # every figure, or none
+            written = plot_all(model, out, screening=screening)
+    except (ValueError, IndexError, TypeError, KeyError, AttributeError) as exc:
+        if model_path is None:
+            raise
+        text = " ".join(str(exc).split())[:200]
+        raise InputError(f"the model's arrays do not fit together ({type(exc).__name__}: "
+                         f"{text})", path=str(model_path)) from None
     for name, path in written.items():
         click.echo(f"{name}: {path}")
 

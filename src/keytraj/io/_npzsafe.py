@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import zipfile
+import zlib
 
 import numpy as np
 
@@ -89,7 +90,7 @@ def read_npz_arrays(path, *, what="readable .npz file", max_bytes=None) -> dict:
                 try:
                     shape, dtype, header = _member_header(zf, info)
                 except (ValueError, EOFError, OSError, zipfile.BadZipFile, KeyError,
-                        SyntaxError, TypeError) as err:
+                        SyntaxError, TypeError, NotImplementedError, zlib.error) as err:
                     raise InputError(f"not a {what}: array {name!r} has a broken header "
                                      f"({_short(err)})", path=spath) from None
                 if dtype.hasobject:
@@ -115,7 +116,7 @@ def read_npz_arrays(path, *, what="readable .npz file", max_bytes=None) -> dict:
     except MemoryError:
         raise InputError(f"out of memory reading the {what}", path=spath) from None
     except (ValueError, OSError, EOFError, zipfile.BadZipFile, KeyError, TypeError,
-            NotImplementedError, RuntimeError) as err:
+            NotImplementedError, RuntimeError, zlib.error) as err:
         raise InputError(f"not a {what} ({_short(err)})", path=spath) from None
 
 
