@@ -82,6 +82,117 @@ def _check_size(path):
     return None
 
 
+def check_parameters(path):
+    """Walk the C3D parameter section and refuse it if it is not well formed.
+
+    ezc3d trusts the section: a flipped byte in a dimension or a ``POINT:USED``
+    record can make it allocate gigabytes, loop, or read out of bounds (a
+    segmentation fault). The section (C3D manual, "The parameter section") is a
+    4-byte header (processor type 84/85/86 in byte 3) and
+    records: int8 name length (negative: locked; 0 ends the section), int8 id
+    (negative: a group, positive: a parameter of that group), the name, an int16
+    offset from itself to the next record (0: the last one), then for a group a
+    description, and for a parameter int8 element size (-1 char, 1, 2 or 4 bytes),
+    int8 number of dimensions (0-7), the uint8 dimensions, the data and a
+    description. Every record must lie inside the section and the file, its data
+    inside the record, and ``POINT:USED`` must agree with the header's point count
+    (word 2) and be covered by ``POINT:LABELS``.
+    """
+    import os
+    import struct
+
+    size = os.path.getsize(path)
+    with open(path, "rb") as fh:
+        head = fh.read(512)
+        start = (head[0] - 1) * 512
+        fh.seek(start)
+        section = fh.read(max(0, min(size - start, 255 * 512)))
+    if len(section) < 4:
+        raise InputError("corrupt C3D file (no parameter section)", path=path)
+    n_blocks, proc = section[2], section[3]  # n_blocks: only a lower bound below
+    if proc not in (84, 85, 86):
+        raise InputError(f"corrupt C3D file (unknown processor type {proc} in the parameter "
+                         "section)", path=path)
+    # the section ends where the data starts (header word 9); the block count in
+    # byte 2 is not trusted, some writers get it wrong
+    data_start = (struct.unpack("<H", head[16:18])[0] - 1) * 512
+    end = min(len(section), max(data_start - start, max(n_blocks, 1) * 512))
+    order = ">" if proc == 86 else "<"
+
+    def bad(what, at):
+        return InputError(f"corrupt C3D file ({what} at byte {start + at} of the parameter "
+                          "section)", path=path)
+
+    groups, params, pos = {}, {}, 4
+    while pos + 2 <= end:
+        nchars, gid = struct.unpack("bb", section[pos:pos + 2])
+        if nchars == 0:
+            break
+        n = abs(nchars)
+        if gid == 0:
+            raise bad("a record with group id 0", pos)
+        name_end = pos + 2 + n
+        if name_end + 2 > end:
+            raise bad("a record running past the section", pos)
+        name = section[pos + 2:name_end].decode("ascii", "replace").upper()
+        offset = struct.unpack(order + "h", section[name_end:name_end + 2])[0]
+        body = name_end + 2
+        nxt = name_end + offset if offset > 0 else end
+        if offset < 0 or nxt > end:
+            raise bad(f"record {name!r} pointing outside the section", pos)
+        if gid < 0:
+            if body + 1 > nxt:
+                raise bad(f"group {name!r} shorter than its header", pos)
+            _check_description(section, body, nxt, name, bad, pos)
+            groups[-gid] = name
+        else:
+            if body + 2 > nxt:
+                raise bad(f"parameter {name!r} shorter than its header", pos)
+            elem, ndim = struct.unpack("bb", section[body:body + 2])
+            if elem not in (-1, 1, 2, 4) or not 0 <= ndim <= 7:
+                raise bad(f"parameter {name!r} with element size {elem} and {ndim} "
+                          "dimensions", pos)
+            dims = list(section[body + 2:body + 2 + ndim])
+            data_start = body + 2 + ndim
+            nbytes = abs(elem) * int(np.prod(dims, dtype=np.int64))
+            if data_start + nbytes + 1 > nxt:
+                raise bad(f"parameter {name!r} declaring {nbytes} bytes of data beyond its "
+                          "record", pos)
+            _check_description(section, data_start + nbytes, nxt, name, bad, pos)
+            params[(gid, name)] = (elem, dims, section[data_start:data_start + nbytes])
+        if offset == 0:
+            break
+        pos = nxt
+    point = next((g for g, nm in groups.items() if nm == "POINT"), None)
+    if point is None:
+        raise InputError("corrupt C3D file (no POINT group in the parameter section)",
+                         path=path)
+    used = params.get((point, "USED"))
+    n_points = struct.unpack(order + "H", head[2:4])[0]
+    if used is not None:
+        elem, dims, data = used
+        if elem != 2 or len(data) < 2:
+            raise InputError("corrupt C3D file (POINT:USED is not an integer)", path=path)
+        value = struct.unpack(order + "H", data[:2])[0]
+        if value != n_points:
+            raise InputError(f"corrupt C3D file (POINT:USED is {value} but the header "
+                             f"declares {n_points} points)", path=path)
+        labels = params.get((point, "LABELS"))
+        n_labels = (labels[1][1] if len(labels[1]) > 1 else 1) if labels else 0
+        more = sum(1 for (g, nm) in params if g == point and nm.startswith("LABELS")
+                   and nm != "LABELS")
+        if value and n_labels < min(value, 255) and not more:
+            raise InputError(f"corrupt C3D file (POINT:USED is {value} but POINT:LABELS has "
+                             f"{n_labels} labels)", path=path)
+
+
+def _check_description(section, at, nxt, name, bad, pos):
+    """The int8 description length at ``at`` must be >= 0 and the text inside the record."""
+    n = section[at] - 256 if section[at] > 127 else section[at]
+    if n < 0 or at + 1 + n > nxt:
+        raise bad(f"record {name!r} with a description of {n} bytes", pos)
+
+
 #: Below this ratio of the second to the first singular value of the centred reference
 #: markers, the markers are collinear for all purposes (float32 storage alone leaves
 #: about 1e-7) and refused; below :data:`MARKER_SPREAD_WARN` the orientation about
@@ -168,6 +279,12 @@ def _read_isolated(path):
             code = 1
             try:
                 os.close(err_r)
+                import faulthandler
+
+                faulthandler.disable()  # a crash here is reported by the parent, once
+                devnull = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(devnull, 1)
+                os.dup2(devnull, 2)
                 arrays = _ezc3d_arrays(path)
                 with open(tmp, "wb") as fh:
                     np.savez(fh, **arrays)
@@ -233,6 +350,7 @@ def read_c3d(path, *, markers=None, reference_frame=0, orientation="rpy", max_fr
     """
     _import_ezc3d(path)
     frames = _check_size(path)
+    check_parameters(path)
     if frames is not None:
         check_frames(frames, resolve_max_frames(max_frames), path)
     try:
