@@ -1,7 +1,7 @@
 """Fixtures of the fuzzing suite: the seed corpus, written once per session."""
 import pytest
 
-import fuzzlib
+from fuzz import fuzzlib
 
 
 @pytest.fixture(scope="session")

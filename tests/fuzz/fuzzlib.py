@@ -280,8 +280,9 @@ def npz_shapes(raw, rng):
         del a[name]
     else:
         try:
-            a[name] = fn(v)
-        except (ValueError, TypeError, OverflowError):
+            with np.errstate(all="ignore"):
+                a[name] = fn(v)
+        except (ValueError, TypeError, OverflowError, IndexError):
             a[name] = v
     return f"array {name!r}: {what}", _npz_bytes(a)
 

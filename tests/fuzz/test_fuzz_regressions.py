@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import fuzzlib
+from fuzz import fuzzlib
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
 

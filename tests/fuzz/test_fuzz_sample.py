@@ -4,7 +4,7 @@
 """
 import pytest
 
-import fuzzlib
+from fuzz import fuzzlib
 
 N_CASES = 45 * len(fuzzlib.FORMATS)
 SEED = 8
