@@ -601,3 +601,25 @@ def test_numpy_warning_is_one_line_without_source_text(corpus, tmp_path, monkeyp
     assert lines == ["keytraj: warning: RuntimeWarning: overflow encountered in "
                      "scalar multiply"]
     assert "np.float64" not in stderr
+
+
+def test_npz_of_too_many_frames_is_refused_from_its_header(corpus, tmp_path, monkeypatch):
+    """The 12,000,000-frame NPZ (26 MB compressed, 5.1 GB and 59 s before a MemoryError),
+    at a small scale: its rows are refused from the .npy header, before np.load."""
+    from keytraj.io import _npzsafe
+
+    a = fuzzlib.npz_arrays(1)
+    a["data"] = np.zeros((5000, 6))
+    a["time"] = np.arange(5000) * 0.01
+    bad = tmp_path / "long.npz"
+    np.savez_compressed(bad, **a)
+    real = np.load
+
+    def no_load(path, *args, **kwargs):
+        assert str(path) != str(bad), "np.load should not be reached for the long file"
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(_npzsafe.np, "load", no_load)
+    monkeypatch.setenv("KEYTRAJ_MAX_FRAMES", "1000")
+    assert_clean(learn(corpus, bad, tmp_path, "npz"),
+                 f"{bad}: 5000 rows of 'time' is more than the limit of 1000")

@@ -19,7 +19,8 @@ __all__ = ["read_npz"]
 
 def read_npz(path, *, rate=None, orientation="rpy", max_frames=None):
     """Read an ``.npz`` demonstration; see the module docstring."""
-    arrays = read_npz_arrays(path)
+    max_frames = resolve_max_frames(max_frames)
+    arrays = read_npz_arrays(path, max_rows={"data": max_frames, "time": max_frames})
     missing = [k for k in ("data", "columns") if k not in arrays]
     if missing:
         raise InputError(f"missing array(s) {', '.join(missing)}; found "
@@ -29,7 +30,7 @@ def read_npz(path, *, rate=None, orientation="rpy", max_frames=None):
     if data.ndim != 2 or data.dtype.kind not in "biuf":
         raise InputError(f"'data' should be a numeric (N, D) array, got dtype {data.dtype} "
                          f"shape {data.shape}", path=path)
-    check_frames(data.shape[0], resolve_max_frames(max_frames), path)
+    check_frames(data.shape[0], max_frames, path)
     if columns.ndim != 1 or columns.dtype.kind != "U" or len(columns) != data.shape[1]:
         raise InputError(f"'columns' should be {data.shape[1]} strings, got dtype "
                          f"{columns.dtype} shape {columns.shape}", path=path)

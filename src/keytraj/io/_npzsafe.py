@@ -20,7 +20,7 @@ import zlib
 
 import numpy as np
 
-from .._validation import InputError, _physical_memory
+from .._validation import InputError, _physical_memory, check_frames
 
 __all__ = ["read_npz_arrays", "default_max_bytes"]
 
@@ -51,7 +51,7 @@ def _member_header(zf, info):
         return shape, np.dtype(dtype), fh.tell()
 
 
-def read_npz_arrays(path, *, what="readable .npz file", max_bytes=None) -> dict:
+def read_npz_arrays(path, *, what="readable .npz file", max_bytes=None, max_rows=None) -> dict:
     """Return ``{name: ndarray}`` of the archive at ``path``, within bounds.
 
     Parameters
@@ -61,6 +61,9 @@ def read_npz_arrays(path, *, what="readable .npz file", max_bytes=None) -> dict:
         How messages call the file (``"readable .npz file"``, ``"keytraj model file"``).
     max_bytes : int, optional
         Memory the arrays may take together; default :func:`default_max_bytes`.
+    max_rows : dict of str -> int, optional
+        Most rows (first-axis length) a named array may declare, e.g. ``{"data":
+        max_frames}``; checked from its header, before it is read.
 
     Raises
     ------
@@ -103,6 +106,9 @@ def read_npz_arrays(path, *, what="readable .npz file", max_bytes=None) -> dict:
                         f"({_human(nbytes)}) but holds only "
                         f"{_human(max(info.file_size - header, 0))}: corrupt file",
                         path=spath)
+                if max_rows and name in max_rows and shape:
+                    check_frames(int(shape[0]), max_rows[name], spath,
+                                 f"rows of {name!r}")
                 total += nbytes
                 if total > max_bytes:
                     raise InputError(
