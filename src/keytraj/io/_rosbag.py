@@ -101,7 +101,7 @@ def read_rosbag(path, *, topic=None, frame=None, orientation="rpy", max_frames=N
     except MemoryError:
         raise InputError("out of memory reading the ROS bag", path=path) from None
     except Exception as err:  # rosbags raises several reader/serde error classes
-        text = " ".join(str(err).split())  # YAML errors span lines: one line, bounded
+        text = " ".join(str(err).split()) or "corrupt"  # YAML errors span lines: one line
         text = text if len(text) <= 200 else text[:197] + "..."
         raise InputError(f"not a readable ROS bag ({type(err).__name__}: {text})",
                          path=path) from None
