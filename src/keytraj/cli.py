@@ -6,6 +6,7 @@ Warnings about adapted defaults are printed as ``keytraj: warning: ...``.
 """
 from __future__ import annotations
 
+import contextvars
 import functools
 import sys
 import warnings
@@ -44,7 +45,8 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     click.echo(f"keytraj: warning: {text}", err=True)
 
 
-_SHOWN = __import__("contextvars").ContextVar("keytraj_shown_warnings", default=None)
+#: The foreign warnings already shown by the running command.
+_SHOWN = contextvars.ContextVar("keytraj_shown_warnings", default=None)
 
 
 def _os_message(exc):
