@@ -137,7 +137,7 @@ def _one_line(exc: BaseException) -> str:
 
 def _load(files, load_options):
     """The demonstrations of a task, read as ``keytraj learn`` reads them."""
-    from .cli import load_inputs, select_columns
+    from .inputs import load_inputs, select_columns
 
     opts = dict(load_options)
     columns = opts.pop("columns", None)
@@ -177,7 +177,7 @@ def learn_task(spec: TaskSpec, out_dir=None, *, load_options=None, params=None,
         nothing is written and the row carries the result (``time``, ``trajectory``,
         ``columns``).
     load_options : dict, optional
-        Options of :func:`keytraj.cli.load_inputs` (``fmt``, ``markers``, ...) and
+        Options of :func:`keytraj.inputs.load_inputs` (``fmt``, ``markers``, ...) and
         ``columns``.
     params : dict, optional
         :class:`~keytraj.learner.TrajectoryLearner` parameters.
