@@ -207,6 +207,12 @@ def test_save_load_round_trip(small_model, tmp_path):
         assert np.array_equal(getattr(m, name), getattr(small_model, name), equal_nan=True), name
     for a, b in zip(m.dtw_paths_, small_model.dtw_paths_):
         assert np.array_equal(a, b)
+    # the paper's HMM key points and the default preset's correspondence results
+    for name in ("state_key_frames_", "state_null_mask_", "state_key_points_",
+                 "state_key_times_", "reference_refined_", "reference_key_frames_",
+                 "cluster_centers_"):
+        assert np.array_equal(getattr(m, name), getattr(small_model, name), equal_nan=True), name
+    assert m.params_ == small_model.params_ and m.params_["correspondence"] == "dtw"
     assert m.columns_ == small_model.columns_
     assert m.reference_ == small_model.reference_
     assert m.get_params() == small_model.get_params()

@@ -53,6 +53,13 @@ _SCALARS = (
     "reference_length_", "epsilon_min_", "epsilon_max_", "smoothing_p_", "lbg_stride_",
 )
 _JSON = ("columns_", "sources_", "timings_", "adaptations_")
+#: Saved when the fit has them: the paper's HMM key points (both presets) and the
+#: default preset's correspondence results (:mod:`keytraj.correspondence`).
+_OPTIONAL_ARRAYS = (
+    "state_key_frames_", "state_null_mask_", "state_key_points_", "state_key_times_",
+    "reference_refined_", "reference_key_frames_", "turn_frames_", "cluster_centers_",
+)
+_OPTIONAL_JSON = ("params_", "alignment_stride_", "refine_updates_")
 
 
 def _version():
@@ -94,6 +101,9 @@ def save_model(model, path):
     arrays = {}
     for name in _ARRAYS:
         arrays[name] = np.asarray(getattr(model, name))
+    for name in _OPTIONAL_ARRAYS:
+        if hasattr(model, name):
+            arrays[name] = np.asarray(getattr(model, name))
     for name in _RAGGED:
         items = [np.asarray(a) for a in getattr(model, name)]
         arrays[name + ".data"] = np.concatenate(items, axis=0)
@@ -111,6 +121,8 @@ def save_model(model, path):
         "keytraj_version": _version(),
         "params": _to_builtin(model.get_params()),
         "scalars": {name: _to_builtin(getattr(model, name)) for name in _SCALARS + _JSON},
+        "optional": {name: _to_builtin(getattr(model, name)) for name in _OPTIONAL_JSON
+                     if hasattr(model, name)},
         "hmm": {"n_iter_": int(hmm.n_iter_), "converged_": bool(hmm.converged_),
                 "log_likelihood_history_": [float(v) for v in hmm.log_likelihood_history_],
                 "n_iter": int(hmm.n_iter), "tol": float(hmm.tol)},
@@ -300,6 +312,18 @@ def _read(npz, path, cls):
     model = cls(**meta["params"])
     for name in _ARRAYS:
         setattr(model, name, npz[name])
+    for name in _OPTIONAL_ARRAYS:
+        if name in npz:
+            if npz[name].dtype.kind not in "biuf":
+                raise _bad(path, f"array {name!r} should be numeric, got dtype "
+                                 f"{npz[name].dtype}")
+            setattr(model, name, npz[name])
+    optional = meta.get("optional", {})
+    if not isinstance(optional, dict):
+        raise _bad(path, "__meta__ 'optional' should be a JSON object")
+    for name in _OPTIONAL_JSON:
+        if name in optional:
+            setattr(model, name, optional[name])
     for name in _RAGGED:
         data, off = npz[name + ".data"], npz[name + ".offsets"]
         setattr(model, name, [data[off[i]:off[i + 1]] for i in range(len(off) - 1)])
