@@ -211,6 +211,9 @@ def _groups(files, regex):
               default=None, help="Also save the fitted model (keytraj-model .npz).")
 @click.option("--drop-outliers", is_flag=True,
               help="Screen the demonstrations first (keytraj screen) and learn from the rest.")
+@click.option("--repair-spikes", is_flag=True,
+              help="Interpolate over tracking glitches (a few frames off the path and back) "
+                   "before learning, with a warning naming the files.")
 @screen_options
 @click.option("--max-speed", type=float, default=None,
               help="Robot speed limit (position units/s) checked on the result.")
@@ -226,7 +229,7 @@ def _groups(files, regex):
 @learner_options
 @handle_errors
 def learn(files, output, output_format, method, gmr_components, columns, model_path,
-          drop_outliers, group_regex, max_speed, max_acc, retime, plot_dir, timings, quiet,
+          drop_outliers, repair_spikes, group_regex, max_speed, max_acc, retime, plot_dir, timings, quiet,
           rate, fmt, markers, topic, frame, orientation, units, input_units, **params):
     """Learn a generalized trajectory from demonstration FILES (one per demonstration)."""
     from . import __version__
@@ -243,6 +246,10 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
                         input_units=input_units)
     demos = select_columns(demos, columns)
     sources = [str(f) for f in files]
+    if repair_spikes:
+        from .screening import repair_demonstrations
+
+        demos = repair_demonstrations(demos)
     if drop_outliers:
         from .screening import screen
 
@@ -252,10 +259,16 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
             kept = [i for i in result.kept()]
             click.echo("dropped as inconsistent (keytraj screen): "
                        + ", ".join(result.outliers), err=True)
+            for src in result.outliers:
+                click.echo(f"  {src}: " + "; ".join(result.reasons.get(src, [])), err=True)
             demos = [demos[i] for i in kept]
             sources = [sources[i] for i in kept]
         elif not quiet:
             click.echo("screening: no inconsistent demonstration", err=True)
+    else:
+        from .screening import warn_if_paths_differ
+
+        warn_if_paths_differ(demos)
     model, est = fit_method(method, demos, rate=rate, gmr_components=gmr_components, **params)
     time_, traj = est.time_, est.trajectory_
     unit = getattr(demos[0], "units", None) or "units"

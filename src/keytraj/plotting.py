@@ -355,6 +355,9 @@ def plot_screening(result, path, *, extra=None, block: str = "position",
     block : {"position", "orientation"}, default "position"
     showfliers : bool, default False
         Draw the points beyond the whiskers (many thousands for long recordings).
+        Boxes span the quartiles; whiskers reach the 1st and 99th percentiles, so
+        intermittent jerks or glitches show as long upper whiskers; flagged units
+        (``result.flagged``) are red.
 
     Returns
     -------
@@ -387,7 +390,9 @@ def plot_screening(result, path, *, extra=None, block: str = "position",
     fig = _figure((width, 7.5))
     axes = fig.subplots(3, 1, sharex=True)
     for ax, q in zip(axes, QUANTITIES):
-        bp = ax.boxplot(data[q], showfliers=showfliers, patch_artist=True, widths=0.6)
+        # whiskers at p1 and p99: a tail of jerks or glitches shows as a long whisker
+        bp = ax.boxplot(data[q], showfliers=showfliers, patch_artist=True, widths=0.6,
+                        whis=(1, 99))
         for patch, c in zip(bp["boxes"], colors):
             patch.set_facecolor(c)
             patch.set_alpha(0.45)
@@ -397,7 +402,8 @@ def plot_screening(result, path, *, extra=None, block: str = "position",
                         rotation=45 if len(labels) > 8 else 0, ha="right"
                         if len(labels) > 8 else "center")
     what = "groups" if result.groups is not None else "demonstrations"
-    axes[0].set_title(f"Distributions per {what[:-1]} ({block}); red: flagged")
+    axes[0].set_title(f"Distributions per {what[:-1]} ({block}); red: flagged; "
+                      "whiskers p1-p99")
     return _save(fig, path)
 
 

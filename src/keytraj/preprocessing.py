@@ -560,3 +560,143 @@ def features(X_list, t_list, p: int = 20) -> tuple[list[np.ndarray], FeatureStat
     alpha = [np.ascontiguousarray(np.hstack([(X - x_mean) / x_scale, (V - v_mean) / v_scale]))
              for X, V in zip(X_list, V_list)]
     return alpha, FeatureStats(x_mean, x_scale, v_mean, v_scale, p_used)
+
+
+# ----------------------------------------------------------------------------- spikes
+#: Default half-width (s) of the median filter that defines a spike: excursions
+#: shorter than about this long are spikes (4 frames at 100 Hz).
+SPIKE_HALF_WINDOW = 0.04
+
+#: Default threshold: a frame is a spike when it lies this many times the
+#: demonstration's p95 frame-to-frame step off its median-filtered path.
+SPIKE_THRESHOLD = 5.0
+
+
+def _spike_kernel(X: np.ndarray, half: int, threshold: float):
+    """Residuals, scale and spike mask of one (N, d) block; no validation.
+
+    ``r_n = ||x_n - med_n||`` with ``med`` the running median over ``2 half + 1``
+    rows (edges repeated); ``scale`` is the 95th percentile of ``||med_{n+1} -
+    med_n||``, the demonstration's own fast frame-to-frame step; spikes are the
+    rows with ``r_n > threshold * scale``.
+    """
+    from scipy.ndimage import median_filter
+
+    med = median_filter(X, size=(2 * half + 1, 1), mode="nearest")
+    resid = np.sqrt(np.sum((X - med) ** 2, axis=1))
+    steps = np.sqrt(np.sum(np.diff(med, axis=0) ** 2, axis=1))
+    scale = float(np.percentile(steps, 95)) if steps.size else 0.0
+    scale = max(scale, np.finfo(float).tiny)
+    return resid, scale, resid > threshold * scale
+
+
+def spike_mask(X: ArrayLike, *, half_window: int, threshold: float = SPIKE_THRESHOLD):
+    """Find tracking glitches: rows that jump off the path and come back.
+
+    A row ``n`` is a spike when ``||x_n - med_n|| > threshold * s95``, where
+    ``med`` is the running median of ``2 half_window + 1`` rows and ``s95`` the
+    95th percentile of the median path's frame-to-frame steps.  The running
+    median removes any excursion of at most ``half_window`` rows and keeps
+    steps, turns and held samples, so the residual of a smooth or stair-cased
+    recording stays below one frame step; a glitch of a few frames sits its
+    full height off the median path.  Comparing it with the demonstration's own
+    step makes the test independent of units and, to first order, of tempo.
+
+    Parameters
+    ----------
+    X : array-like, shape (N, d)
+        Positions at (roughly) uniform steps, no NaN; N >= 3.
+    half_window : int
+        Half-width (rows) of the running median, >= 1.
+    threshold : float, default 5.0
+
+    Returns
+    -------
+    mask : ndarray (N,) bool
+        True on spike rows.
+    residual : ndarray (N,)
+        ``||x_n - med_n||`` (units of X).
+    scale : float
+        ``s95`` (units of X per row).
+    """
+    X = _check_data(X, "X", allow_nan=False, min_rows=3)
+    X, _ = _as_2d(X)
+    half = check_int(half_window, "half_window", min_value=1)
+    threshold = check_float(threshold, "threshold", min_value=0.0, min_inclusive=False)
+    resid, scale, mask = _spike_kernel(X, half, threshold)
+    return mask, resid, scale
+
+
+def _interpolate_rows(t: np.ndarray, X: np.ndarray, bad: np.ndarray) -> np.ndarray:
+    """Replace the rows ``bad`` of X by linear interpolation in t over the good rows."""
+    out = X.copy()
+    good = ~bad
+    for j in range(X.shape[1]):
+        out[bad, j] = np.interp(t[bad], t[good], X[good, j])
+    return out
+
+
+def repair_spikes(t: ArrayLike, X: ArrayLike, position: Sequence[int], *,
+                  half_window: int, threshold: float = SPIKE_THRESHOLD):
+    """Interpolate every column linearly over the spike rows of the ``position`` block.
+
+    The spikes are found by :func:`spike_mask` on ``X[:, position]``, each spike
+    row widened by one row on both sides (the frames where the glitch starts and
+    ends are usually partly off too), and all columns of those rows are replaced
+    by linear interpolation in ``t`` between the nearest good rows.  NaN rows
+    (dropouts) are left as they are and are not used for the test.
+
+    Parameters
+    ----------
+    t : array-like, shape (N,)
+        Increasing time stamps (s).
+    X : array-like, shape (N, D)
+    position : sequence of int
+        The position columns (e.g. x, y, z) the spikes are detected on.
+    half_window : int
+    threshold : float, default 5.0
+        See :func:`spike_mask`.
+
+    Returns
+    -------
+    X_repaired : ndarray (N, D)
+        A new array.
+    repaired : ndarray (N,) bool
+        The rows that were replaced.
+
+    Examples
+    --------
+    >>> x = np.c_[np.arange(20.0)]
+    >>> x[10] += 50.0
+    >>> fixed, rows = repair_spikes(np.arange(20.0), x, [0], half_window=2)
+    >>> float(fixed[10, 0]), np.flatnonzero(rows).tolist()
+    (10.0, [9, 10, 11])
+    """
+    X = _check_data(X, "X", allow_nan=True, min_rows=3)
+    X, was_1d = _as_2d(X)
+    t = _check_times(t, "t", X.shape[0], strict=False)
+    position = np.asarray(position, dtype=int).ravel()
+    if position.size == 0 or position.min() < 0 or position.max() >= X.shape[1]:
+        raise ValueError(f"position should hold column indices in 0..{X.shape[1] - 1}, "
+                         f"got {position.tolist()}.")
+    finite = np.all(np.isfinite(X), axis=1)
+    repaired = np.zeros(X.shape[0], dtype=bool)
+    if finite.sum() < 3:
+        return (X[:, 0] if was_1d else X.copy()), repaired
+    idx = np.flatnonzero(finite)
+    mask, _, _ = spike_mask(X[np.ix_(idx, position)], half_window=half_window,
+                            threshold=threshold)
+    if not mask.any():
+        return (X[:, 0] if was_1d else X.copy()), repaired
+    wide = mask.copy()
+    wide[1:] |= mask[:-1]
+    wide[:-1] |= mask[1:]
+    if wide.all():
+        return (X[:, 0] if was_1d else X.copy()), repaired
+    repaired[idx[wide]] = True
+    out = X.copy()
+    out[idx] = _interpolate_rows(t[idx], X[idx], wide)
+    return (out[:, 0] if was_1d else out), repaired
+
+
+__all__ += ["spike_mask", "repair_spikes", "SPIKE_HALF_WINDOW", "SPIKE_THRESHOLD"]

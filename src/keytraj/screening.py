@@ -184,6 +184,11 @@ def motion_statistics(demos, *, times=None, columns=None, rate=None,
     smoothing_window = check_int(smoothing_window, "smoothing_window", min_value=0)
     raw = _as_raw(demos, times, columns, rate)
     data, dt = _preprocess(raw, rate, smoothing_window)
+    return _samples(raw, data, dt)
+
+
+def _samples(raw, data, dt) -> list[MotionSamples]:
+    """MotionSamples of preprocessed ``data`` (list of (N_m, D)) at period ``dt``."""
     cols = raw[0].columns
     pos, ang = _split_columns(cols)
     out = []
@@ -204,9 +209,10 @@ def motion_statistics(demos, *, times=None, columns=None, rate=None,
 
 
 def _summary(values: np.ndarray) -> dict:
-    q1, med, q3, p95 = np.percentile(values, [25, 50, 75, 95])
+    p1, q1, med, q3, p95, p99 = np.percentile(values, [1, 25, 50, 75, 95, 99])
     return {"median": float(med), "q1": float(q1), "q3": float(q3), "p95": float(p95),
-            "max": float(values.max()), "n": int(values.size)}
+            "max": float(values.max()), "n": int(values.size), "p1": float(p1),
+            "p99": float(p99)}
 
 
 def robust_outliers(values, *, threshold: float = 3.5, min_ratio: float = 1.5):
@@ -290,7 +296,18 @@ class ScreeningResult:
     outliers : list of str
         The sources of every flagged demonstration (all demos of a flagged group).
     rule : dict
-        The rule's parameters (criteria, threshold, min_ratio).
+        The rule's parameters (criteria, threshold, min_ratio, checks).
+    reasons : dict
+        ``source -> [reason, ...]`` for every outlier, in words (e.g.
+        ``"jerk p99 4.8x the median demonstration's"``), and for demonstrations
+        with repairable tracking glitches.
+    demo_stats : dict
+        ``source -> {"position": {quantity: {"median", "p95", "p99"}},
+        "orientation": ..., "checks": {measure: value}}`` per demonstration.
+    check_scores : dict
+        ``check -> {"values", "z", "ratio", "flags"}`` of :func:`consistency_checks`.
+    spikes : dict
+        ``source -> number of spike frames`` for demonstrations with tracking glitches.
     """
 
     samples: list
@@ -302,6 +319,10 @@ class ScreeningResult:
     flagged: list
     outliers: list
     rule: dict = field(default_factory=dict)
+    reasons: dict = field(default_factory=dict)
+    demo_stats: dict = field(default_factory=dict)
+    check_scores: dict = field(default_factory=dict)
+    spikes: dict = field(default_factory=dict)
 
     def members(self, unit) -> list[int]:
         """Indices of the demonstrations in ``unit``."""
@@ -342,6 +363,10 @@ class ScreeningResult:
 
         return clean({
             "outliers": list(self.outliers),
+            "reasons": {k: list(v) for k, v in self.reasons.items()},
+            "stats": self.demo_stats,
+            "spikes": dict(self.spikes),
+            "checks": self.check_scores,
             "flagged": list(self.flagged),
             "grouped": self.groups is not None,
             "groups": None if self.groups is None else dict(zip(self.sources, self.groups)),
@@ -353,7 +378,7 @@ class ScreeningResult:
     def format_table(self) -> str:
         """A fixed-width text table: one row per unit, medians and p95 of |a| and |j|."""
         head = ["unit", "demos", "speed med", "acc med", "acc p95", "jerk med", "jerk p95",
-                "rough"]
+                "jerk p99", "rough"]
         crit = list(self.rule.get("criteria", ()))
         short = {"speed": "spd", "acceleration": "acc", "jerk": "jerk",
                  "roughness": "rough"}
@@ -364,7 +389,8 @@ class ScreeningResult:
             st = self.statistics[u]["position"]
             row = [str(u), str(self.statistics[u]["n_demos"])]
             for q, k in (("speed", "median"), ("acceleration", "median"),
-                         ("acceleration", "p95"), ("jerk", "median"), ("jerk", "p95")):
+                         ("acceleration", "p95"), ("jerk", "median"), ("jerk", "p95"),
+                         ("jerk", "p99")):
                 row.append(f"{st[q][k]:.4g}" if q in st else "-")
             row.append(f"{st['roughness']:.3g}" if "roughness" in st else "-")
             for c in crit:
@@ -379,16 +405,24 @@ class ScreeningResult:
         lines.append(f"rule: {', '.join(crit)}: modified z-score of the log > "
                      f"{self.rule.get('threshold')} and > {self.rule.get('min_ratio')} x the "
                      f"median unit (medians in unit/s^k; rough = med|j| / med|a|, 1/s)")
+        if self.rule.get("checks"):
+            lines.append("checks: " + ", ".join(self.rule["checks"]) + ": one-sided robust "
+                         "z-score of the log vs the lower median > "
+                         f"{self.rule.get('threshold')} and a minimum ratio per check "
+                         "(keytraj.screening.CHECK_LIMITS)")
         if self.outliers:
             lines.append("outliers: " + ", ".join(self.outliers))
         else:
             lines.append("outliers: none")
+        for src, why in self.reasons.items():
+            lines.append(f"  {src}: " + "; ".join(why))
         return "\n".join(lines)
 
 
 def screen(demos, *, groups=None, times=None, columns=None, rate=None,
            smoothing_window: int = 10, criteria=("jerk", "roughness"),
-           threshold: float = 3.5, min_ratio: float = 1.5) -> ScreeningResult:
+           threshold: float = 3.5, min_ratio: float = 1.5,
+           checks: bool = True) -> ScreeningResult:
     """Screen the demonstrations (or demonstrators) for inconsistency (Section V-A).
 
     For every unit (a demonstration, or a group of them when ``groups`` is
@@ -471,8 +505,13 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
             raise ValueError(f"criteria should hold names from {CRITERIA}, optionally "
                              f"prefixed 'orientation.', got {c!r}.")
         parsed.append((str(c), block, q))
-    samples = motion_statistics(demos, times=times, columns=columns, rate=rate,
-                                smoothing_window=smoothing_window)
+    smoothing_window = check_int(smoothing_window, "smoothing_window", min_value=0)
+    raw = _as_raw(demos, times, columns, rate)
+    from .preprocessing import gaussian_smooth
+
+    unsmoothed, dt = _preprocess(raw, rate, 0)
+    data = [gaussian_smooth(x, smoothing_window) for x in unsmoothed]  # the learner's order
+    samples = _samples(raw, data, dt)
     sources = [s.label for s in samples]
     if groups is not None:
         groups = [str(g) for g in groups]
@@ -510,15 +549,22 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
                                              / max(entry[block]["acceleration"]["median"],
                                                    np.finfo(float).tiny))
         result.statistics[u] = entry
+    tiny = np.finfo(float).tiny
     flagged = np.zeros(len(units), dtype=bool)
     if len(units) < 3:
         warnings.warn(f"screening needs at least 3 demonstrations or groups to flag "
                       f"outliers, got {len(units)}; nothing was flagged.", KeytrajWarning,
                       stacklevel=2)
-    tiny = np.finfo(float).tiny
+    speeds = None
+    if groups is None and checks and len(units) >= 4:
+        # per demonstration: compare with demonstrations at the same speed (tempo)
+        speeds = np.array([max(float(np.mean(smp.position["speed"])), tiny)
+                           if smp.position else 1.0 for smp in samples])
     for name, block, q in parsed:
         st = [result.statistics[u][block][q] for u in units]
         vals = np.array([v if q == "roughness" else v["median"] for v in st])
+        if speeds is not None:
+            vals = tempo_corrected(np.maximum(vals, tiny), speeds)
         flags, z, ratio = robust_outliers(np.maximum(vals, tiny), threshold=threshold,
                                           min_ratio=min_ratio)
         if len(units) < 3:
@@ -528,9 +574,96 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
             result.scores[u][name] = {"value": float(vals[i]), "z": float(z[i]),
                                       "ratio": float(ratio[i]), "flag": bool(flags[i])}
     result.flagged = [u for u, f in zip(units, flagged) if f]
-    bad = {sources[i] for u in result.flagged for i in result.members(u)}
+    what = "group" if groups is not None else "demonstration"
+    reasons = {s: [] for s in sources}
+    for u in result.flagged:
+        why = []
+        for name, block, q in parsed:
+            sc = result.scores[u][name]
+            if sc["flag"]:
+                label = ("orientation " if block == "orientation" else "") + (
+                    q if q == "roughness" else f"median {q}")
+                why.append(f"{label} {sc['ratio']:.1f}x the median {what}'s"
+                           + (" at its speed" if speeds is not None else ""))
+        for i in result.members(u):
+            reasons[sources[i]].extend(
+                [w if groups is None else f"{what} {u}: {w}" for w in why])
+    if checks:
+        try:
+            length_units = getattr(demos[0], "units", None)
+        except (TypeError, IndexError, KeyError):
+            length_units = None
+        _apply_checks(result, raw, data, unsmoothed, dt, threshold, reasons, length_units)
+    bad = {s for s, why in reasons.items() if why and not _only_spikes(why)}
+    bad |= {sources[i] for u in result.flagged for i in result.members(u)}
     result.outliers = [s for s in sources if s in bad]
+    if groups is None:
+        result.flagged = [u for u in units if u in bad]
+    result.reasons = {s: reasons[s] for s in sources if reasons[s]}
     return result
+
+
+_GLITCH = "tracking glitch:"
+
+
+def _only_spikes(why):
+    return all(w.startswith(_GLITCH) for w in why)
+
+
+def _apply_checks(result, raw, data, unsmoothed, dt, threshold, reasons, units):
+    """Run :func:`consistency_checks` and add its findings to ``result`` and ``reasons``."""
+    sources = result.sources
+    stats = {}
+    for i, smp in enumerate(result.samples):
+        entry = {}
+        for block in ("position", "orientation"):
+            b = getattr(smp, block)
+            if b:
+                entry[block] = {q: dict(zip(("median", "p95", "p99"),
+                                            map(float, np.percentile(b[q], [50, 95, 99]))))
+                                for q in QUANTITIES}
+        stats[sources[i]] = entry
+    result.demo_stats = stats
+    if len(sources) < 3:
+        return
+    measures, scores, why, spikes = consistency_checks(data, unsmoothed, dt, raw[0].columns,
+                                                       units=units, threshold=threshold)
+    if result.groups is not None:
+        # motion quality is a property of the demonstrator: judge the jerk tails per group
+        for name in ("jerk_tail", "orientation_jerk_tail"):
+            if name not in scores:
+                continue
+            block = "orientation" if name.startswith("orientation") else "position"
+            per_demo = np.asarray(scores[name]["values"])
+            vals = np.array([float(np.median(per_demo[result.members(u)]))
+                             for u in result.units])
+            min_ratio, floor = CHECK_LIMITS[name]
+            flags, z, ratio = upper_outliers(vals, min_ratio=min_ratio, threshold=threshold,
+                                             floor=floor)
+            label = "orientation jerk" if block == "orientation" else "jerk"
+            for k, u in enumerate(result.units):
+                result.scores[u][name] = {"value": float(vals[k]), "z": float(z[k]),
+                                          "ratio": float(ratio[k]), "flag": bool(flags[k])}
+                if flags[k]:
+                    if u not in result.flagged:
+                        result.flagged.append(u)
+                    for i in result.members(u):
+                        reasons[sources[i]].append(
+                            f"group {u}: {label} p99 {ratio[k]:.1f}x what the other groups "
+                            "show at its speed (intermittent jerks)")
+            drop = {"jerk_tail": "jerk p99", "orientation_jerk_tail": "orientation jerk p99"}
+            why = [[w for w in ws if not w.startswith(drop[name] + " ")] for ws in why]
+        result.flagged = [u for u in result.units if u in result.flagged]
+    for i, ws in enumerate(why):
+        reasons[sources[i]].extend(ws)
+    for i, d in enumerate(measures):
+        result.demo_stats[sources[i]]["checks"] = {
+            k: d[k] for k in ("path_length", "start", "end", "shape", "jerk_p99_ratio",
+                              "spike_frames", "spike_ratio", "max_jump", "jumps", "pause",
+                              "pause_s") if k in d}
+    result.check_scores = scores
+    result.spikes = {sources[i]: n for i, n in enumerate(spikes) if n}
+    result.rule["checks"] = [c for c in CHECK_LIMITS if c in scores] + ["spikes"]
 
 
 def group_labels(paths, regex: str, *, strict: bool = True) -> list[str]:
@@ -579,3 +712,512 @@ def group_labels(paths, regex: str, *, strict: bool = True) -> list[str]:
         else:
             labels.append(mt.group(1))
     return labels
+
+
+# =============================================================================
+# Consistency checks (issue 9): what a person sees in the box plots and paths.
+# =============================================================================
+
+#: The checks of :func:`consistency_checks`, with what each measures.  All are
+#: dimensionless and unchanged when a demonstration is played faster or slower
+#: (for the motion checks: exactly so for a uniformly re-timed motion).
+CHECKS = {
+    "jerk_tail": "p99 / median of |jerk|, position, over what the speed predicts "
+                 "(intermittent jerks)",
+    "orientation_jerk_tail": "the same for the orientation block",
+    "spikes": "frames more than 5 p95 frame steps off the running-median path (glitches)",
+    "jumps": "largest frame-to-frame step / p95 step (marker swaps)",
+    "shape": "DTW distance to the nearest half of the others / median path length",
+    "length": "path length vs the median, either way",
+    "start": "start point's distance to the nearest half of the others' / median path length",
+    "end": "end point's distance to the nearest half of the others' / median path length",
+    "pause": "longest still period / duration",
+}
+
+#: Per check: (min_ratio, floor).  A value is flagged when it is more than
+#: ``min_ratio`` times the reference (lower-median) unit, has a one-sided robust
+#: z-score above the threshold, and exceeds the absolute ``floor`` (None: no floor).
+CHECK_LIMITS = {
+    "jerk_tail": (2.5, None),
+    "orientation_jerk_tail": (2.5, None),
+    "jumps": (3.0, None),
+    "shape": (3.0, 0.005),
+    "length": (1.25, None),
+    "start": (3.0, 0.05),
+    "end": (3.0, 0.05),
+    "pause": (3.0, 0.05),
+}
+
+_SHAPE_POINTS = 100          # samples per demonstration for the DTW shape distance
+_STILL_FRACTION = 0.1        # "still": speed below this fraction of the p95 speed
+
+
+def upper_outliers(values, *, min_ratio: float, threshold: float = 3.5, floor=None):
+    """The consistency rule: flag values far above the consistent majority.
+
+    With ``l = log(values)`` sorted, ``h = ceil(K / 2)`` and the reference
+    ``ref = l_(h)`` (the lower median), the spread is the one-sided MAD of the
+    lower half, ``s = median(ref - l_(1..h)) / 0.6745`` (for normal data it
+    estimates sigma, as the ordinary MAD does), and
+
+    .. math:: z = (l - ref) / s, \\qquad ratio = \\exp(l - ref).
+
+    A value is flagged when ``z > threshold`` and ``ratio > min_ratio`` and
+    ``value > floor``.  Only the upper half sets the reference and the spread, so
+    up to half of the units can be bad (e.g. 6 of the 12 peg recordings) without
+    masking themselves, and only large values are bad by construction of the
+    statistics.  ``s = 0`` makes ``z`` infinite above the reference, and the
+    ratio and the floor then decide.
+
+    Parameters
+    ----------
+    values : array-like (K,)
+        Finite, > 0.
+    min_ratio : float
+        >= 1.
+    threshold : float, default 3.5
+    floor : float, optional
+        Absolute lower limit of a flagged value.
+
+    Returns
+    -------
+    flags : ndarray (K,) bool
+    z : ndarray (K,)
+    ratio : ndarray (K,)
+        ``values / exp(ref)``: "how many times the median unit".
+
+    Examples
+    --------
+    >>> flags, z, ratio = upper_outliers([1.0, 1.1, 0.9, 1.05, 5.0], min_ratio=2.0)
+    >>> flags.tolist(), round(float(ratio[-1]), 2)
+    ([False, False, False, False, True], 4.76)
+    """
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 1 or v.size == 0:
+        raise ValueError(f"values should be a non-empty 1-D array, got shape {v.shape}.")
+    if not np.all(np.isfinite(v)) or np.any(v <= 0):
+        raise ValueError(f"values should be finite and > 0, got {v.tolist()}.")
+    min_ratio = check_float(min_ratio, "min_ratio", min_value=1.0)
+    threshold = check_float(threshold, "threshold", min_value=0.0)
+    lv = np.log(v)
+    srt = np.sort(lv)
+    h = (lv.size + 1) // 2
+    ref = float(srt[h - 1])
+    s = float(np.median(ref - srt[:h])) / _MAD_CONSTANT
+    dev = lv - ref
+    if s > 0:
+        z = dev / s
+    else:
+        z = np.where(dev > 0, np.inf, np.where(dev < 0, -np.inf, 0.0))
+    ratio = np.exp(dev)
+    flags = (z > threshold) & (ratio > min_ratio)
+    if floor is not None:
+        flags &= v > floor
+    if lv.size < 3:
+        flags[:] = False
+    return flags, z, ratio
+
+
+def shape_distances(positions, *, n_points: int = _SHAPE_POINTS, scale=None) -> np.ndarray:
+    """Pairwise DTW distances between paths, per matched sample and per path length.
+
+    Each path is sampled at ``n_points`` instants evenly spaced over its
+    duration and divided by ``scale`` (default: the median path length), then
+    :func:`keytraj.dtw.dtw` (unconstrained band, city-block cost, eq. 4) is run
+    for every pair; the distance is ``cost / (len(path) * d)``: the mean
+    per-coordinate distance between matched samples, as a fraction of the path
+    length.  DTW absorbs tempo, so a 2x faster demonstration of the same path
+    stays close; positions are not centred, so an offset counts.
+
+    Parameters
+    ----------
+    positions : list of ndarray (N_m, d)
+        No NaN, N_m >= 2.
+    n_points : int, default 100
+    scale : float, optional
+
+    Returns
+    -------
+    ndarray (M, M)
+        Symmetric, zero diagonal.
+    """
+    from .dtw import dtw
+
+    n_points = check_int(n_points, "n_points", min_value=2)
+    if scale is None:
+        scale = float(np.median([_path_length(p) for p in positions]))
+    scale = max(float(scale), np.finfo(float).tiny)
+    sampled = [np.ascontiguousarray(p[np.linspace(0, len(p) - 1, n_points).round()
+                                      .astype(int)] / scale) for p in positions]
+    m = len(sampled)
+    out = np.zeros((m, m))
+    for i in range(m):
+        for j in range(i + 1, m):
+            cost, path = dtw(sampled[i], sampled[j], band=None)
+            out[i, j] = out[j, i] = cost / (len(path) * sampled[i].shape[1])
+    return out
+
+
+def _path_length(p):
+    return float(np.sum(np.sqrt(np.sum(np.diff(p, axis=0) ** 2, axis=1))))
+
+
+def _nearest_half(dist: np.ndarray) -> np.ndarray:
+    """Each row's ``floor((M - 1) / 2)``-th smallest off-diagonal distance."""
+    m = dist.shape[0]
+    k = max((m - 1) // 2, 1)
+    off = dist + np.diag(np.full(m, np.inf))
+    return np.sort(off, axis=1)[:, k - 1]
+
+
+def _pairwise(points: np.ndarray) -> np.ndarray:
+    diff = points[:, None, :] - points[None, :, :]
+    return np.sqrt(np.sum(diff * diff, axis=2))
+
+
+def _longest_run(mask: np.ndarray) -> int:
+    if not mask.any():
+        return 0
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return int((np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).max())
+
+
+def _fmt_length(value, units):
+    if units == "m":
+        return f"{value * 1000:.0f} mm" if abs(value) < 1 else f"{value:.2f} m"
+    if units == "mm":
+        return f"{value:.0f} mm"
+    return f"{value:.3g} (position units)"
+
+
+def path_measures(positions) -> dict:
+    """Completeness and shape measures of a set of paths (positions only).
+
+    Parameters
+    ----------
+    positions : list of ndarray (N_m, d)
+
+    Returns
+    -------
+    dict of ndarray (M,)
+        ``"path_length"``; ``"start"``, ``"end"``: distance of the first and last
+        sample to the nearest half of the others' first and last samples (the
+        ``floor((M-1)/2)``-th nearest, so that a consistent half is not judged
+        by the rest); ``"shape"``: :func:`shape_distances` to the nearest half of
+        the others; and ``"scale"``, the median path length.
+    """
+    lengths = np.array([_path_length(p) for p in positions])
+    scale = max(float(np.median(lengths)), np.finfo(float).tiny)
+    starts = np.array([p[0] for p in positions])
+    ends = np.array([p[-1] for p in positions])
+    return {
+        "path_length": lengths,
+        "start": _nearest_half(_pairwise(starts)),
+        "end": _nearest_half(_pairwise(ends)),
+        "shape": _nearest_half(shape_distances(positions, scale=scale)),
+        "scale": scale,
+    }
+
+
+def _tail(samples):
+    med = float(np.median(samples))
+    return float(np.percentile(samples, 99)) / max(med, np.finfo(float).tiny)
+
+
+def tempo_corrected(values, speeds) -> np.ndarray:
+    """``values`` divided by what the demonstrations' speeds predict (log-log Theil-Sen).
+
+    A faster demonstration of the same motion has a heavier jerk tail (the
+    motion's jerk grows as speed cubed, the tremor's does not), so the jerk tail
+    is compared with what the other demonstrations show *at the same speed*:
+    ``log v`` is regressed on ``log speed`` with :func:`scipy.stats.theilslopes`
+    (the median of pairwise slopes: robust to about 29 % of bad points, so to
+    one bad subject in four) and the residual factor is returned.  With fewer
+    than 4 values, or equal speeds, ``values / median(values)``.
+
+    Parameters
+    ----------
+    values, speeds : array-like (M,)
+        Positive.
+
+    Returns
+    -------
+    ndarray (M,)
+        ``exp(log v - (a + b log speed))``.
+    """
+    from scipy.stats import theilslopes
+
+    lv = np.log(np.asarray(values, dtype=float))
+    ls = np.log(np.asarray(speeds, dtype=float))
+    if lv.size < 4 or np.ptp(ls) == 0:
+        return np.exp(lv - np.median(lv))
+    slope, intercept, _, _ = theilslopes(lv, ls)
+    return np.exp(lv - (intercept + slope * ls))
+
+
+def _check_values(name, per_demo, measures):
+    """The positive values the rule is applied to, for one check."""
+    tiny = 1e-12
+    if name in ("jerk_tail", "orientation_jerk_tail"):
+        speeds = np.maximum([d["mean_speed"] for d in per_demo], tiny)
+        return np.maximum(tempo_corrected(np.maximum([d[name] for d in per_demo], tiny),
+                                          speeds), tiny)
+    if name in ("start", "end"):
+        return np.maximum(measures[name] / measures["scale"], tiny)
+    if name == "shape":
+        return np.maximum(measures[name], tiny)
+    if name == "length":
+        rel = measures["path_length"] / measures["scale"]
+        return np.exp(np.abs(np.log(np.maximum(rel, tiny))))
+    return np.maximum(np.array([d[name] for d in per_demo]), tiny)
+
+
+def _reason(name, value, ratio, demo, measures, units, what):
+    scale = measures["scale"]
+    if name == "jerk_tail":
+        return (f"jerk p99 {demo['jerk_p99_ratio']:.1f}x its median, {ratio:.1f}x what the "
+                f"other {what}s show at its speed (intermittent jerks)")
+    if name == "orientation_jerk_tail":
+        return (f"orientation jerk p99 {demo['ori_jerk_p99_ratio']:.1f}x its median, "
+                f"{ratio:.1f}x what the other {what}s show at its speed")
+    if name == "jumps":
+        return (f"position jumps {_fmt_length(demo['max_jump'], units)} in one frame, "
+                f"{ratio:.1f}x the median {what}'s largest step (marker swap?)")
+    if name == "shape":
+        return (f"DTW distance {ratio:.1f}x the median (does not follow the others' path: "
+                f"{100 * value:.0f} % of the path length)")
+    if name == "length":
+        rel = demo["path_length"] / scale
+        return f"path length {rel:.2f}x the median"
+    if name == "start":
+        return f"path starts {_fmt_length(value * scale, units)} away from where the others start"
+    if name == "end":
+        return f"path ends {_fmt_length(value * scale, units)} away from where the others end"
+    if name == "pause":
+        return (f"still for {demo['pause_s']:.1f} s ({100 * value:.0f} % of the "
+                f"demonstration), {ratio:.1f}x the median")
+    return f"{name} {ratio:.1f}x the median"
+
+
+def _demo_measures(smoothed, raw_uniform, dt, pos, ang):
+    """Per-demonstration motion, spike, jump and pause measures."""
+    from .preprocessing import SPIKE_HALF_WINDOW, spike_mask
+
+    out = []
+    half = max(1, int(round(SPIKE_HALF_WINDOW / dt)))
+    for x, u in zip(smoothed, raw_uniform):
+        p = x[:, pos]
+        m = derivative_magnitudes(p, dt)
+        d = {"jerk_p99_ratio": _tail(m["jerk"]), "path_length": _path_length(p),
+             "mean_speed": float(np.mean(m["speed"]))}
+        d["jerk_tail"] = d["jerk_p99_ratio"]
+        if ang.size:
+            mo = derivative_magnitudes(x[:, ang], dt)
+            d["ori_jerk_p99_ratio"] = d["orientation_jerk_tail"] = _tail(mo["jerk"])
+        up = u[:, pos]
+        if up.shape[0] >= 3:
+            mask, resid, scale = spike_mask(up, half_window=half)
+        else:
+            mask, resid, scale = np.zeros(up.shape[0], bool), np.zeros(up.shape[0]), 1.0
+        d["spike_frames"] = int(mask.sum())
+        d["spike_max"] = float(resid[mask].max()) if mask.any() else 0.0
+        d["spike_ratio"] = float(resid.max() / scale) if resid.size else 0.0
+        # jumps on the path with its spikes taken out
+        clean = up
+        if mask.any() and not mask.all():
+            from .preprocessing import _interpolate_rows
+            clean = _interpolate_rows(np.arange(up.shape[0], dtype=float), up, mask)
+        steps = np.sqrt(np.sum(np.diff(clean, axis=0) ** 2, axis=1))
+        p95 = max(float(np.percentile(steps, 95)), np.finfo(float).tiny) if steps.size else 1.0
+        d["max_jump"] = float(steps.max()) if steps.size else 0.0
+        d["jumps"] = d["max_jump"] / p95
+        speed = m["speed"]
+        still = speed < _STILL_FRACTION * np.percentile(speed, 95)
+        run = _longest_run(still)
+        d["pause"] = run / max(len(speed), 1)
+        d["pause_s"] = run * dt
+        out.append(d)
+    return out
+
+
+def consistency_checks(smoothed, raw_uniform, dt, columns, *, units=None,
+                       threshold: float = 3.5):
+    """Apply :func:`upper_outliers` to every check of :data:`CHECKS`, per demonstration.
+
+    Parameters
+    ----------
+    smoothed : list of ndarray (N_m, D)
+        The learner's preprocessed demonstrations (uniform, filled, smoothed).
+    raw_uniform : list of ndarray (N_m, D)
+        The same without smoothing (spikes are found there).
+    dt : float
+        Their sampling period (s).
+    columns : sequence of str
+    units : str, optional
+        "mm" or "m", for the reasons' lengths.
+    threshold : float, default 3.5
+
+    Returns
+    -------
+    measures : list of dict
+        Per demonstration, every measure (see :func:`_demo_measures`).
+    scores : dict
+        ``check -> {"values", "z", "ratio", "flags"}`` (lists, one per demo).
+    reasons : list of list of str
+        Per demonstration, the reasons it is flagged (empty: not flagged).
+    spikes : list of int
+        Per demonstration, the number of spike frames found.
+    """
+    pos, ang = _split_columns(columns)
+    measures = _demo_measures(smoothed, raw_uniform, dt, pos, ang)
+    paths = path_measures([x[:, pos] for x in smoothed])
+    reasons = [[] for _ in smoothed]
+    scores = {}
+    for name, (min_ratio, floor) in CHECK_LIMITS.items():
+        if name == "orientation_jerk_tail" and not ang.size:
+            continue
+        vals = _check_values(name, measures, paths)
+        flags, z, ratio = upper_outliers(vals, min_ratio=min_ratio, threshold=threshold,
+                                         floor=floor)
+        scores[name] = {"values": vals.tolist(), "z": z.tolist(), "ratio": ratio.tolist(),
+                        "flags": flags.tolist()}
+        for i in np.flatnonzero(flags):
+            reasons[i].append(_reason(name, vals[i], ratio[i], measures[i], paths, units,
+                                      "demonstration"))
+    for i, d in enumerate(measures):
+        if d["spike_frames"]:
+            reasons[i].insert(0, f"tracking glitch: {d['spike_frames']} frames up to "
+                                 f"{_fmt_length(d['spike_max'], units)} off the path "
+                                 "(repairable: learn --repair-spikes)")
+    for i, d in enumerate(measures):
+        d.update({k: float(paths[k][i]) for k in ("start", "end", "shape")})
+    return measures, scores, reasons, [d["spike_frames"] for d in measures]
+
+
+def shared_path_check(demos, *, n_points: int = _SHAPE_POINTS) -> list[tuple[str, str]]:
+    """Which demonstrations do not follow the others' path (cheap; used before learning).
+
+    Positions only (``x, y, z`` or the non-angle columns), every demonstration
+    sampled at ``n_points`` instants (rows with NaN dropped), then the
+    ``shape``, ``start`` and ``end`` checks of :data:`CHECKS` with the rule of
+    :func:`upper_outliers`.  No resampling or smoothing: a few milliseconds for
+    a dozen demonstrations.
+
+    Parameters
+    ----------
+    demos : list of Demonstration or (N_m, D) arrays
+    n_points : int, default 100
+
+    Returns
+    -------
+    list of (str, str)
+        ``(source or "demo <m>", reason)`` of every inconsistent demonstration.
+    """
+    raw = _as_raw(demos, None, None, None)
+    pos, _ = _split_columns(raw[0].columns)
+    paths, labels = [], []
+    for m, r in enumerate(raw):
+        x = np.asarray(r.data, dtype=float)[:, pos]
+        x = x[np.all(np.isfinite(x), axis=1)]
+        if x.shape[0] < 2:
+            return []
+        idx = np.linspace(0, x.shape[0] - 1, min(x.shape[0], 4 * n_points)).round().astype(int)
+        paths.append(x[idx])
+        labels.append(str(r.source) if r.source is not None else f"demo {m + 1}")
+    if len(paths) < 3:
+        return []
+    units = getattr(demos[0], "units", None)
+    meas = path_measures(paths)
+    out = {}
+    for name in ("shape", "start", "end"):
+        min_ratio, floor = CHECK_LIMITS[name]
+        vals = _check_values(name, None, meas)
+        flags, _, ratio = upper_outliers(vals, min_ratio=min_ratio, floor=floor)
+        for i in np.flatnonzero(flags):
+            out.setdefault(i, []).append(_reason(name, vals[i], ratio[i], {}, meas, units,
+                                                 "demonstration"))
+    return [(labels[i], "; ".join(out[i])) for i in sorted(out)]
+
+
+def warn_if_paths_differ(demos) -> list[str]:
+    """Warn in one line when the demonstrations do not share one path.
+
+    Calls :func:`shared_path_check`; learning from demonstrations of different
+    paths averages them into a path none of them follows.
+
+    Returns
+    -------
+    list of str
+        The inconsistent demonstrations' labels (empty: no warning).
+    """
+    bad = shared_path_check(demos)
+    if bad:
+        names = ", ".join(PurePath(s).name for s, _ in bad)
+        warnings.warn(f"the demonstrations do not share one path: {len(bad)} of {len(demos)} "
+                      f"({names}) start, end or run elsewhere than the others; their average "
+                      "follows none of them (keytraj screen gives the reasons; learn "
+                      "--drop-outliers drops them)", KeytrajWarning, stacklevel=2)
+    return [s for s, _ in bad]
+
+
+def repair_demonstrations(demos, *, threshold=None, warn: bool = True):
+    """Interpolate over the tracking glitches of every demonstration (``learn --repair-spikes``).
+
+    Each demonstration is repaired on its own samples by
+    :func:`keytraj.preprocessing.repair_spikes` on its position columns, with a
+    running median of ``2 h + 1`` samples, ``h = round(SPIKE_HALF_WINDOW * rate)``
+    (at least 1) at the file's median sampling rate: excursions of up to about
+    40 ms are glitches.  The rest of the demonstration is kept as recorded.
+
+    Parameters
+    ----------
+    demos : list of Demonstration (or anything with ``time``, ``data``, ``columns``)
+    threshold : float, optional
+        Default :data:`keytraj.preprocessing.SPIKE_THRESHOLD`.
+    warn : bool, default True
+        Emit one :class:`KeytrajWarning` naming the repaired files and frames.
+
+    Returns
+    -------
+    list
+        The demonstrations, repaired ones replaced by copies (same type).
+    """
+    from dataclasses import is_dataclass, replace
+
+    from .preprocessing import SPIKE_HALF_WINDOW, SPIKE_THRESHOLD, repair_spikes
+
+    threshold = SPIKE_THRESHOLD if threshold is None else threshold
+    out, notes = [], []
+    for m, d in enumerate(demos):
+        t = np.asarray(d.time, dtype=float)
+        x = np.asarray(d.data, dtype=float)
+        pos, _ = _split_columns(d.columns)
+        steps = np.diff(t[np.isfinite(t)])
+        steps = steps[steps > 0]
+        if x.shape[0] < 3 or not pos.size or not steps.size:
+            out.append(d)
+            continue
+        half = max(1, int(round(SPIKE_HALF_WINDOW / float(np.median(steps)))))
+        _, ang = _split_columns(d.columns)
+        finite = np.all(np.isfinite(x), axis=1)
+        work = x.copy()
+        for j in ang:   # interpolate angles on their continuous branch, then wrap back
+            work[finite, j] = np.unwrap(x[finite, j])
+        fixed, rows = repair_spikes(t, work, pos, half_window=half, threshold=threshold)
+        if ang.size:
+            fixed[:, ang] = np.where(rows[:, None], np.angle(np.exp(1j * fixed[:, ang])),
+                                     x[:, ang])
+        if rows.any():
+            name = getattr(d, "source", None) or f"demo {m + 1}"
+            notes.append(f"{PurePath(str(name)).name} ({int(rows.sum())} frames)")
+            d = replace(d, data=fixed) if is_dataclass(d) else fixed
+        out.append(d)
+    if notes and warn:
+        warnings.warn("repaired tracking glitches by linear interpolation: "
+                      + ", ".join(notes), KeytrajWarning, stacklevel=2)
+    return out
+
+
+__all__ += ["repair_demonstrations", "tempo_corrected"]
+__all__ += ["CHECKS", "CHECK_LIMITS", "upper_outliers", "shape_distances", "path_measures",
+            "consistency_checks", "shared_path_check", "warn_if_paths_differ"]

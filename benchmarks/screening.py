@@ -1,0 +1,122 @@
+"""Screening benchmark (issue 9): detection and false-alarm rates per kind of bad demonstration.
+
+For every kind of :data:`keytraj.synthetic.FAULT_KINDS` at every severity, and
+for the fault-free families ("clean", "tempo": subjects 2x faster than the
+others), ``--seeds`` sets of 16 painting demonstrations (4 subjects x 4) are
+drawn with :func:`keytraj.synthetic.faulty_panel` and screened per
+demonstration with :func:`keytraj.screening.screen` (default rule).
+
+Reported per kind and severity:
+
+* ``caught``: the fraction of seeds where every bad demonstration is flagged
+  (for "glitch": its spikes are found; a glitch is repaired, not dropped) with a
+  reason of the right kind;
+* ``false/16``: flagged good demonstrations per 16 good ones, averaged over seeds;
+* ``clean sets``: the fraction of seeds where no good demonstration is flagged.
+
+Targets: caught >= 95 % at "moderate"; false/16 <= 1; clean sets >= 90 % for
+"clean".  Run:  python benchmarks/screening.py [--seeds 50] [--jobs 2] [--all-severities]
+
+Default: natural durations (the paper's 37-79 s) at 100 Hz, moderate severity only
+(about 5 minutes with 2 jobs on an idle 2-core machine); --all-severities adds mild and
+severe.  At other rates the smoothing window follows the rate (0.1 s).
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import sys
+import time
+import warnings
+
+import numpy as np
+
+from keytraj.screening import screen
+from keytraj.synthetic import FAULT_FREE_KINDS, FAULT_KINDS, SEVERITIES, faulty_panel
+
+#: The words a reason must contain for each kind to count as caught for the right reason.
+EXPECTED = {
+    "jerks": ("jerk",),
+    "glitch": ("tracking glitch",),
+    "swap": ("jumps", "tracking glitch"),
+    "stopped": ("path length", "ends"),
+    "mirrored": ("DTW", "starts", "ends"),
+    "reversed": ("DTW", "starts", "ends"),
+    "pause": ("still",),
+    "scale": ("path length", "DTW", "starts", "ends"),
+    "offset": ("DTW", "starts", "ends"),
+}
+
+
+def run_one(kind, severity, seed, duration_scale, rate):
+    """Screen one set; return (every bad demo flagged for the right reason, good flagged, good)."""
+    fs = faulty_panel(kind, severity, duration_scale=duration_scale, rate=rate,
+                      random_state=seed)
+    s = fs.set
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        # the learner's 10-sample window at 100 Hz, the same 0.1 s at other rates
+        res = screen(s.demonstrations, times=s.times, columns=s.columns,
+                     smoothing_window=max(1, int(round(10 * rate / 100.0))))
+    flagged = {i for i, src in enumerate(res.sources) if src in res.reasons}
+    bad = set(fs.bad)
+    ok = True
+    for i in bad:
+        why = " ".join(res.reasons.get(res.sources[i], []))
+        if not why or not any(w in why for w in EXPECTED[kind]):
+            ok = False
+    false = len(flagged - bad)
+    return ok, false, len(res.sources) - len(bad)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=50)
+    ap.add_argument("--duration-scale", type=float, default=1.0)
+    ap.add_argument("--rate", type=float, default=100.0)
+    ap.add_argument("--all-severities", action="store_true",
+                    help="mild and severe too (three times as long)")
+    ap.add_argument("--kinds", default=",".join(FAULT_KINDS + FAULT_FREE_KINDS))
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes")
+    args = ap.parse_args(argv)
+    kinds = args.kinds.split(",")
+    print(f"{args.seeds} seeds per row, 16 demonstrations (4 subjects x 4), duration scale "
+          f"{args.duration_scale}, {args.rate:g} Hz; screened per demonstration")
+    print(f"{'kind':<10}{'severity':<10}{'caught':>8}{'false/16':>10}{'clean sets':>12}"
+          f"{'s/set':>8}")
+    worst = {"caught": 1.0, "false": 0.0, "clean": 1.0}
+    for kind in kinds:
+        sevs = ("moderate",) if (kind in FAULT_FREE_KINDS + ("mirrored", "reversed")
+                                 or not args.all_severities) else SEVERITIES
+        for sev in sevs:
+            t0 = time.perf_counter()
+            caught, false, good, clean = 0, 0.0, 0, 0
+            jobs = [(kind, sev, seed, args.duration_scale, args.rate)
+                    for seed in range(args.seeds)]
+            if args.jobs > 1:
+                with multiprocessing.Pool(args.jobs) as pool:
+                    outcomes = pool.starmap(run_one, jobs)
+            else:
+                outcomes = [run_one(*j) for j in jobs]
+            for ok, f, n_good in outcomes:
+                caught += ok
+                false += 16.0 * f / n_good
+                clean += f == 0
+            dt = (time.perf_counter() - t0) / args.seeds
+            c = caught / args.seeds if kind in FAULT_KINDS else float("nan")
+            fa = false / args.seeds
+            cl = clean / args.seeds
+            print(f"{kind:<10}{sev:<10}{c:>8.0%}{fa:>10.2f}{cl:>12.0%}{dt:>8.2f}")
+            sys.stdout.flush()
+            if sev == "moderate" and kind in FAULT_KINDS:
+                worst["caught"] = min(worst["caught"], c)
+            worst["false"] = max(worst["false"], fa)
+            if kind == "clean":
+                worst["clean"] = cl
+    print(f"worst: caught at moderate {worst['caught']:.0%} (target >= 95 %), false alarms "
+          f"{worst['false']:.2f} per 16 good (target <= 1), clean sets without a flag "
+          f"{worst['clean']:.0%} (target >= 90 %)")
+
+
+if __name__ == "__main__":
+    main()
