@@ -8,6 +8,9 @@ demonstration with :func:`keytraj.screening.screen` (default rule).
 
 Reported per kind and severity:
 
+The extra row "paper" is the built-in jerky demonstrator of painting_panel
+(subject 4 of 4, jerky all the time, like the paper's discarded subject).
+
 * ``caught``: the fraction of seeds where every bad demonstration is flagged
   (for "glitch": its spikes are found; a glitch is repaired, not dropped) with a
   reason of the right kind;
@@ -32,7 +35,8 @@ import warnings
 import numpy as np
 
 from keytraj.screening import screen
-from keytraj.synthetic import FAULT_FREE_KINDS, FAULT_KINDS, SEVERITIES, faulty_panel
+from keytraj.synthetic import (FAULT_FREE_KINDS, FAULT_KINDS, SEVERITIES, faulty_panel,
+                               painting_panel)
 
 #: The words a reason must contain for each kind to count as caught for the right reason.
 EXPECTED = {
@@ -45,21 +49,31 @@ EXPECTED = {
     "pause": ("still",),
     "scale": ("path length", "DTW", "starts", "ends"),
     "offset": ("DTW", "starts", "ends"),
+    "paper": ("median jerk", "roughness", "jerk p99"),
 }
+
+#: Extra family: the paper's jerky demonstrator (painting_panel's jerky_subjects),
+#: jerky all the time rather than intermittently.
+EXTRA_KINDS = ("paper",)
 
 
 def run_one(kind, severity, seed, duration_scale, rate):
     """Screen one set; return (every bad demo flagged for the right reason, good flagged, good)."""
-    fs = faulty_panel(kind, severity, duration_scale=duration_scale, rate=rate,
-                      random_state=seed)
-    s = fs.set
+    if kind == "paper":
+        s = painting_panel(n_subjects=4, jerky_subjects=(4,), duration_scale=duration_scale,
+                           rate=rate, random_state=seed)
+        bad_idx = tuple(int(i) for i in np.flatnonzero(s.subjects == 4))
+    else:
+        fs = faulty_panel(kind, severity, duration_scale=duration_scale, rate=rate,
+                          random_state=seed)
+        s, bad_idx = fs.set, fs.bad
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         # the learner's 10-sample window at 100 Hz, the same 0.1 s at other rates
         res = screen(s.demonstrations, times=s.times, columns=s.columns,
                      smoothing_window=max(1, int(round(10 * rate / 100.0))))
     flagged = {i for i, src in enumerate(res.sources) if src in res.reasons}
-    bad = set(fs.bad)
+    bad = set(bad_idx)
     ok = True
     for i in bad:
         why = " ".join(res.reasons.get(res.sources[i], []))
@@ -76,7 +90,7 @@ def main(argv=None):
     ap.add_argument("--rate", type=float, default=100.0)
     ap.add_argument("--all-severities", action="store_true",
                     help="mild and severe too (three times as long)")
-    ap.add_argument("--kinds", default=",".join(FAULT_KINDS + FAULT_FREE_KINDS))
+    ap.add_argument("--kinds", default=",".join(FAULT_KINDS + EXTRA_KINDS + FAULT_FREE_KINDS))
     ap.add_argument("--jobs", type=int, default=1, help="worker processes")
     args = ap.parse_args(argv)
     kinds = args.kinds.split(",")
@@ -86,7 +100,7 @@ def main(argv=None):
           f"{'s/set':>8}")
     worst = {"caught": 1.0, "false": 0.0, "clean": 1.0}
     for kind in kinds:
-        sevs = ("moderate",) if (kind in FAULT_FREE_KINDS + ("mirrored", "reversed")
+        sevs = ("moderate",) if (kind in FAULT_FREE_KINDS + EXTRA_KINDS + ("mirrored", "reversed")
                                  or not args.all_severities) else SEVERITIES
         for sev in sevs:
             t0 = time.perf_counter()
@@ -103,12 +117,13 @@ def main(argv=None):
                 false += 16.0 * f / n_good
                 clean += f == 0
             dt = (time.perf_counter() - t0) / args.seeds
-            c = caught / args.seeds if kind in FAULT_KINDS else float("nan")
+            c = caught / args.seeds if kind not in FAULT_FREE_KINDS else float("nan")
             fa = false / args.seeds
             cl = clean / args.seeds
-            print(f"{kind:<10}{sev:<10}{c:>8.0%}{fa:>10.2f}{cl:>12.0%}{dt:>8.2f}")
+            shown = "-" if kind in FAULT_FREE_KINDS + EXTRA_KINDS else sev
+            print(f"{kind:<10}{shown:<10}{c:>8.0%}{fa:>10.2f}{cl:>12.0%}{dt:>8.2f}")
             sys.stdout.flush()
-            if sev == "moderate" and kind in FAULT_KINDS:
+            if sev == "moderate" and kind not in FAULT_FREE_KINDS:
                 worst["caught"] = min(worst["caught"], c)
             worst["false"] = max(worst["false"], fa)
             if kind == "clean":

@@ -421,7 +421,7 @@ class ScreeningResult:
 
 def screen(demos, *, groups=None, times=None, columns=None, rate=None,
            smoothing_window: int = 10, criteria=("jerk", "roughness"),
-           threshold: float = 3.5, min_ratio: float = 1.5,
+           threshold: float = 3.5, min_ratio: float | None = None,
            checks: bool = True) -> ScreeningResult:
     """Screen the demonstrations (or demonstrators) for inconsistency (Section V-A).
 
@@ -462,6 +462,37 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
     where the jerky demos stay below z = 3.5.  ``"acceleration"`` (weakest
     separation) and ``"orientation.jerk"`` remain available.
 
+    Per demonstration (no ``groups``, at least 4 demonstrations, ``checks``)
+    the criteria are compared *at the same speed*: each value is divided by
+    what a log-log Theil-Sen fit on the demonstration's mean speed predicts
+    (:func:`tempo_corrected`), and must be ``min_ratio = 2`` times the median.
+    Subjects 2x faster than the others are then not flagged (with the raw
+    medians the fastest subject of a clean set reaches 1.7-2.1x, see
+    ``benchmarks/screening.py``).  Per group the paper's rule is kept exactly
+    as above (``min_ratio = 1.5``, no tempo correction).
+
+    The consistency checks (``checks=True``, issue 9) look for what a person
+    sees in the box plots and in the paths, per demonstration:
+    :data:`CHECKS`, each a positive, dimensionless value compared across the
+    demonstrations by :func:`upper_outliers` (logs, lower median, one-sided
+    MAD, a minimum ratio per check from :data:`CHECK_LIMITS`):
+
+    * intermittent jerks: p99/median of |jerk|, over what demonstrations at
+      the same speed show (per group when ``groups`` are given);
+    * a marker swap: the largest frame-to-frame step over the p95 step;
+    * a different path (mirrored, reversed, elsewhere): the DTW distance to
+      the nearest half of the others, per path length;
+    * incompleteness or a wrong scale: path length vs the median (either way),
+      and start and end points vs the nearest half of the others';
+    * a long pause: the longest still period (speed < 10 % of its p95) as a
+      fraction of the demonstration.
+
+    Tracking glitches (a few frames off the path and back,
+    :func:`keytraj.preprocessing.spike_mask`) get a reason too, but they are
+    not outliers: they are repaired (:func:`repair_demonstrations`,
+    ``learn --repair-spikes``).  Every outlier gets its reasons in words in
+    ``result.reasons``.
+
     Why the robust statistics: logs make the scale multiplicative (twice as
     rough is as far above as half as rough is below); the median and MAD of 3
     or 4 units with one far value are set by the other ones, so the outlier
@@ -484,14 +515,19 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
     criteria : str or sequence of str, default ("jerk", "roughness")
         Names from :data:`CRITERIA`, optionally prefixed ``"orientation."``.
     threshold : float, default 3.5
-    min_ratio : float, default 1.5
-        See :func:`robust_outliers`.
+    min_ratio : float, optional
+        See :func:`robust_outliers`; default 1.5 per group, 2.0 per demonstration
+        (values at the same speed).
+    checks : bool, default True
+        Also run the consistency checks.
 
     Returns
     -------
     ScreeningResult
     """
     threshold = check_float(threshold, "threshold", min_value=0.0)
+    if min_ratio is None:
+        min_ratio = 1.5 if (groups is not None or not checks) else 2.0
     min_ratio = check_float(min_ratio, "min_ratio", min_value=1.0)
     criteria = (criteria,) if isinstance(criteria, str) else tuple(criteria)
     if not criteria:
@@ -593,7 +629,8 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
             length_units = getattr(demos[0], "units", None)
         except (TypeError, IndexError, KeyError):
             length_units = None
-        _apply_checks(result, raw, data, unsmoothed, dt, threshold, reasons, length_units)
+        _apply_checks(result, raw, data, unsmoothed, dt, threshold, reasons, length_units,
+                      smoothing_window)
     bad = {s for s, why in reasons.items() if why and not _only_spikes(why)}
     bad |= {sources[i] for u in result.flagged for i in result.members(u)}
     result.outliers = [s for s in sources if s in bad]
@@ -610,7 +647,8 @@ def _only_spikes(why):
     return all(w.startswith(_GLITCH) for w in why)
 
 
-def _apply_checks(result, raw, data, unsmoothed, dt, threshold, reasons, units):
+def _apply_checks(result, raw, data, unsmoothed, dt, threshold, reasons, units,
+                  smoothing_window):
     """Run :func:`consistency_checks` and add its findings to ``result`` and ``reasons``."""
     sources = result.sources
     stats = {}
@@ -627,7 +665,8 @@ def _apply_checks(result, raw, data, unsmoothed, dt, threshold, reasons, units):
     if len(sources) < 3:
         return
     measures, scores, why, spikes = consistency_checks(data, unsmoothed, dt, raw[0].columns,
-                                                       units=units, threshold=threshold)
+                                                       units=units, threshold=threshold,
+                                                       smoothing_window=smoothing_window)
     if result.groups is not None:
         # motion quality is a property of the demonstrator: judge the jerk tails per group
         for name in ("jerk_tail", "orientation_jerk_tail"):
@@ -985,7 +1024,7 @@ def _reason(name, value, ratio, demo, measures, units, what):
                 f"{ratio:.1f}x the median {what}'s largest step (marker swap?)")
     if name == "shape":
         return (f"DTW distance {ratio:.1f}x the median (does not follow the others' path: "
-                f"{100 * value:.0f} % of the path length)")
+                f"{100 * value:.2g} % of the path length)")
     if name == "length":
         rel = demo["path_length"] / scale
         return f"path length {rel:.2f}x the median"
@@ -999,13 +1038,26 @@ def _reason(name, value, ratio, demo, measures, units, what):
     return f"{name} {ratio:.1f}x the median"
 
 
-def _demo_measures(smoothed, raw_uniform, dt, pos, ang):
-    """Per-demonstration motion, spike, jump and pause measures."""
-    from .preprocessing import SPIKE_HALF_WINDOW, spike_mask
+def _demo_measures(smoothed, raw_uniform, dt, pos, ang, smoothing_window):
+    """Per-demonstration motion, spike, jump and pause measures.
+
+    Spikes are found on the unsmoothed samples first; a demonstration with
+    spikes has its motion measures taken after interpolating over them (and
+    smoothing again), so that a glitch counts as a glitch only.
+    """
+    from .preprocessing import SPIKE_HALF_WINDOW, _interpolate_rows, gaussian_smooth, spike_mask
 
     out = []
     half = max(1, int(round(SPIKE_HALF_WINDOW / dt)))
     for x, u in zip(smoothed, raw_uniform):
+        up = u[:, pos]
+        if up.shape[0] >= 3:
+            mask, resid, scale = spike_mask(up, half_window=half)
+        else:
+            mask, resid, scale = np.zeros(up.shape[0], bool), np.zeros(up.shape[0]), 1.0
+        frames = np.arange(up.shape[0], dtype=float)
+        if mask.any() and not mask.all():
+            x = gaussian_smooth(_interpolate_rows(frames, u, mask), smoothing_window)
         p = x[:, pos]
         m = derivative_magnitudes(p, dt)
         d = {"jerk_p99_ratio": _tail(m["jerk"]), "path_length": _path_length(p),
@@ -1014,19 +1066,11 @@ def _demo_measures(smoothed, raw_uniform, dt, pos, ang):
         if ang.size:
             mo = derivative_magnitudes(x[:, ang], dt)
             d["ori_jerk_p99_ratio"] = d["orientation_jerk_tail"] = _tail(mo["jerk"])
-        up = u[:, pos]
-        if up.shape[0] >= 3:
-            mask, resid, scale = spike_mask(up, half_window=half)
-        else:
-            mask, resid, scale = np.zeros(up.shape[0], bool), np.zeros(up.shape[0]), 1.0
         d["spike_frames"] = int(mask.sum())
         d["spike_max"] = float(resid[mask].max()) if mask.any() else 0.0
         d["spike_ratio"] = float(resid.max() / scale) if resid.size else 0.0
         # jumps on the path with its spikes taken out
-        clean = up
-        if mask.any() and not mask.all():
-            from .preprocessing import _interpolate_rows
-            clean = _interpolate_rows(np.arange(up.shape[0], dtype=float), up, mask)
+        clean = _interpolate_rows(frames, up, mask) if mask.any() and not mask.all() else up
         steps = np.sqrt(np.sum(np.diff(clean, axis=0) ** 2, axis=1))
         p95 = max(float(np.percentile(steps, 95)), np.finfo(float).tiny) if steps.size else 1.0
         d["max_jump"] = float(steps.max()) if steps.size else 0.0
@@ -1036,12 +1080,13 @@ def _demo_measures(smoothed, raw_uniform, dt, pos, ang):
         run = _longest_run(still)
         d["pause"] = run / max(len(speed), 1)
         d["pause_s"] = run * dt
+        d["_smoothed"] = x
         out.append(d)
     return out
 
 
 def consistency_checks(smoothed, raw_uniform, dt, columns, *, units=None,
-                       threshold: float = 3.5):
+                       threshold: float = 3.5, smoothing_window: int = 10):
     """Apply :func:`upper_outliers` to every check of :data:`CHECKS`, per demonstration.
 
     Parameters
@@ -1056,6 +1101,8 @@ def consistency_checks(smoothed, raw_uniform, dt, columns, *, units=None,
     units : str, optional
         "mm" or "m", for the reasons' lengths.
     threshold : float, default 3.5
+    smoothing_window : int, default 10
+        The window ``smoothed`` was made with (to smooth again after a repair).
 
     Returns
     -------
@@ -1069,8 +1116,8 @@ def consistency_checks(smoothed, raw_uniform, dt, columns, *, units=None,
         Per demonstration, the number of spike frames found.
     """
     pos, ang = _split_columns(columns)
-    measures = _demo_measures(smoothed, raw_uniform, dt, pos, ang)
-    paths = path_measures([x[:, pos] for x in smoothed])
+    measures = _demo_measures(smoothed, raw_uniform, dt, pos, ang, smoothing_window)
+    paths = path_measures([d.pop("_smoothed")[:, pos] for d in measures])
     reasons = [[] for _ in smoothed]
     scores = {}
     for name, (min_ratio, floor) in CHECK_LIMITS.items():

@@ -1,0 +1,120 @@
+"""The screening parts of the CLI (issue 9): reasons in the table, --json and
+learn --drop-outliers; learn --repair-spikes; the shared-path warning of learn."""
+import json
+from pathlib import Path
+
+import click
+import pytest
+from click.testing import CliRunner
+
+from keytraj.cli import cli
+from keytraj.synthetic import faulty_panel, save_csv_set
+
+PEG = Path(__file__).resolve().parents[2] / "shared" / "data" / "tool-demos" / "peg"
+
+
+def invoke(args):
+    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def stopped(tmp_path_factory):
+    """3 subjects x 2 demonstrations at natural length; one stops at 40 %."""
+    fs = faulty_panel("stopped", "severe", n_subjects=3, demos_per_subject=2,
+                      duration_scale=0.3, random_state=1)
+    folder = tmp_path_factory.mktemp("stopped")
+    files = [str(p) for p in save_csv_set(fs.set, folder, "stop")]
+    return files, files[fs.bad[0]]
+
+
+@pytest.fixture(scope="module")
+def glitchy(tmp_path_factory):
+    fs = faulty_panel("glitch", "severe", n_subjects=3, demos_per_subject=1,
+                      duration_scale=0.3, random_state=2)
+    folder = tmp_path_factory.mktemp("glitch")
+    files = [str(p) for p in save_csv_set(fs.set, folder, "gl")]
+    return files, files[fs.bad[0]]
+
+
+def test_screen_json_reasons_keyed_by_the_paths_as_given(stopped, monkeypatch):
+    files, bad = stopped
+    folder = Path(files[0]).parent
+    monkeypatch.chdir(folder)
+    given = [Path(f).name for f in files]
+    res = invoke(["screen", *given, "--json", "--input-units", "mm"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["outliers"] == [Path(bad).name]
+    assert list(doc["reasons"]) == [Path(bad).name]
+    assert any("path ends" in r and "mm" in r for r in doc["reasons"][Path(bad).name])
+    assert set(doc["stats"]) == set(given)
+    assert doc["stats"][given[0]]["position"]["jerk"]["p99"] > 0
+
+
+def test_screen_table_lists_the_reasons(stopped):
+    files, bad = stopped
+    res = invoke(["screen", *files])
+    assert res.exit_code == 0, res.output
+    lines = res.stdout.splitlines()
+    assert any(ln.rstrip().endswith("OUTLIER") and ln.startswith(bad) for ln in lines)
+    why = [ln for ln in lines if ln.startswith(f"  {bad}: ")]
+    assert len(why) == 1 and "path length" in why[0]
+
+
+def test_learn_drop_outliers_says_why(stopped, tmp_path):
+    files, bad = stopped
+    res = invoke(["learn", *files, "-o", tmp_path / "out.csv", "--drop-outliers", "-q"])
+    assert res.exit_code == 0, res.output
+    err = res.stderr.splitlines()
+    assert any(ln.startswith("dropped as inconsistent") and bad in ln for ln in err)
+    assert any(ln.startswith(f"  {bad}: ") and "path length" in ln for ln in err)
+
+
+def test_learn_repair_spikes_warns_and_keeps_the_demonstration(glitchy, tmp_path):
+    files, bad = glitchy
+    out = tmp_path / "out.json"
+    res = invoke(["learn", *files, "-o", out, "--repair-spikes", "--drop-outliers", "-q"])
+    assert res.exit_code == 0, res.output
+    warn = [ln for ln in res.stderr.splitlines() if "repaired tracking glitches" in ln]
+    assert len(warn) == 1 and Path(bad).name in warn[0]
+    assert json.loads(out.read_text())["metadata"]["sources"] == files  # nothing dropped
+    # without the repair the glitch is reported by screen, but not as an outlier
+    doc = json.loads(invoke(["screen", *files, "--json"]).stdout)
+    assert doc["outliers"] == [] and list(doc["reasons"]) == [bad]
+    assert doc["reasons"][bad][0].startswith("tracking glitch:")
+
+
+def test_screen_plot_whiskers_reach_p1_and_p99(stopped, tmp_path, monkeypatch):
+    from matplotlib.axes import Axes
+
+    seen = []
+    original = Axes.boxplot
+
+    def spy(self, *args, **kwargs):
+        seen.append(kwargs.get("whis"))
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Axes, "boxplot", spy)
+    files, _ = stopped
+    res = invoke(["screen", *files, "--plot", tmp_path / "box.png"])
+    assert res.exit_code == 0, res.output
+    assert seen == [(1, 99)] * 3 and (tmp_path / "box.png").stat().st_size > 0
+
+
+def test_learn_warns_in_one_line_before_fitting_on_the_peg_set(monkeypatch, tmp_path):
+    if not PEG.is_dir():
+        pytest.skip(f"real peg recordings not found at {PEG}")
+    import keytraj.cli
+
+    def no_fit(*args, **kwargs):  # the warning must come before the (slow) fit
+        raise click.ClickException("stopped before fitting")
+
+    monkeypatch.setattr(keytraj.cli, "fit_method", no_fit)
+    files = sorted(str(p) for p in PEG.glob("data_demo_*.dat"))
+    res = invoke(["learn", *files, "-o", tmp_path / "peg.csv", "--columns", "x,y,z"])
+    assert "stopped before fitting" in res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if "do not share one path" in ln]
+    assert len(lines) == 1
+    named = {f"data_demo_a_{k}.dat" for k in range(1, 7)}
+    assert all(n in lines[0] for n in named)
+    assert "a_7" not in lines[0] and "data_demo_b" not in lines[0]
