@@ -121,7 +121,8 @@ def main(argv=None):
             fa = false / args.seeds
             cl = clean / args.seeds
             shown = "-" if kind in FAULT_FREE_KINDS + EXTRA_KINDS else sev
-            print(f"{kind:<10}{shown:<10}{c:>8.0%}{fa:>10.2f}{cl:>12.0%}{dt:>8.2f}")
+            cs = "-" if np.isnan(c) else f"{c:.0%}"
+            print(f"{kind:<10}{shown:<10}{cs:>8}{fa:>10.2f}{cl:>12.0%}{dt:>8.2f}")
             sys.stdout.flush()
             if sev == "moderate" and kind not in FAULT_FREE_KINDS:
                 worst["caught"] = min(worst["caught"], c)

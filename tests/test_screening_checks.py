@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.stats import theilslopes
+from scipy.stats import siegelslopes
 
 from keytraj._validation import KeytrajWarning
 from keytraj.io import Demonstration
@@ -60,10 +60,10 @@ def test_tempo_corrected_removes_a_power_law_exactly():
     speeds = np.array([1.0, 2.0, 3.0, 5.0, 8.0])
     values = 0.7 * speeds ** 1.8
     np.testing.assert_allclose(tempo_corrected(values, speeds), 1.0, rtol=1e-12)
-    # and matches scipy's Theil-Sen residuals on noisy data
+    # and matches the residuals of scipy.s repeated-median fit on noisy data
     rng = np.random.default_rng(0)
     values = values * np.exp(rng.normal(0, 0.1, 5))
-    slope, icpt, _, _ = theilslopes(np.log(values), np.log(speeds))
+    slope, icpt = siegelslopes(np.log(values), np.log(speeds))[:2]
     np.testing.assert_allclose(np.log(tempo_corrected(values, speeds)),
                                np.log(values) - icpt - slope * np.log(speeds))
 

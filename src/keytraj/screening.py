@@ -463,13 +463,13 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
     separation) and ``"orientation.jerk"`` remain available.
 
     Per demonstration (no ``groups``, at least 4 demonstrations, ``checks``)
-    the criteria are compared *at the same speed*: each value is divided by
-    what a log-log Theil-Sen fit on the demonstration's mean speed predicts
-    (:func:`tempo_corrected`), and must be ``min_ratio = 2`` times the median.
+    a flagged value must also be :data:`PAPER_AT_SPEED` (2) times what the
+    demonstrations *at the same speed* show: divided by what a log-log
+    repeated-median fit on the mean speed predicts (:func:`tempo_corrected`).
     Subjects 2x faster than the others are then not flagged (with the raw
-    medians the fastest subject of a clean set reaches 1.7-2.1x, see
+    medians alone the fastest subject of a clean set reaches 1.7-2.1x, see
     ``benchmarks/screening.py``).  Per group the paper's rule is kept exactly
-    as above (``min_ratio = 1.5``, no tempo correction).
+    as above.
 
     The consistency checks (``checks=True``, issue 9) look for what a person
     sees in the box plots and in the paths, per demonstration:
@@ -516,8 +516,7 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
         Names from :data:`CRITERIA`, optionally prefixed ``"orientation."``.
     threshold : float, default 3.5
     min_ratio : float, optional
-        See :func:`robust_outliers`; default 1.5 per group, 2.0 per demonstration
-        (values at the same speed).
+        See :func:`robust_outliers`; default 1.5.
     checks : bool, default True
         Also run the consistency checks.
 
@@ -527,7 +526,7 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
     """
     threshold = check_float(threshold, "threshold", min_value=0.0)
     if min_ratio is None:
-        min_ratio = 1.5 if (groups is not None or not checks) else 2.0
+        min_ratio = 1.5
     min_ratio = check_float(min_ratio, "min_ratio", min_value=1.0)
     criteria = (criteria,) if isinstance(criteria, str) else tuple(criteria)
     if not criteria:
@@ -599,16 +598,21 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
     for name, block, q in parsed:
         st = [result.statistics[u][block][q] for u in units]
         vals = np.array([v if q == "roughness" else v["median"] for v in st])
-        if speeds is not None:
-            vals = tempo_corrected(np.maximum(vals, tiny), speeds)
         flags, z, ratio = robust_outliers(np.maximum(vals, tiny), threshold=threshold,
                                           min_ratio=min_ratio)
+        at_speed = None
+        if speeds is not None:
+            corrected = tempo_corrected(np.maximum(vals, tiny), speeds)
+            at_speed = corrected / np.median(corrected)
+            flags &= at_speed > PAPER_AT_SPEED
         if len(units) < 3:
             flags[:] = False
         flagged |= flags
         for i, u in enumerate(units):
             result.scores[u][name] = {"value": float(vals[i]), "z": float(z[i]),
                                       "ratio": float(ratio[i]), "flag": bool(flags[i])}
+            if at_speed is not None:
+                result.scores[u][name]["at_speed"] = float(at_speed[i])
     result.flagged = [u for u, f in zip(units, flagged) if f]
     what = "group" if groups is not None else "demonstration"
     reasons = {s: [] for s in sources}
@@ -620,7 +624,8 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
                 label = ("orientation " if block == "orientation" else "") + (
                     q if q == "roughness" else f"median {q}")
                 why.append(f"{label} {sc['ratio']:.1f}x the median {what}'s"
-                           + (" at its speed" if speeds is not None else ""))
+                           + (f", {sc['at_speed']:.1f}x at its speed" if "at_speed" in sc
+                              else ""))
         for i in result.members(u):
             reasons[sources[i]].extend(
                 [w if groups is None else f"{what} {u}: {w}" for w in why])
@@ -641,6 +646,10 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
 
 
 _GLITCH = "tracking glitch:"
+
+#: Per demonstration, a value flagged by the paper's rule must also be this many
+#: times the median of the values at the same speed (see :func:`screen`).
+PAPER_AT_SPEED = 2.0
 
 
 def _only_spikes(why):
@@ -674,22 +683,24 @@ def _apply_checks(result, raw, data, unsmoothed, dt, threshold, reasons, units,
                 continue
             block = "orientation" if name.startswith("orientation") else "position"
             per_demo = np.asarray(scores[name]["values"])
+            per_corr = np.asarray(scores[name]["corrected"])
             vals = np.array([float(np.median(per_demo[result.members(u)]))
                              for u in result.units])
-            min_ratio, floor = CHECK_LIMITS[name]
-            flags, z, ratio = upper_outliers(vals, min_ratio=min_ratio, threshold=threshold,
-                                             floor=floor)
+            corr = np.array([float(np.median(per_corr[result.members(u)]))
+                             for u in result.units])
+            flags, z, ratio, at_speed = _jerk_tail_rule(vals, corr, threshold)
             label = "orientation jerk" if block == "orientation" else "jerk"
             for k, u in enumerate(result.units):
                 result.scores[u][name] = {"value": float(vals[k]), "z": float(z[k]),
-                                          "ratio": float(ratio[k]), "flag": bool(flags[k])}
+                                          "ratio": float(ratio[k]),
+                                          "at_speed": float(at_speed[k]),
+                                          "flag": bool(flags[k])}
                 if flags[k]:
                     if u not in result.flagged:
                         result.flagged.append(u)
                     for i in result.members(u):
-                        reasons[sources[i]].append(
-                            f"group {u}: {label} p99 {ratio[k]:.1f}x what the other groups "
-                            "show at its speed (intermittent jerks)")
+                        reasons[sources[i]].append(f"group {u}: " + _jerk_reason(
+                            label, vals[k], ratio[k], at_speed[k], "group"))
             drop = {"jerk_tail": "jerk p99", "orientation_jerk_tail": "orientation jerk p99"}
             why = [[w for w in ws if not w.startswith(drop[name] + " ")] for ws in why]
         result.flagged = [u for u in result.units if u in result.flagged]
@@ -761,8 +772,8 @@ def group_labels(paths, regex: str, *, strict: bool = True) -> list[str]:
 #: dimensionless and unchanged when a demonstration is played faster or slower
 #: (for the motion checks: exactly so for a uniformly re-timed motion).
 CHECKS = {
-    "jerk_tail": "p99 / median of |jerk|, position, over what the speed predicts "
-                 "(intermittent jerks)",
+    "jerk_tail": "p99 / median of |jerk|, position (intermittent jerks); must also be "
+                 "JERK_TAIL_AT_SPEED x what demonstrations at the same speed show",
     "orientation_jerk_tail": "the same for the orientation block",
     "spikes": "frames more than 5 p95 frame steps off the running-median path (glitches)",
     "jumps": "largest frame-to-frame step / p95 step (marker swaps)",
@@ -969,9 +980,9 @@ def tempo_corrected(values, speeds) -> np.ndarray:
     A faster demonstration of the same motion has a heavier jerk tail (the
     motion's jerk grows as speed cubed, the tremor's does not), so the jerk tail
     is compared with what the other demonstrations show *at the same speed*:
-    ``log v`` is regressed on ``log speed`` with :func:`scipy.stats.theilslopes`
-    (the median of pairwise slopes: robust to about 29 % of bad points, so to
-    one bad subject in four) and the residual factor is returned.  With fewer
+    ``log v`` is regressed on ``log speed`` with :func:`scipy.stats.siegelslopes`
+    (Siegel's repeated medians: robust to up to half of the points being bad)
+    and the residual factor is returned.  With fewer
     than 4 values, or equal speeds, ``values / median(values)``.
 
     Parameters
@@ -984,23 +995,19 @@ def tempo_corrected(values, speeds) -> np.ndarray:
     ndarray (M,)
         ``exp(log v - (a + b log speed))``.
     """
-    from scipy.stats import theilslopes
+    from scipy.stats import siegelslopes
 
     lv = np.log(np.asarray(values, dtype=float))
     ls = np.log(np.asarray(speeds, dtype=float))
     if lv.size < 4 or np.ptp(ls) == 0:
         return np.exp(lv - np.median(lv))
-    slope, intercept, _, _ = theilslopes(lv, ls)
+    slope, intercept = siegelslopes(lv, ls)[:2]
     return np.exp(lv - (intercept + slope * ls))
 
 
 def _check_values(name, per_demo, measures):
     """The positive values the rule is applied to, for one check."""
     tiny = 1e-12
-    if name in ("jerk_tail", "orientation_jerk_tail"):
-        speeds = np.maximum([d["mean_speed"] for d in per_demo], tiny)
-        return np.maximum(tempo_corrected(np.maximum([d[name] for d in per_demo], tiny),
-                                          speeds), tiny)
     if name in ("start", "end"):
         return np.maximum(measures[name] / measures["scale"], tiny)
     if name == "shape":
@@ -1011,20 +1018,35 @@ def _check_values(name, per_demo, measures):
     return np.maximum(np.array([d[name] for d in per_demo]), tiny)
 
 
+#: A jerk tail must also be this many times what the demonstrations at the same
+#: speed show (:func:`tempo_corrected`), so that a faster subject is not flagged.
+JERK_TAIL_AT_SPEED = 2.5
+
+
+def _jerk_tail_rule(raw, corrected, threshold):
+    """flags, z, ratio, at_speed of the jerk-tail check (see :data:`CHECKS`)."""
+    min_ratio, floor = CHECK_LIMITS["jerk_tail"]
+    flags, z, ratio = upper_outliers(raw, min_ratio=min_ratio, threshold=threshold,
+                                     floor=floor)
+    lc = np.sort(np.log(corrected))
+    at_speed = corrected / np.exp(lc[(lc.size + 1) // 2 - 1])
+    return flags & (at_speed > JERK_TAIL_AT_SPEED), z, ratio, at_speed
+
+
+def _jerk_reason(label, tail, ratio, at_speed, what):
+    return (f"{label} p99 {tail:.1f}x its median: {ratio:.1f}x the median {what}'s, "
+            f"{at_speed:.1f}x what {what}s at its speed show (intermittent jerks)")
+
+
 def _reason(name, value, ratio, demo, measures, units, what):
     scale = measures["scale"]
-    if name == "jerk_tail":
-        return (f"jerk p99 {demo['jerk_p99_ratio']:.1f}x its median, {ratio:.1f}x what the "
-                f"other {what}s show at its speed (intermittent jerks)")
-    if name == "orientation_jerk_tail":
-        return (f"orientation jerk p99 {demo['ori_jerk_p99_ratio']:.1f}x its median, "
-                f"{ratio:.1f}x what the other {what}s show at its speed")
     if name == "jumps":
         return (f"position jumps {_fmt_length(demo['max_jump'], units)} in one frame, "
                 f"{ratio:.1f}x the median {what}'s largest step (marker swap?)")
     if name == "shape":
+        pct = (f"{100 * value:.2g}" if value < 0.1 else f"{100 * value:.0f}")
         return (f"DTW distance {ratio:.1f}x the median (does not follow the others' path: "
-                f"{100 * value:.2g} % of the path length)")
+                f"{pct} % of the path length)")
     if name == "length":
         rel = demo["path_length"] / scale
         return f"path length {rel:.2f}x the median"
@@ -1120,10 +1142,22 @@ def consistency_checks(smoothed, raw_uniform, dt, columns, *, units=None,
     paths = path_measures([d.pop("_smoothed")[:, pos] for d in measures])
     reasons = [[] for _ in smoothed]
     scores = {}
+    speeds = np.maximum([d["mean_speed"] for d in measures], 1e-12)
     for name, (min_ratio, floor) in CHECK_LIMITS.items():
         if name == "orientation_jerk_tail" and not ang.size:
             continue
         vals = _check_values(name, measures, paths)
+        if name in ("jerk_tail", "orientation_jerk_tail"):
+            corrected = tempo_corrected(vals, speeds)
+            flags, z, ratio, at_speed = _jerk_tail_rule(vals, corrected, threshold)
+            scores[name] = {"values": vals.tolist(), "z": z.tolist(),
+                            "ratio": ratio.tolist(), "at_speed": at_speed.tolist(),
+                            "corrected": corrected.tolist(), "flags": flags.tolist()}
+            label = "jerk" if name == "jerk_tail" else "orientation jerk"
+            for i in np.flatnonzero(flags):
+                reasons[i].append(_jerk_reason(label, vals[i], ratio[i], at_speed[i],
+                                               "demonstration"))
+            continue
         flags, z, ratio = upper_outliers(vals, min_ratio=min_ratio, threshold=threshold,
                                          floor=floor)
         scores[name] = {"values": vals.tolist(), "z": z.tolist(), "ratio": ratio.tolist(),
