@@ -124,7 +124,7 @@ def main(argv=None):
             cs = "-" if np.isnan(c) else f"{c:.0%}"
             print(f"{kind:<10}{shown:<10}{cs:>8}{fa:>10.2f}{cl:>12.0%}{dt:>8.2f}")
             sys.stdout.flush()
-            if sev == "moderate" and kind not in FAULT_FREE_KINDS:
+            if sev == "moderate" and kind in FAULT_KINDS:
                 worst["caught"] = min(worst["caught"], c)
             worst["false"] = max(worst["false"], fa)
             if kind == "clean":
