@@ -63,8 +63,10 @@ def test_screen_table_lists_the_reasons(stopped):
 
 def test_learn_drop_outliers_says_why(stopped, tmp_path):
     files, bad = stopped
-    res = invoke(["learn", *files, "-o", tmp_path / "out.csv", "--drop-outliers", "-q"])
+    res = invoke(["learn", *files, "-o", tmp_path / "out.csv", "--drop-outliers", "-q",
+                  "--plot", tmp_path / "figs"])
     assert res.exit_code == 0, res.output
+    assert (tmp_path / "figs" / "fig10_screening.png").stat().st_size > 0  # flagged in red
     err = res.stderr.splitlines()
     assert any(ln.startswith("dropped as inconsistent") and bad in ln for ln in err)
     assert any(ln.startswith(f"  {bad}: ") and "path length" in ln for ln in err)

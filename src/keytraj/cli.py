@@ -292,7 +292,7 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
     if plot_dir is not None:
         from .plotting import plot_all
 
-        plot_all(model, plot_dir)
+        plot_all(model, plot_dir, screening=result if drop_outliers else None)
     if not quiet:
         click.echo(model.summary())
         click.echo(f"wrote {output}")

@@ -12,6 +12,15 @@ summary statistics and an automatic, documented outlier rule (:func:`screen`),
 and groups files by subject from their names (:func:`group_labels`).  The box
 plots are :func:`keytraj.plotting.plot_screening`.
 
+Beyond the paper, :func:`screen` also runs consistency checks (:data:`CHECKS`)
+for what a person sees in the recordings: intermittent jerks, tracking glitches
+(:func:`keytraj.preprocessing.spike_mask`, repaired by
+:func:`repair_demonstrations`), marker swaps, a different or incomplete path
+(DTW on positions, :func:`shape_distances`; path length, start and end), long
+pauses and a wrong scale or offset, with one rule (:func:`upper_outliers`) and a
+reason in words for every outlier.  :func:`warn_if_paths_differ` is the cheap
+path check ``keytraj learn`` runs before fitting.
+
 Conventions
 -----------
 * Every demonstration is preprocessed exactly as
