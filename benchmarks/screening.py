@@ -104,7 +104,7 @@ def main(argv=None):
                                  or not args.all_severities) else SEVERITIES
         for sev in sevs:
             t0 = time.perf_counter()
-            caught, false, good, clean = 0, 0.0, 0, 0
+            caught, false, clean = 0, 0.0, 0
             jobs = [(kind, sev, seed, args.duration_scale, args.rate)
                     for seed in range(args.seeds)]
             if args.jobs > 1:

@@ -229,8 +229,9 @@ def _groups(files, regex):
 @learner_options
 @handle_errors
 def learn(files, output, output_format, method, gmr_components, columns, model_path,
-          drop_outliers, repair_spikes, group_regex, max_speed, max_acc, retime, plot_dir, timings, quiet,
-          rate, fmt, markers, topic, frame, orientation, units, input_units, **params):
+          drop_outliers, repair_spikes, group_regex, max_speed, max_acc, retime, plot_dir,
+          timings, quiet, rate, fmt, markers, topic, frame, orientation, units, input_units,
+          **params):
     """Learn a generalized trajectory from demonstration FILES (one per demonstration)."""
     from . import __version__
     from .io import write_trajectory
