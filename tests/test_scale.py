@@ -92,4 +92,6 @@ def test_import_and_help_load_nothing_heavy():
     r = subprocess.run([sys.executable, "-c", "import keytraj; print(keytraj.TrajectoryLearner"
                         ".__name__, keytraj.load_model.__module__)"], env=env,
                        capture_output=True, text=True, timeout=120)
-    assert r.stdout.split() == ["TrajectoryLearner", "keytraj.model_io"], r.stderr
+    # keytraj.load_model(path) is TrajectoryLearner.load(path), defined in the package
+    # itself so that model_io never imports the learner (the import-cycle test)
+    assert r.stdout.split() == ["TrajectoryLearner", "keytraj"], r.stderr
