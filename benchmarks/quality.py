@@ -200,6 +200,27 @@ def _default_learner(case):
     return case.cache["default"]
 
 
+def variant(name):
+    """``"default:timing=mean"``: the default learner with one parameter changed, for
+    ablations (``--candidates default,default:timing=mean,default:center=mean``).
+    ``None`` when ``name`` is not of that form."""
+    if not name.startswith("default:") or "=" not in name:
+        return None
+    key, value = name[len("default:"):].split("=", 1)
+    for cast in (int, float):
+        try:
+            value = cast(value)
+            break
+        except ValueError:
+            continue
+
+    def fit(case):
+        est = _quiet(lambda: TrajectoryLearner(**{key: value}).fit(case.demos,
+                                                                   **_fit_args(case)))
+        return est.trajectory_, est.time_
+    return fit
+
+
 PRESET_NOTE = []
 
 
@@ -583,14 +604,18 @@ def main(argv=None):
     families = args.families.split(",") if args.families else None
     seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else None
     names = [c.strip() for c in args.candidates.split(",") if c.strip()]
-    unknown = [c for c in names if c not in CANDIDATES]
+    fit_fns = {}
+    for n in names:
+        fit_fns[n] = CANDIDATES.get(n) or variant(n)
+    unknown = [n for n, f in fit_fns.items() if f is None]
     if unknown:
-        ap.error(f"--candidates should be among {','.join(CANDIDATES)}, got {unknown}")
+        ap.error(f"--candidates should be among {','.join(CANDIDATES)} or default:NAME=VALUE "
+                 f"(a TrajectoryLearner parameter), got {unknown}")
     t0 = time.perf_counter()
     cases = load_cases(quick=args.quick, families=families, seeds=seeds)
     rows = []
     for case in cases:
-        for row in evaluate_all({n: CANDIDATES[n] for n in names}, case):
+        for row in evaluate_all(fit_fns, case):
             name = row["candidate"]
             rows.append(row)
             status = row.get("error") or (
