@@ -12,6 +12,9 @@
 6. Viterbi key points with null key points (Section III-B);
 7. the most likely demonstration X_y, re-timed by the mean state durations, eq. (5);
 8. banded multidimensional DTW, eqs. (3)-(4), of every demonstration against X_y,warped;
+   with the default ``preset="keytraj"``, against X_y,warped refined by DBA, and the
+   key-point clusters taken through that alignment (:mod:`keytraj.correspondence`)
+   instead of by HMM state index;
 9. cluster RMSE and weights, eqs. (6)-(7);
 10. a weighted smoothing spline through all key points (Section IV-C).
 
@@ -302,11 +305,23 @@ class TrajectoryLearner(TrajectoryEstimator):
         pi, A and B.
     state_paths_ : list of ndarray (N_m,)
         Viterbi state sequences S_m.
-    key_point_frames_ : ndarray (M, N_s + 1) int
-        Frame index of key point j of demonstration m; -1 marks a null key point.
-    null_mask_ : ndarray (M, N_s + 1) bool
-        True where the key point is null.
-    key_points_ : ndarray (M, N_s + 1, D)
+    state_key_frames_ : ndarray (M, N_s + 1) int
+        The paper's key points (Section III-B): frame of key point j of
+        demonstration m, the first frame of state j; -1 marks a null key point.
+    state_null_mask_ : ndarray (M, N_s + 1) bool
+        True where the state key point is null.
+    state_key_points_ : ndarray (M, N_s + 1, D)
+        Pose of every state key point (NaN for null key points).
+    state_key_times_ : ndarray (M, N_s + 1)
+        Their times (s) through the DTW alignment (K_m^DTW; NaN for null). Gen2 and
+        Gen3 (:mod:`keytraj.baselines`) are built from these.
+    key_point_frames_ : ndarray (M, K) int
+        The key-point clusters the spline fits. ``preset="paper"``: the state key
+        points (K = N_s + 1). ``"keytraj"``: the frame of demonstration m that its
+        warping path matches to key frame j of the reference (never null).
+    null_mask_ : ndarray (M, K) bool
+        True where the key point is null (never, with ``correspondence="dtw"``).
+    key_points_ : ndarray (M, K, D)
         Pose of every key point (NaN for null key points).
     state_durations_ : ndarray (M, N_s) int
         tau_{i,m}, frames spent in each state (0 where skipped).
@@ -325,14 +340,27 @@ class TrajectoryLearner(TrajectoryEstimator):
     dtw_paths_ : list of ndarray (P_m, 2)
         Warping paths G_m as (u, v) = (reference frame, demonstration frame).
     dtw_costs_ : ndarray (M,)
-    aligned_key_times_ : ndarray (M, N_s + 1)
-        Key-point times (s) after DTW, K_m^DTW (NaN for null key points).
-    cluster_rmse_ : ndarray (N_s + 1,)
+    aligned_key_times_ : ndarray (M, K)
+        Key-point times (s) after DTW (NaN for null key points); with
+        ``correspondence="dtw"`` every member of a cluster has its cluster's time,
+        non-decreasing along K.
+    reference_refined_ : ndarray (L, D)
+        ``"dtw"`` only: X_y,warped after ``refine_iter`` DBA updates (the average shape).
+    reference_key_frames_ : ndarray (K,)
+        ``"dtw"`` only: the key frames on the reference (eq. 5 key times, turns, gaps).
+    turn_frames_ : ndarray
+        ``"dtw"`` only: every demonstration's sharp turns, mapped onto the reference.
+    cluster_centers_ : ndarray (K, D)
+        ``center="median"`` only: the point the spline fits for each cluster (the
+        geometric median of its members' positions, the mean of its angles).
+    params_ : dict
+        The preset's parameters as resolved for this fit (see :data:`PRESETS`).
+    cluster_rmse_ : ndarray (K,)
         eq. (6), on normalised coordinates.
     epsilon_min_, epsilon_max_ : float
-    eq7_weights_ : ndarray (N_s + 1,)
+    eq7_weights_ : ndarray (K,)
         eq. (7) as written.
-    weights_ : ndarray (N_s + 1,)
+    weights_ : ndarray (K,)
         The weights the spline uses: eq. (7) floored at ``min_weight``, the start
         and end clusters raised to ``endpoint_weight``.
     time_ : ndarray (n,)
