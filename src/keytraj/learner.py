@@ -903,7 +903,9 @@ class TrajectoryLearner(TrajectoryEstimator):
     def summary(self):
         """A short human-readable summary of the fit, as a string."""
         self._check_fitted()
-        n_null = int(self.null_mask_[:, 1:-1].sum())
+        n_null = int(self.state_null_mask_[:, 1:-1].sum())
+        how = ("through DTW to the DBA-refined reference"
+               if self.params_["correspondence"] == "dtw" else "by HMM state index")
         lines = [
             f"demonstrations: {len(self.demonstrations_)} "
             f"({int(self.lengths_.min())}-{int(self.lengths_.max())} frames, "
@@ -916,6 +918,8 @@ class TrajectoryLearner(TrajectoryEstimator):
             f"{self.hmm_.n_iter_} Baum-Welch iterations"
             + ("" if self.hmm_.converged_ else " (not converged)"),
             f"null key points: {n_null}; reference X_y = demonstration {self.reference_ + 1}",
+            f"key-point clusters: {self.key_points_.shape[1]}, matched {how} "
+            f"(preset {self.preset!r})",
             f"generalized trajectory: {self.trajectory_.shape[0]} samples at {self.rate_:g} Hz "
             f"({self.time_[-1]:.2f} s); weights: {np.mean(self.weights_ > 0.5):.0%} of clusters "
             "above 0.5",
