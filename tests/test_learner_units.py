@@ -1,0 +1,153 @@
+"""Hand-worked and targeted tests of the learner's small stages (eq. 5, the smoothing
+scale, the endpoint weights): each kills a mutation that the end-to-end tests let live."""
+import warnings
+
+import numpy as np
+import pytest
+
+from keytraj import KeytrajWarning, TrajectoryLearner
+from keytraj.learner import PAPER_STATE_DURATION, effective_smoothing, retimed_key_times
+
+
+# ------------------------------------------------------------------------- eq. (5)
+def test_eq5_hand_worked():
+    # tau_bar = (10, 20.5, 30.25): cumulative sums 0, 10, 30.5, 60.75; L = round(60.75)
+    # = 61 frames (int() would give 60), so the last key point is frame 60.
+    key_times, L = retimed_key_times([10.0, 20.5, 30.25])
+    assert L == 61
+    np.testing.assert_array_equal(key_times, [0.0, 10.0, 30.5, 60.0])
+
+
+def test_eq5_rounds_down_too():
+    # sum 30.4 -> L = 30, last key point 29 (the cumulative sum 30.4 is clipped)
+    key_times, L = retimed_key_times([10.0, 20.4])
+    assert L == 30
+    np.testing.assert_array_equal(key_times, [0.0, 10.0, 29.0])
+
+
+def test_eq5_key_times_that_would_pass_the_end_are_clipped():
+    # Short final states: tau_bar = (10, 0.2, 0.2) sums to 10.4, so L = 10 and the
+    # last frame is 9, but the cumulative sums 10, 10.2 lie beyond it. Unclipped,
+    # the key times would read 0, 10, 10.2, 9: past the end and decreasing.
+    key_times, L = retimed_key_times([10.0, 0.2, 0.2])
+    assert L == 10
+    np.testing.assert_array_equal(key_times, [0.0, 9.0, 9.0, 9.0])
+    assert np.all(np.diff(key_times) >= 0)
+
+
+def test_eq5_rounding_up_of_the_length_is_not_clipped():
+    # tau_bar = (5, 4.6): sum 9.6, L = 10, last frame 9; the interior key point 5 stays.
+    key_times, L = retimed_key_times(np.array([5.0, 4.6]))
+    assert L == 10
+    np.testing.assert_array_equal(key_times, [0.0, 5.0, 9.0])
+
+
+def test_eq5_minimum_length_is_two_frames():
+    # sum 0.9 rounds to 1 frame; the generalized trajectory keeps 2 (start and end),
+    # and the end key point is frame 1 even though the cumulative sum is 0.9.
+    key_times, L = retimed_key_times([0.5, 0.4])
+    assert L == 2
+    np.testing.assert_array_equal(key_times, [0.0, 0.5, 1.0])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_eq5_properties_on_random_durations(seed):
+    rng = np.random.default_rng(seed)
+    tau = rng.uniform(0.0, 40.0, size=rng.integers(2, 30))
+    tau[-3:] *= rng.uniform(0.0, 0.1)   # short final states, as in skipped end states
+    key_times, L = retimed_key_times(tau)
+    assert L == max(int(round(tau.sum())), 2)
+    assert key_times.shape == (tau.size + 1,)
+    assert key_times[0] == 0.0 and key_times[-1] == L - 1
+    assert np.all(np.diff(key_times) >= 0)
+    assert key_times.max() <= L - 1
+    # below the end, the key times are the plain cumulative sums of eq. (5)
+    cum = np.concatenate([[0.0], np.cumsum(tau)])
+    inside = cum < L - 1
+    np.testing.assert_allclose(key_times[inside], cum[inside], rtol=0, atol=1e-12)
+
+
+def test_fitted_key_times_stay_inside_the_generalized_length(small_model):
+    m = small_model
+    L = m.trajectory_.shape[0]
+    t = m.aligned_key_times_[~m.null_mask_]
+    assert t.min() >= 0.0 and t.max() <= (L - 1) / m.rate_ + 1e-9
+    # tau_bar counts a skipped state as 0 frames: the durations sum to the mean length
+    assert m.mean_durations_.sum() == pytest.approx(np.mean(m.lengths_), rel=1e-12)
+
+
+# ------------------------------------------------------------ effective smoothing
+def test_paper_state_duration_is_section_5a():
+    # 5522 frames over N_s = 83 states at 100 Hz (Section V-A): 0.665 s
+    assert PAPER_STATE_DURATION == pytest.approx(0.6653, abs=1e-4)
+    assert PAPER_STATE_DURATION == 5522 / 83 / 100
+
+
+def test_effective_smoothing_is_the_papers_p_at_the_papers_time_scale():
+    for p in (0.5, 0.9, 0.975, 0.999):
+        assert effective_smoothing(p, PAPER_STATE_DURATION) == pytest.approx(p, rel=1e-14)
+    assert effective_smoothing(1.0, 3.0) == 1.0   # interpolation at any time scale
+
+
+@pytest.mark.parametrize("factor", [2.0, 0.5, 3.0])
+def test_effective_smoothing_scales_lambda_by_the_cube_of_the_duration(factor):
+    # csaps minimises p sum w r^2 + (1 - p) int f''^2: with lambda = (1 - p) / p,
+    # stretching time by a multiplies the roughness term by a^-3, so keeping the
+    # fit the same in units of the state duration needs lambda * a^3 (x8 for a = 2).
+    p = 0.975
+    lam_paper = (1 - p) / p
+    q = effective_smoothing(p, factor * PAPER_STATE_DURATION)
+    lam = (1 - q) / q
+    assert lam == pytest.approx(lam_paper * factor ** 3, rel=1e-12)
+    if factor == 2.0:
+        assert lam == pytest.approx(8 * lam_paper, rel=1e-12)
+
+
+def test_effective_smoothing_hand_worked():
+    # p = 0.8: lambda = 0.25; at twice the paper's state duration lambda = 2, p = 1/3
+    assert effective_smoothing(0.8, 2 * PAPER_STATE_DURATION) == pytest.approx(1 / 3, rel=1e-13)
+    # at a tenth: lambda = 0.25e-3, p = 1 / 1.00025
+    assert effective_smoothing(0.8, 0.1 * PAPER_STATE_DURATION) == pytest.approx(
+        1 / 1.00025, rel=1e-13)
+
+
+def test_fit_uses_the_state_duration_of_its_own_data(small_model):
+    m = small_model
+    duration = (m.trajectory_.shape[0] - 1) / m.rate_
+    assert m.smoothing_p_ == pytest.approx(
+        effective_smoothing(m.smooth, duration / m.n_states_), rel=1e-9)
+
+
+# ------------------------------------------------------------------- endpoint weight
+@pytest.fixture(scope="module")
+def there_and_back():
+    """Short painting demonstrations followed by their own reversal: both the start and
+    the end lie in the scattered approach, so eq. (7) gives both end clusters 0."""
+    from keytraj.synthetic import painting_panel
+
+    s = painting_panel(random_state=1, duration_scale=0.15)
+    demos = [np.vstack([d, d[::-1][1:]]) for d in s.demonstrations]
+    times = [np.arange(len(d)) / 100.0 for d in demos]
+    fits = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KeytrajWarning)
+        for ew in (1.0, 0.0):
+            fits[ew] = TrajectoryLearner(endpoint_weight=ew).fit(demos, times=times,
+                                                                columns=s.columns)
+    return fits
+
+
+def test_endpoint_weight_pulls_both_ends_to_the_mean_end_points(there_and_back):
+    one, zero = there_and_back[1.0], there_and_back[0.0]
+    assert np.all(one.eq7_weights_[[0, -1]] < 0.5)   # the end clusters are scattered
+    np.testing.assert_array_equal(one.weights_[[0, -1]], [1.0, 1.0])
+    np.testing.assert_allclose(zero.weights_[[0, -1]],
+                               np.maximum(zero.eq7_weights_[[0, -1]], zero.min_weight))
+    for index in (0, -1):
+        target = np.mean([d[index, :3] for d in one.demonstrations_], axis=0)
+        spread = np.max([np.linalg.norm(d[index, :3] - target) for d in one.demonstrations_])
+        near = np.linalg.norm(one.trajectory_[index, :3] - target)
+        far = np.linalg.norm(zero.trajectory_[index, :3] - target)
+        assert spread > 50.0                 # mm: the end points really are scattered
+        assert near < 2.0, (index, near)     # mm
+        assert far > 2 * near, (index, near, far)
