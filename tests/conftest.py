@@ -65,3 +65,27 @@ def eq8_sums(trajectory, demonstrations, columns=slice(0, 3)):
     gen_sum = sum(e(gen, d) for d in demos)
     demo_sums = [sum(e(a, b) for j, b in enumerate(demos) if j != i) for i, a in enumerate(demos)]
     return gen_sum, demo_sums
+
+
+def hmmlearn_log_likelihoods(model):
+    """log P(O_m | lambda) of every observation sequence of a fitted learner, computed
+    by hmmlearn's CategoricalHMM from the learner's pi, A and B (not keytraj.hmm)."""
+    from hmmlearn.hmm import CategoricalHMM
+
+    n_states, n_symbols = model.emissionprob_.shape
+    ref = CategoricalHMM(n_components=n_states, n_features=n_symbols, init_params="",
+                         params="")
+    ref.startprob_ = np.asarray(model.startprob_, dtype=float)
+    ref.transmat_ = np.asarray(model.transmat_, dtype=float)
+    ref.emissionprob_ = np.asarray(model.emissionprob_, dtype=float)
+    return np.array([ref.score(np.asarray(o, dtype=np.int64).reshape(-1, 1))
+                     for o in model.observations_])
+
+
+def assert_reference_is_most_likely(model):
+    """The learner's X_y is the demonstration hmmlearn finds most likely, by a margin."""
+    ll = hmmlearn_log_likelihoods(model)
+    np.testing.assert_allclose(model.log_likelihoods_, ll, rtol=1e-9)
+    assert model.reference_ == int(np.argmax(ll))
+    second = np.sort(ll)[-2]
+    assert ll[model.reference_] > second   # a real choice, not a tie broken by index

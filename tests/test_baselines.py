@@ -24,6 +24,8 @@ from keytraj.compare import compare
 from keytraj.learner import TrajectoryLearner
 from keytraj.synthetic import painting_panel
 
+from conftest import assert_reference_is_most_likely
+
 # small codebooks, fixed (the Q adaptation to small data is tested in test_learner.py)
 LEARNER_PARAMS = dict(n_clusters=16, n_symbols=32, min_frames_per_symbol=1)
 
@@ -283,7 +285,7 @@ def learner(panel):
 def test_calinon_follows_its_chosen_demonstration(learner):
     gen2 = CalinonBaseline.from_learner(learner)
     y = learner.reference_
-    assert y == int(np.argmax(learner.log_likelihoods_))
+    assert_reference_is_most_likely(learner)
     assert gen2.trajectory_.shape == learner.demonstrations_[y].shape
     res = compare({"gen2": gen2}, learner, scaling="linear")
     to_demos = res.matrix[0, 1:]

@@ -197,14 +197,15 @@ def test_keep_includes_final_and_rejects_off_path_sizes():
         lbg(X, 12, keep=(16,))
 
 
-@pytest.mark.parametrize("n_centers, n_clusters, factor", [(8, 16, 1.1), (16, 16, 2.0)])
-def test_close_to_sklearn_kmeans_on_blobs(n_centers, n_clusters, factor):
-    # LBG is greedy (no restarts, one split direction), so with exactly as many
-    # clusters as blobs it can merge two blobs; with more clusters it is close.
-    X, _ = make_blobs(n_samples=1000, centers=n_centers, n_features=3, random_state=0)
-    res = lbg(X, n_clusters)
-    km = KMeans(n_clusters, n_init=10, random_state=0).fit(X)
-    assert km.inertia_ / len(X) * 0.999 <= res.distortion <= factor * km.inertia_ / len(X)
+def test_close_to_sklearn_kmeans_on_blobs():
+    # With more clusters than blobs, LBG's greedy splitting lands within a few % of
+    # k-means++ with 10 restarts (measured 3.8 %). With exactly as many clusters as
+    # blobs it can merge two blobs (measured 1.8x on 16 blobs): that case is checked
+    # against KMeans run from the same splits in test_lbg_oracle.py, to 1e-9.
+    X, _ = make_blobs(n_samples=1000, centers=8, n_features=3, random_state=0)
+    res = lbg(X, 16)
+    km = KMeans(16, n_init=10, random_state=0).fit(X)
+    assert km.inertia_ / len(X) * 0.999 <= res.distortion <= 1.05 * km.inertia_ / len(X)
 
 
 def test_estimator():

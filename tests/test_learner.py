@@ -8,7 +8,7 @@ from keytraj import KeytrajWarning, TrajectoryLearner, load_model
 from keytraj.demo import corner_errors
 from keytraj.learner import key_point_frames, prune_key_points
 
-from conftest import eq8_sums
+from conftest import assert_reference_is_most_likely, eq8_sums
 
 
 # ---------------------------------------------------------------- experiment 1
@@ -83,8 +83,8 @@ def test_intermediate_results_are_consistent(panel_model):
     assert np.isnan(m.key_points_[m.null_mask_]).all()
     i, j = np.argwhere(~m.null_mask_)[5]
     assert np.array_equal(m.key_points_[i, j], m.demonstrations_[i][m.key_point_frames_[i, j]])
-    # the reference is the most likely demonstration
-    assert m.reference_ == int(np.argmax(m.log_likelihoods_))
+    # the reference is the most likely demonstration, by hmmlearn's likelihoods
+    assert_reference_is_most_likely(m)
     # forbidden transitions are exactly zero
     A = m.transmat_
     ii, jj = np.indices(A.shape)
