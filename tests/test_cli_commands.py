@@ -12,6 +12,7 @@ import json
 import re
 import subprocess
 import sys
+import warnings
 from importlib.metadata import version
 from pathlib import Path
 
@@ -107,6 +108,32 @@ def learned(small, tmp_path_factory):
             "figs": out / "figs", "result": res}
 
 
+def api_fit(files, **params):
+    """The library's TrajectoryLearner on the same files, read by keytraj.io."""
+    from keytraj import KeytrajWarning, TrajectoryLearner
+    from keytraj.io import load_demonstrations
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KeytrajWarning)
+        return TrajectoryLearner(**params).fit(load_demonstrations(files))
+
+
+@pytest.fixture(scope="module")
+def api_small(small):
+    """The API's fit of the set ``learned`` learns from, with the CLI's defaults."""
+    return api_fit(small[1])
+
+
+# ----------------------------------------------------- learn: values equal the API's
+def test_learn_csv_equals_the_api_fit(small, learned, api_small):
+    # so the API's tight tests (corners within 5 mm, eq. 8, ...) cover the command too
+    header, table = read_csv(learned["csv"])
+    assert header[1:] == list(api_small.columns_)
+    assert table.shape == (api_small.time_.size, 1 + len(api_small.columns_))
+    np.testing.assert_allclose(table[:, 0], api_small.time_, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(table[:, 1:], api_small.trajectory_, rtol=0, atol=1e-9)
+
+
 # ------------------------------------------------------------------------ learn: outputs
 def test_learn_csv_has_t_first_and_the_input_header(small, learned):
     s, files = small
@@ -115,8 +142,9 @@ def test_learn_csv_has_t_first_and_the_input_header(small, learned):
     assert header[0] == "t"
     assert np.allclose(np.diff(table[:, 0]), 1 / s.rate, atol=1e-9)
     assert np.isfinite(table).all()
-    # mm, on a 500 x 350 mm panel (the smoothing spline rounds the corners off)
-    assert corner_errors(table[:, 1:4], s.corners).max() < 30.0
+    # mm, on a 500 x 350 mm panel (measured: 4.1 mm; the API's tests ask 5 mm of the
+    # full-size panel)
+    assert corner_errors(table[:, 1:4], s.corners).max() < 6.0
     assert f"wrote {learned['csv']}" in learned["result"].stdout
 
 
@@ -179,7 +207,9 @@ def test_learn_json_and_npz_carry_samples_and_metadata(small, learned, tmp_path)
         data = npz["data"]
     assert meta["params"]["n_clusters"] == 32 and meta["params"]["delay"] == 15
     assert meta["sources"] == files and meta["keytraj_version"] == version("keytraj")
-    assert corner_errors(data[:, :3], s.corners).max() < 30.0
+    api = api_fit(files, n_clusters=32, delay=15)
+    np.testing.assert_allclose(data, api.trajectory_, rtol=0, atol=1e-9)
+    assert corner_errors(data[:, :3], s.corners).max() < 6.0   # measured 2.1 mm
     assert "wrote" in res.stdout
 
 
@@ -224,7 +254,7 @@ def test_units_m_converts_mm_input(small, tmp_path):
     doc = json.loads((tmp_path / "m.json").read_text())
     xyz = np.array([[r["x"], r["y"], r["z"]] for r in doc["samples"]])
     assert doc["metadata"]["units"] == "m"
-    assert corner_errors(xyz, s.corners / 1000).max() < 0.030
+    assert corner_errors(xyz, s.corners / 1000).max() < 0.006   # m
     # files that do not state their units: --units alone cannot convert, and says so
     res = ok(invoke(["learn", *files, "-o", tmp_path / "u.csv", "--units", "m", "-q"]))
     assert "keytraj: warning:" in res.stderr and "--input-units mm" in res.stderr
@@ -235,7 +265,7 @@ def test_units_m_converts_mm_input(small, tmp_path):
     ("gmr", ["--gmr-components", "5"], 200.0),  # 5 Gaussians over 13 s: a coarse path
 ])
 def test_learn_baseline_methods_write_a_trajectory(method, extra, start_tol, small, learned,
-                                                   tmp_path):
+                                                   api_small, tmp_path):
     s, files = small
     out = tmp_path / f"{method}.json"
     ok(invoke(["learn", *files, "-o", out, "--method", method, *extra, "-q"]))
@@ -253,6 +283,16 @@ def test_learn_baseline_methods_write_a_trajectory(method, extra, start_tol, sma
     assert np.linalg.norm(table[0, 1:4] - starts.mean(axis=0)) < start_tol
     _, keytraj_table = read_csv(learned["csv"])  # not the keytraj trajectory again
     assert table.shape != keytraj_table.shape or not np.allclose(table, keytraj_table)
+    # the same values as the library's baseline fitted from the API's learner
+    from keytraj.baselines import AsfourBaseline, CalinonBaseline, GMRBaseline
+
+    if method == "gmr":
+        est = GMRBaseline.from_learner(api_small, n_components=5, random_state=0)
+    else:
+        est = {"calinon": CalinonBaseline, "asfour": AsfourBaseline}[method].from_learner(
+            api_small)
+    np.testing.assert_allclose(table[:, 0], est.time_, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(table[:, 1:], est.trajectory_, rtol=0, atol=1e-9)
 
 
 # -------------------------------------------------------------------------------- screen
@@ -468,13 +508,16 @@ def write_pose_bag(path, t, pos, quat_wxyz, ts=None, Writer=None, other=True):
     return path
 
 
-@pytest.mark.parametrize("kind, extra, scale", [
-    ("dat", [], 1000.0),                                  # metres, from the layout
-    ("npz", [], 1.0),                                     # mm, stated in the file
-    ("c3d", ["--markers", "A,B,C", "--units", "m"], 1000.0),  # mm in the file, asked for m
-    ("bag", ["--topic", "/tool"], 1000.0),                # metres (REP 103)
+@pytest.mark.parametrize("kind, extra, scale, corner_tol", [
+    ("dat", [], 1000.0, 6.0),                                  # metres, from the layout
+    ("npz", [], 1.0, 6.0),                                     # mm, stated in the file
+    # mm in the file, asked for m; the markers' orientation is relative to frame 0 (a
+    # constant rotation away from the CSV's angles), so the features and the fit differ
+    # a little: measured 12.0 mm
+    ("c3d", ["--markers", "A,B,C", "--units", "m"], 1000.0, 15.0),
+    ("bag", ["--topic", "/tool"], 1000.0, 6.0),                # metres (REP 103)
 ])
-def test_input_formats_through_the_cli(kind, extra, scale, formats, tmp_path):
+def test_input_formats_through_the_cli(kind, extra, scale, corner_tol, formats, tmp_path):
     s, files, _ = formats
     out = tmp_path / "gen.json"
     res = ok(invoke(["learn", *files[kind], *extra, "-o", out, "-q"]))
@@ -483,8 +526,9 @@ def test_input_formats_through_the_cli(kind, extra, scale, formats, tmp_path):
     assert doc["columns"] == ["t", "x", "y", "z", "roll", "pitch", "yaw"]
     assert doc["metadata"]["units"] == ("mm" if scale == 1.0 else "m")
     xyz = np.array([[r["x"], r["y"], r["z"]] for r in doc["samples"]])
-    # wrong units or a wrong marker would miss by metres / decimetres
-    assert corner_errors(xyz * scale, s.corners).max() < 50.0
+    # wrong units or a wrong marker would miss by metres / decimetres; the small set's
+    # corners are within 4.1 mm from CSV
+    assert corner_errors(xyz * scale, s.corners).max() < corner_tol
 
 
 def test_c3d_markers_choose_the_rigid_body(formats, tmp_path):
