@@ -63,7 +63,7 @@ for module in "$@"; do
     cp -r "$here/src" "$here/tests" "$here/pyproject.toml" "$work/"
     existing=""
     for t in $tests; do
-        if [ -e "$work/$t" ]; then existing="$existing $t"; fi
+        if [ -e "$work/${t%%::*}" ]; then existing="$existing $t"; fi   # files or node ids
     done
     cd "$work"
     export PYTHONPATH="$work/src"

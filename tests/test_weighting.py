@@ -66,6 +66,20 @@ def test_cluster_rmse_errors():
         cluster_rmse(kp, np.zeros((2, 3), bool))
     with pytest.raises(ValueError, match="key_points should be a 3-D array"):
         cluster_rmse(np.zeros((2, 3)), np.zeros((2, 3), bool))
+    # two NaN entries: the message names the first one and counts both
+    kp[0, 1, 1] = np.nan
+    with pytest.raises(ValueError, match=r"key_points\[0, 1\] has NaN \(2 such entries\)"):
+        cluster_rmse(kp, np.zeros((2, 3), bool))
+
+
+def test_reference_oracle_skips_short_clusters_and_goes_on():
+    # the loop oracle itself, by hand: a cluster of fewer than 2 members in the middle
+    # is NaN and the clusters after it are still computed
+    kp = np.array([[[0.0], [1.0], [4.0]], [[2.0], [9.0], [6.0]]])
+    null = np.array([[False, True, False], [False, False, False]])
+    out = _reference_cluster_rmse(kp, null)
+    np.testing.assert_allclose(out, [1.0, np.nan, 1.0])
+    np.testing.assert_allclose(cluster_rmse(kp, null), out)
 
 
 # ----------------------------------------------------------------------------- thresholds
