@@ -74,7 +74,7 @@ def hmmlearn_log_likelihoods(model):
 
     n_states, n_symbols = model.emissionprob_.shape
     ref = CategoricalHMM(n_components=n_states, n_features=n_symbols, init_params="",
-                         params="")
+                         params="", implementation="scaling")
     ref.startprob_ = np.asarray(model.startprob_, dtype=float)
     ref.transmat_ = np.asarray(model.transmat_, dtype=float)
     ref.emissionprob_ = np.asarray(model.emissionprob_, dtype=float)

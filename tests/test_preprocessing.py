@@ -92,6 +92,20 @@ def test_fill_gaps_hand_example():
     np.testing.assert_array_equal(np.isnan(X), np.isnan(before))  # input untouched
 
 
+def test_fill_gaps_max_gap_is_keyword_only():
+    with pytest.raises(TypeError):
+        fill_gaps(np.array([1.0, nan, 3.0]), 1)
+
+
+def test_resample_last_grid_point_on_a_sample_after_a_dropout_keeps_the_sample():
+    # the last grid point coincides with the last sample, whose neighbour is a dropout:
+    # "a grid point that coincides with a sample takes that sample's value"
+    t = np.array([0.0, 0.01, 0.02])
+    tn, x = resample_uniform(t, np.array([[1.0], [nan], [3.0]]), rate=100.0)
+    np.testing.assert_allclose(tn, t)
+    assert np.isnan(x[1, 0]) and x[0, 0] == 1.0 and x[2, 0] == 3.0
+
+
 def test_fill_gaps_max_gap_leaves_long_runs():
     x = np.array([0.0, nan, 2.0, nan, nan, nan, 6.0, nan])
     np.testing.assert_allclose(fill_gaps(x, max_gap=1), [0, 1, 2, nan, nan, nan, 6, 6])
@@ -261,12 +275,26 @@ def test_features_normalised_over_all_demos():
 def test_features_one_delay_for_all_demos():
     X_list = [np.arange(30.0)[:, None] ** 2, np.arange(8.0)[:, None] ** 2]
     t_list = [np.arange(30.0), np.arange(8.0)]
-    with pytest.warns(KeytrajWarning, match="shortest demonstration has N=8; using p=3"):
+    with pytest.warns(KeytrajWarning, match=r"p=20 needs at least 2p\+2=42 samples, but the "
+                                            r"shortest demonstration has N=8; using p=3"):
         alpha, stats = features(X_list, t_list, p=20)
     assert stats.p == 3
     with pytest.raises(ValueError, match=r"t_list\[1\] should have one time stamp per "
                                          r"sample \(8\)"):
         features(X_list, [np.arange(30.0), np.arange(7.0)], p=3)
+    with pytest.raises(ValueError, match=r"t_list\[1\] should have one time stamp per "
+                                         r"sample \(8\), got shape \(9,\)"):
+        features(X_list, [np.arange(30.0), np.arange(9.0)], p=3)
+
+
+def test_zscore_fit_takes_a_stack_of_equal_length_demos_as_a_list():
+    rng = np.random.default_rng(8)
+    a, b = rng.normal(size=(5, 3)), rng.normal(size=(5, 3)) + 2
+    for got, want in zip(zscore_fit(np.stack([a, b])), zscore_fit([a, b])):
+        np.testing.assert_array_equal(got, want)
+    # a single 2-D array is one demonstration
+    for got, want in zip(zscore_fit(a), zscore_fit([a])):
+        np.testing.assert_array_equal(got, want)
 
 
 def test_feature_stats_round_trip_from_arrays():
