@@ -9,7 +9,7 @@
 # lbg, preprocessing, or any new module). Each module is mutated in a throw-away
 # copy of the repository (the worktree is never touched) and every mutant runs a fast,
 # targeted subset of the tests (TESTS_<module> below, or the environment variable
-# MUTATION_TESTS_<module> to override). -n samples that many mutants at random
+# MUTATION_TESTS_<module> to override: pytest arguments, shell-quoted). -n samples that many mutants at random
 # (seed -s, default 0; 0 = all), -b caps each module's run time in seconds (mutants
 # not reached are reported as "not run"). Scores go to OUT_DIR/scores.tsv and the
 # survivors, with their source lines, to OUT_DIR/<module>-survivors.txt.
@@ -41,7 +41,9 @@ TESTS_weighting="tests/test_weighting.py"
 TESTS_spline="tests/test_spline.py"
 TESTS_lbg="tests/test_lbg.py tests/test_lbg_oracle.py"
 TESTS_preprocessing="tests/test_preprocessing.py"
-TESTS_learner="tests/test_learner_units.py tests/test_learner.py"
+# the learner: its unit tests and the end-to-end tests on small data (the full-size
+# panel fit and its DTW-scaled eq. (8) take minutes on a loaded machine)
+TESTS_learner="tests/test_learner_units.py tests/test_learner.py -k 'not (corners or eq8 or length_is or yaw_is or starts_and_ends or intermediate or scattered)'"
 
 # Operators left out: replacements by bit or identity operators and %, which make
 # mostly type errors on floats; random variable insertion (not deterministic); and the
@@ -61,16 +63,12 @@ for module in "$@"; do
     work="$(mktemp -d "${TMPDIR:-/tmp}/keytraj-mutation-$module.XXXXXX")"
     trap 'rm -rf "$work"' EXIT
     cp -r "$here/src" "$here/tests" "$here/pyproject.toml" "$work/"
-    existing=""
-    for t in $tests; do
-        if [ -e "$work/${t%%::*}" ]; then existing="$existing $t"; fi   # files or node ids
-    done
     cd "$work"
     export PYTHONPATH="$work/src"
     export PYTHONDONTWRITEBYTECODE=1
-    cmd="python -m pytest -x -q -p no:cacheprovider$existing"
+    cmd="python -m pytest -x -q -p no:cacheprovider $tests"
     start=$(date +%s)
-    $cmd >"$work/baseline.log" 2>&1 || { echo "mutation.sh: error: the tests fail unmutated:" \
+    bash -c "$cmd" >"$work/baseline.log" 2>&1 || { echo "mutation.sh: error: the tests fail unmutated:" \
         "$cmd (see $work/baseline.log)" >&2; trap - EXIT; exit 1; }
     base=$(( $(date +%s) - start ))
     timeout_s=$(( base * 4 > 60 ? base * 4 : 60 ))
@@ -90,7 +88,7 @@ EOF
     cosmic-ray init "$work/cr.toml" "$work/session.sqlite" >/dev/null
     cr-filter-operators "$work/session.sqlite" "$work/cr.toml" >/dev/null 2>&1
     python "$here/benchmarks/mutation_tools.py" sample "$work/session.sqlite" "$sample" "$seed"
-    echo "$module: tests '$existing' take ${base} s unmutated; timeout ${timeout_s} s per mutant"
+    echo "$module: tests [$tests] take ${base} s unmutated; timeout ${timeout_s} s per mutant"
     if [ "$budget" -gt 0 ]; then
         timeout "$budget" cosmic-ray exec "$work/cr.toml" "$work/session.sqlite" || true
     else

@@ -188,6 +188,14 @@ def test_errors():
     with pytest.raises(ValueError, match=r"same number of points, got x.shape = \(6,\), "
                                          r"Y.shape = \(5, 3\)"):
         smoothing_spline(x, Y[:5], w)
+    # more values than times, or fewer weights, is just as wrong
+    with pytest.raises(ValueError, match=r"same number of points, got x.shape = \(5,\), "
+                                         r"Y.shape = \(6, 3\)"):
+        smoothing_spline(x[:5], Y, w[:5])
+    with pytest.raises(ValueError, match=r"weights.shape = \(5,\)"):
+        smoothing_spline(x, Y, w[:5])
+    with pytest.raises(ValueError, match=r"smooth=-0.5 should be >= 0.0"):
+        smooth_to_lam(-0.5)
     with pytest.raises(ValueError, match=r"smooth=1.5 should be <= 1.0"):
         smoothing_spline(x, Y, w, smooth=1.5)
     with pytest.raises(ValueError, match="x should not contain NaN"):
