@@ -151,3 +151,20 @@ def test_endpoint_weight_pulls_both_ends_to_the_mean_end_points(there_and_back):
         assert spread > 50.0                 # mm: the end points really are scattered
         assert near < 2.0, (index, near)     # mm
         assert far > 2 * near, (index, near, far)
+
+
+# ------------------------------------------------ end to end on the short panel (fast)
+def test_short_panel_passes_near_the_corners_and_beats_the_median_demo(small_set, small_model):
+    # The 30 %-length panel: the same checks as the full-size tests, at a fraction of
+    # their cost, so that mutation runs of learner.py can use them (measured: corner
+    # errors 0.3-2.2 mm; eq. 8 sum 1.20e6 against the demonstrations' median 1.29e6).
+    from keytraj.demo import corner_errors
+
+    from conftest import eq8_sums
+
+    assert np.all(corner_errors(small_model.trajectory_, small_set.corners) < 4.0)
+    gen_sum, demo_sums = eq8_sums(small_model.trajectory_, small_model.demonstrations_)
+    assert gen_sum < np.median(demo_sums)
+    L = small_model.trajectory_.shape[0]
+    mean_len = np.mean([d.shape[0] for d in small_set.demonstrations])
+    assert abs(L - mean_len) <= 1.0   # eq. (5): sum of tau_bar = the mean length
