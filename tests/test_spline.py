@@ -28,7 +28,7 @@ def _csaps(x, Y, w, p, x_new):
 
 
 @pytest.mark.parametrize("n", [3, 4, 5, 12, 60])
-@pytest.mark.parametrize("p", [0.2, 0.9, 0.975, 0.9999, 1.0])
+@pytest.mark.parametrize("p", [0.2, 0.5, 0.9, 0.975, 0.9999, 1.0])   # 0.5: lam = 1
 def test_matches_csaps_with_weights(n, p):
     x, Y, w = _data(n, seed=n)
     grid = np.linspace(x[0], x[-1], 101)
