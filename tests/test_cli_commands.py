@@ -263,6 +263,7 @@ def test_units_m_converts_mm_input(small, tmp_path):
 @pytest.mark.parametrize("method, extra, start_tol", [
     ("calinon", [], 100.0), ("asfour", [], 100.0),
     ("gmr", ["--gmr-components", "5"], 200.0),  # 5 Gaussians over 13 s: a coarse path
+    ("dba", [], 100.0),
 ])
 def test_learn_baseline_methods_write_a_trajectory(method, extra, start_tol, small, learned,
                                                    api_small, tmp_path):
@@ -645,7 +646,7 @@ def test_help_lists_every_command_and_each_help_works():
     assert proc.returncode == 0
     listed = re.findall(r"^  (\w+)\s", proc.stdout.split("Commands:")[1], flags=re.M)
     assert sorted(listed) == sorted(cli.commands) == ["compare", "demo", "learn", "plot",
-                                                      "screen"]
+                                                      "report", "screen"]
     for name in cli.commands:
         res = ok(invoke([name, "--help"]))
         assert res.stdout.startswith("Usage: ") and f" {name} " in res.stdout.splitlines()[0]
