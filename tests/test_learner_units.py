@@ -8,6 +8,8 @@ import pytest
 from keytraj import KeytrajWarning, TrajectoryLearner
 from keytraj.learner import PAPER_STATE_DURATION, effective_smoothing, retimed_key_times
 
+from conftest import assert_reference_is_most_likely
+
 
 # ------------------------------------------------------------------------- eq. (5)
 def test_eq5_hand_worked():
@@ -156,15 +158,48 @@ def test_endpoint_weight_pulls_both_ends_to_the_mean_end_points(there_and_back):
 # ------------------------------------------------ end to end on the short panel (fast)
 def test_short_panel_passes_near_the_corners_and_beats_the_median_demo(small_set, small_model):
     # The 30 %-length panel: the same checks as the full-size tests, at a fraction of
-    # their cost, so that mutation runs of learner.py can use them (measured: corner
-    # errors 0.3-2.2 mm; eq. 8 sum 1.20e6 against the demonstrations' median 1.29e6).
+    # their cost, so that mutation runs of learner.py can use them (measured with the
+    # default preset: corner errors 0.6-0.8 mm; eq. 8 sum 0.76 of the demonstrations'
+    # median).
     from keytraj.demo import corner_errors
 
     from conftest import eq8_sums
 
-    assert np.all(corner_errors(small_model.trajectory_, small_set.corners) < 4.0)
+    assert np.all(corner_errors(small_model.trajectory_, small_set.corners) < 2.0)
     gen_sum, demo_sums = eq8_sums(small_model.trajectory_, small_model.demonstrations_)
     assert gen_sum < np.median(demo_sums)
     L = small_model.trajectory_.shape[0]
     mean_len = np.mean([d.shape[0] for d in small_set.demonstrations])
     assert abs(L - mean_len) <= 1.0   # eq. (5): sum of tau_bar = the mean length
+
+
+@pytest.fixture(scope="module")
+def paper_model(small_set):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KeytrajWarning)
+        return TrajectoryLearner(preset="paper").fit(
+            small_set.demonstrations, times=small_set.times, columns=small_set.columns)
+
+
+def test_paper_preset_on_the_short_panel(small_set, paper_model):
+    # The paper's pipeline (HMM-state correspondences, null key points, eq. 5 key
+    # times through G_m): measured corner errors 0.3-2.2 mm, eq. 8 sum 0.93 of the
+    # median demonstration's, 54 null key points.
+    from keytraj.demo import corner_errors
+
+    from conftest import eq8_sums
+
+    m = paper_model
+    assert np.all(corner_errors(m.trajectory_, small_set.corners) < 4.0)
+    gen_sum, demo_sums = eq8_sums(m.trajectory_, m.demonstrations_)
+    assert gen_sum < np.median(demo_sums)
+    # state correspondences: key point j is the first frame of state j, null if skipped
+    assert m.null_mask_.any() and not m.null_mask_[:, [0, -1]].any()
+    assert np.array_equal(m.null_mask_, m.key_point_frames_ < 0)
+    assert np.isnan(m.aligned_key_times_[m.null_mask_]).all()
+    t = m.aligned_key_times_[~m.null_mask_]
+    assert t.min() >= 0.0 and t.max() <= m.time_[-1] + 1e-9
+    np.testing.assert_array_equal(m.weights_[[0, -1]], [1.0, 1.0])
+    assert m.smoothing_p_ == pytest.approx(
+        effective_smoothing(m.smooth, m.time_[-1] / m.n_states_), rel=1e-9)
+    assert_reference_is_most_likely(m)
