@@ -203,3 +203,19 @@ def test_paper_preset_on_the_short_panel(small_set, paper_model):
     assert m.smoothing_p_ == pytest.approx(
         effective_smoothing(m.smooth, m.time_[-1] / m.n_states_), rel=1e-9)
     assert_reference_is_most_likely(m)
+
+
+def test_default_preset_takes_its_clusters_from_the_dtw_alignment(small_model, paper_model):
+    # the default: one member per demonstration in every cluster, never null, all at
+    # one time per cluster; the paper's preset: HMM-state clusters with null members
+    m = small_model
+    assert m.params_["correspondence"] == "dtw" and paper_model.params_["correspondence"] == "state"
+    assert not m.null_mask_.any() and paper_model.null_mask_.any()
+    assert m.key_points_.shape[:2] == m.key_point_frames_.shape
+    assert np.all(m.aligned_key_times_ == m.aligned_key_times_[:1])
+    assert np.all(np.diff(m.key_point_frames_, axis=1) >= 0)
+    assert m.reference_refined_.shape == m.reference_warped_.shape
+    for j in (0, m.key_point_frames_.shape[1] // 2, -1):
+        for i in range(len(m.demonstrations_)):
+            np.testing.assert_array_equal(m.key_points_[i, j],
+                                          m.demonstrations_[i][m.key_point_frames_[i, j]])
