@@ -195,6 +195,10 @@ def test_snap_to_turns_by_hand():
     out = snap_to_turns(np.array([[0, 3, 5, 9]]), [np.array([2, 8])], u_of_v,
                         np.array([0.0, 1.2, 3.9, 4.5]), window=0.4)
     assert out.tolist() == [[0, 2, 8, 9]]
+    # three turns (reference frames 1.0, 2.5, 4.0): the last key frame finds the third
+    out = snap_to_turns(frames, [np.array([2, 5, 8])], u_of_v, np.array([0.0, 2.5, 4.0]),
+                        window=0.3)
+    assert out.tolist() == [[0, 5, 8]]
 
 
 def test_cluster_members_by_hand():

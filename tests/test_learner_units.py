@@ -219,3 +219,50 @@ def test_default_preset_takes_its_clusters_from_the_dtw_alignment(small_model, p
         for i in range(len(m.demonstrations_)):
             np.testing.assert_array_equal(m.key_points_[i, j],
                                           m.demonstrations_[i][m.key_point_frames_[i, j]])
+
+
+def test_coarse_alignment_uses_the_smallest_stride_within_alignment_frames(small_model):
+    # alignment_frames = 1000 by default: every demonstration is aligned on every s-th
+    # frame, s the smallest stride that leaves at most 1000 frames (the short panel's
+    # longest demonstration has 2100 frames, so s = 3 here)
+    m = small_model
+    longest = int(m.lengths_.max())
+    s = m.alignment_stride_
+    assert longest > 2000 and s == 3
+    assert -(-longest // s) <= 1000 < -(-longest // (s - 1))
+
+
+# ------------------------------------------------------------------ input handling
+def test_plain_arrays_default_to_100_hz_time_stamps():
+    from keytraj.learner import as_demonstration_arrays
+
+    raw = as_demonstration_arrays([np.zeros((5, 2)), np.ones((4, 2))])
+    np.testing.assert_allclose(raw[0].time, np.arange(5) / 100.0)
+    assert raw[0].columns == ("x0", "x1")
+    raw = as_demonstration_arrays([np.zeros(5), np.ones(4)], rate=50.0)   # 1-D: one column
+    assert raw[1].data.shape == (4, 1)
+    np.testing.assert_allclose(raw[1].time, np.arange(4) / 50.0)
+
+
+def test_a_single_array_is_not_a_list_of_demonstrations():
+    with pytest.raises(ValueError, match=r"should be a list of \(N_m, D\) arrays, got a single "
+                                         r"array with shape \(50, 2\)"):
+        TrajectoryLearner().fit(np.zeros((50, 2)))
+
+
+def test_codebook_sizes_below_two_are_rejected():
+    demos = [np.zeros((50, 2)), np.ones((50, 2))]
+    with pytest.raises(ValueError, match="n_symbols=1 should be >= 2"):
+        TrajectoryLearner(n_symbols=1).fit(demos)
+
+
+def test_preprocess_resamples_at_the_rate_given_or_the_recordings_median():
+    from keytraj.learner import as_demonstration_arrays, preprocess_demonstrations
+
+    t = np.arange(201) / 100.0
+    raw = as_demonstration_arrays([np.column_stack([t, -t])] * 2, times=[t, t])
+    demos, rate = preprocess_demonstrations(raw, rate=50.0, smoothing_window=0)
+    assert rate == 50.0 and demos[0].shape == (101, 2)
+    np.testing.assert_allclose(demos[0][:, 0], np.arange(101) / 50.0, atol=1e-12)
+    demos, rate = preprocess_demonstrations(raw, rate=None, smoothing_window=0)
+    assert rate == 100.0 and demos[0].shape == (201, 2)
