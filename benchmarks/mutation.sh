@@ -6,7 +6,7 @@
 #         benchmarks/mutation.sh -n 120 -b 1800 learner
 #
 # MODULE is a file name under src/keytraj without ".py" (learner, weighting, spline,
-# lbg, preprocessing, or any new module). Each module is mutated in a throw-away
+# lbg, preprocessing, correspondence, or any new module). Each module is mutated in a throw-away
 # copy of the repository (the worktree is never touched) and every mutant runs a fast,
 # targeted subset of the tests (TESTS_<module> below, or the environment variable
 # MUTATION_TESTS_<module> to override: pytest arguments, shell-quoted). -n samples that many mutants at random
@@ -43,6 +43,7 @@ TESTS_lbg="tests/test_lbg.py tests/test_lbg_oracle.py"
 TESTS_preprocessing="tests/test_preprocessing.py"
 # the learner: its unit tests and the end-to-end tests on small data (the full-size
 # panel fit and its DTW-scaled eq. (8) take minutes on a loaded machine)
+TESTS_correspondence="tests/test_correspondence.py tests/test_learner_units.py"
 TESTS_learner="tests/test_learner_units.py tests/test_learner.py -k 'not (corners or eq8 or length_is or yaw_is or starts_and_ends or intermediate or scattered)'"
 
 # Operators left out: replacements by bit or identity operators and %, which make

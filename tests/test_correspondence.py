@@ -161,6 +161,16 @@ def test_turning_frames_by_hand_and_speed_independent():
     assert turning_frames(np.vstack([a, c]), radius=1.0).size == 0
     assert turning_frames(np.vstack([a, c]), radius=1.0, min_angle=np.deg2rad(20)).size == 1
     assert turning_frames(path[:2], radius=1.0).size == 0
+    # two corners, a 135-degree one and then a 90-degree one: each found once, at its
+    # own frame (the sharper first corner must not stand in for the second)
+    s = np.linspace(0, 1, 71)[1:]
+    z = np.vstack([a[::2], np.column_stack([10 - 5 * s, 5 * s]),
+                   np.column_stack([5 + 5 * s, 5 + 5 * s])])
+    assert turning_frames(z, radius=1.0).tolist() == [100, 170]
+    # a corner closer to the start than half the radius cannot be measured
+    hook = np.vstack([[[0.0, 0.0]], np.column_stack([np.ones(41), np.linspace(0, 10, 41)])])
+    assert turning_frames(hook, radius=4.0).size == 0
+    assert turning_frames(hook, radius=1.0).tolist() == [1]
     assert turning_frames(path, radius=0.0).size == 0
 
 

@@ -266,3 +266,48 @@ def test_preprocess_resamples_at_the_rate_given_or_the_recordings_median():
     np.testing.assert_allclose(demos[0][:, 0], np.arange(101) / 50.0, atol=1e-12)
     demos, rate = preprocess_demonstrations(raw, rate=None, smoothing_window=0)
     assert rate == 100.0 and demos[0].shape == (201, 2)
+
+
+def test_times_shape_error_names_the_expected_length():
+    from keytraj.learner import as_demonstration_arrays
+
+    with pytest.raises(ValueError, match=r"times of demonstrations\[1\] should have shape "
+                                         r"\(6,\), got \(5,\)"):
+        as_demonstration_arrays([np.zeros((5, 3)), np.zeros((6, 3))],
+                                times=[np.arange(5.0), np.arange(5.0)])
+
+
+def test_preprocess_default_window_is_the_papers_10():
+    from keytraj.learner import as_demonstration_arrays, preprocess_demonstrations
+
+    rng = np.random.default_rng(0)
+    t = np.arange(300) / 100.0
+    raw = as_demonstration_arrays([np.cumsum(rng.normal(size=(300, 2)), axis=0)] * 2,
+                                  times=[t, t])
+    default, _ = preprocess_demonstrations(raw, rate=100.0)
+    ten, _ = preprocess_demonstrations(raw, rate=100.0, smoothing_window=10)
+    np.testing.assert_array_equal(default[0], ten[0])
+
+
+def test_smooth_must_be_positive():
+    demos = [np.zeros((50, 2)), np.ones((50, 2))]
+    for bad in (0.0, -0.5):
+        with pytest.raises(ValueError, match="smooth"):
+            TrajectoryLearner(smooth=bad).fit(demos)
+
+
+def test_learner_frame_times_are_seconds(small_model):
+    m = small_model
+    for n, t in zip(m.lengths_, m.times_):
+        np.testing.assert_allclose(t, np.arange(n) / m.learning_rate_, rtol=0, atol=1e-12)
+
+
+def test_paper_preset_with_dtw_correspondence_aligns_every_frame(small_set):
+    # the paper's preset has no coarse alignment (alignment_frames = 0): asked for the
+    # DTW correspondence, it aligns at full resolution
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KeytrajWarning)
+        m = TrajectoryLearner(preset="paper", correspondence="dtw").fit(
+            small_set.demonstrations[:4], times=small_set.times[:4], columns=small_set.columns)
+    assert m.params_["alignment_frames"] == 0 and m.alignment_stride_ == 1
+    assert not m.null_mask_.any()
