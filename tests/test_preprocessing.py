@@ -319,3 +319,29 @@ def test_gaussian_smooth_keeps_the_length_of_short_inputs(n):
     out = gaussian_smooth(x, 10)
     assert out.shape == (n, 2)
     np.testing.assert_allclose(out, ref, atol=1e-12)
+
+
+def test_fill_gaps_every_column_and_a_long_run_at_the_end():
+    # a clean first column must not stop the filling of the next ones
+    out = fill_gaps(np.array([[1.0, 1.0], [2.0, nan], [3.0, 3.0]]))
+    np.testing.assert_array_equal(out, [[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]])
+    # a run longer than max_gap at the very end stays NaN, a short one is filled
+    out = fill_gaps(np.array([1.0, 2.0, nan, nan, nan]), max_gap=2)
+    np.testing.assert_array_equal(out[:2], [1.0, 2.0])
+    assert np.isnan(out[2:]).all()
+    np.testing.assert_array_equal(fill_gaps(np.array([1.0, 2.0, nan, nan]), max_gap=2),
+                                  [1.0, 2.0, 2.0, 2.0])
+
+
+def test_unwrap_to_a_reference_several_turns_away():
+    X = np.array([[0.1, 5.0], [0.2, 6.0]])
+    out = unwrap_angles(X, ["yaw", "x"], reference=[4 * np.pi + 0.15])
+    np.testing.assert_allclose(out[:, 0], [4 * np.pi + 0.1, 4 * np.pi + 0.2])
+    np.testing.assert_array_equal(out[:, 1], [5.0, 6.0])
+
+
+def test_features_column_mismatch_names_the_first_demo():
+    t = np.arange(30) * 0.01
+    with pytest.raises(ValueError, match=r"X_list\[1\] should have 2 columns like X_list\[0\], "
+                                         r"got shape \(30, 1\)"):
+        features([np.zeros((30, 2)), np.zeros((30, 1))], [t, t], p=3)
