@@ -85,7 +85,8 @@ class Case:
 
     ``truth``: ``{"waypoints": (K, d), "dims": [0..d-1], "phase_lo": (K,),
     "phase_hi": (K,)}`` (phases: the demonstrations' earliest and latest arrival
-    at each waypoint as a fraction of their duration) or ``None``.
+    at each waypoint as a fraction of their duration; optional, default 0 and 1)
+    or ``None``.
     """
 
     name: str
@@ -99,13 +100,19 @@ class Case:
     cache: dict = field(default_factory=dict, repr=False)
 
 
+#: Stroke spacing (mm) of the fill task by ``seed % 3``: the issue's 30, then 20 and 40.
+FILL_SPACINGS = (30.0, 20.0, 40.0)
+
+
 def _synthetic_case(family, seed):
-    s = TASK_FAMILIES[family](random_state=seed)
+    kw = {"spacing": FILL_SPACINGS[seed % 3]} if family == "fill" else {}
+    s = TASK_FAMILIES[family](random_state=seed, **kw)
     d = s.waypoints.shape[1]
     phases = np.array([wt / t[-1] for wt, t in zip(s.waypoint_times, s.times)])
     truth = {"waypoints": s.waypoints, "dims": list(range(d)),
              "phase_lo": phases.min(axis=0), "phase_hi": phases.max(axis=0)}
-    return Case(f"{family}/seed{seed}", family, [np.asarray(x) for x in s.demonstrations],
+    tag = f"/{kw['spacing']:.0f}mm" if kw else ""
+    return Case(f"{family}/seed{seed}{tag}", family, [np.asarray(x) for x in s.demonstrations],
                 [np.asarray(t) for t in s.times], tuple(s.columns), truth, seed, s.subjects)
 
 
@@ -232,9 +239,14 @@ GMR_CANDIDATE_COMPONENTS = (10, 20, 40)
 
 
 def fit_gmr(case):
-    est = _quiet(lambda: GMRBaseline(candidate_components=GMR_CANDIDATE_COMPONENTS,
-                                     selection_samples=2000).fit(case.demos,
-                                                                 **_fit_args(case)))
+    from threadpoolctl import threadpool_limits
+
+    # scikit-learn's EM on small matrices: a multi-threaded BLAS only adds
+    # synchronisation (measured 6x slower in wall time on the contended 2 cores)
+    with threadpool_limits(limits=1):
+        est = _quiet(lambda: GMRBaseline(candidate_components=GMR_CANDIDATE_COMPONENTS,
+                                         selection_samples=2000).fit(case.demos,
+                                                                     **_fit_args(case)))
     return est.trajectory_, est.time_
 
 
@@ -330,8 +342,9 @@ def _ordered_waypoint_errors(P, t, truth):
     pos = P[:, truth["dims"]]
     phase = (t - t[0]) / max(t[-1] - t[0], 1e-12)
     dist = np.linalg.norm(pos[None, :, :] - W[:, None, :], axis=2)          # (K, n)
-    lo = np.asarray(truth["phase_lo"])[:, None] - PHASE_MARGIN
-    hi = np.asarray(truth["phase_hi"])[:, None] + PHASE_MARGIN
+    # without known phases, the order alone keeps the matching in the right part
+    lo = np.asarray(truth.get("phase_lo", np.zeros(len(W))))[:, None] - PHASE_MARGIN
+    hi = np.asarray(truth.get("phase_hi", np.ones(len(W))))[:, None] + PHASE_MARGIN
     cost = np.where((phase[None] >= lo) & (phase[None] <= hi), dist, np.inf)
     K, n = cost.shape
     idx = np.arange(n)
@@ -422,7 +435,8 @@ def evaluate_all(fit_fns, case) -> list[dict]:
 
     The same rows as :func:`evaluate`, with one :func:`keytraj.compare.compare_all`
     over all the candidates' trajectories (the demonstrations' DTW scalings are
-    then computed once, not once per candidate).
+    then computed once, not once per candidate).  The fitted ``(trajectory,
+    time)`` pairs are kept in ``case.cache["fitted"]``.
     """
     fitted, rows = {}, []
     for name, fn in fit_fns.items():
@@ -430,6 +444,7 @@ def evaluate_all(fit_fns, case) -> list[dict]:
         rows.append(row)
         if result is not None:
             fitted[name] = result
+    case.cache.setdefault("fitted", {}).update(fitted)   # (trajectory, time) per name
     if not fitted:
         return rows
     demo = _demo_metrics(case)

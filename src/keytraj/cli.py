@@ -6,6 +6,7 @@ Warnings about adapted defaults are printed as ``keytraj: warning: ...``.
 """
 from __future__ import annotations
 
+import contextvars
 import functools
 import sys
 import warnings
@@ -13,8 +14,9 @@ from pathlib import Path
 
 import click
 
-from ._validation import InputError, KeytrajWarning
 from ._version import __version__
+# NumPy (via keytraj._validation) and every other heavy module are imported inside
+# the commands, so that `keytraj --help` starts in a fraction of a second.
 
 __all__ = ["main", "cli"]
 
@@ -29,27 +31,62 @@ class DataError(click.ClickException):
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
-    if issubclass(category, KeytrajWarning):
-        click.echo(f"keytraj: warning: {message}", err=True)
-    else:  # pragma: no cover - foreign warnings keep their usual form
-        click.echo(warnings.formatwarning(message, category, filename, lineno, line), err=True)
+    """One ``keytraj: warning:`` line per warning; never a source line or a file position.
+
+    Foreign warnings (NumPy's ``RuntimeWarning: overflow encountered``, ...) say what
+    they are; each distinct one is shown once per command.
+    """
+    from ._validation import KeytrajWarning
+
+    text = " ".join(str(message).split())
+    if not issubclass(category, KeytrajWarning):
+        text = f"{category.__name__}: {text}"
+        seen = _SHOWN.get()
+        if seen is not None:
+            if text in seen:
+                return
+            seen.add(text)
+    click.echo(f"keytraj: warning: {text}", err=True)
+
+
+#: The foreign warnings already shown by the running command.
+_SHOWN = contextvars.ContextVar("keytraj_shown_warnings", default=None)
 
 
 def _os_message(exc):
-    if exc.filename is not None and exc.strerror:
-        return f"{exc.filename}: {exc.strerror.lower()}"
-    return str(exc)
+    from ._files import os_error_message
+
+    if exc.filename is not None:
+        return f"{exc.filename}: {os_error_message(exc)}"
+    return os_error_message(exc)
+
+
+def _inputs_named(kwargs):
+    """``a.csv`` or ``a.csv (and 2 more files)``: the inputs of a command, for messages."""
+    files = [str(f) for f in (kwargs.get("files") or ())]
+    if not files:
+        model = kwargs.get("model_path")
+        return str(model) if model is not None else "keytraj"
+    return files[0] + (f" (and {len(files) - 1} more files)" if len(files) > 1 else "")
 
 
 def handle_errors(func):
-    """Turn library input errors into :class:`DataError` (exit status 2)."""
+    """Turn library input errors into :class:`DataError` (exit status 2).
+
+    Also: ``MemoryError`` becomes a one-line error saying what to do, ``EOFError``
+    (a truncated file deep in a reader) a data error, and warnings are one line each.
+    """
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
+        from ._validation import InputError, KeytrajWarning
+
         with warnings.catch_warnings():
             warnings.simplefilter("always", KeytrajWarning)
+            warnings.simplefilter("always", RuntimeWarning)
             old = warnings.showwarning
             warnings.showwarning = _show_warning
+            token = _SHOWN.set(set())
             try:
                 return func(*args, **kwargs)
             except InputError as exc:
@@ -58,7 +95,15 @@ def handle_errors(func):
                 raise DataError(str(exc)) from None
             except OSError as exc:  # writing: missing folder, not a bag folder, disk full...
                 raise DataError(_os_message(exc)) from None
+            except MemoryError:
+                from ._validation import out_of_memory_message
+
+                raise DataError(f"{_inputs_named(kwargs)}: {out_of_memory_message()}") from None
+            except (EOFError, FloatingPointError) as exc:
+                text = " ".join(str(exc).split()) or type(exc).__name__
+                raise DataError(f"{_inputs_named(kwargs)}: {text}") from None
             finally:
+                _SHOWN.reset(token)
                 warnings.showwarning = old
     return wrapper
 
@@ -83,7 +128,40 @@ def with_progress(func):
     return wrapper
 
 
+def _remember_max_frames(ctx, param, value):
+    ctx.meta["keytraj.max_frames"] = value
+    return value
+
+
+def current_max_frames():
+    """The ``--max-frames`` of the running command (None: the machine's default)."""
+    ctx = click.get_current_context(silent=True)
+    return None if ctx is None else ctx.meta.get("keytraj.max_frames")
+
+
+def check_targets(targets, inputs=()):
+    """Check every output target (``-o``, ``--model``, ``--plot``, ``--report``...) at once.
+
+    ``targets``: ``(path, what, kind)`` tuples, kind ``"file"``, ``"folder"`` or
+    ``"bag"`` (None paths are skipped); ``inputs``: the input FILES, which no target
+    may be.  Raises :class:`DataError` naming the target; see
+    :func:`keytraj._files.check_output_targets`.  Write the outputs afterwards
+    inside ``keytraj._files.staged_outputs()`` so that all are replaced or none.
+    """
+    from ._files import check_output_targets
+    from ._validation import InputError
+
+    try:
+        return check_output_targets(targets, inputs=[Path(f) for f in inputs])
+    except InputError as exc:
+        raise DataError(str(exc)) from None
+
+
 _LEARNER_OPTIONS = (
+    ("--preset", "preset", click.Choice(["keytraj", "paper"]), "keytraj",
+     "keytraj: key points grouped through the DTW alignment to a DBA-refined reference, "
+     "with key points at sharp turns (docs/quality.md); paper: the paper's pipeline, key "
+     "points grouped by HMM state index."),
     ("--learning-rate", "learning_rate", float, 100.0,
      "Rate (Hz) the pipeline learns at; the paper's frame-based defaults are at 100 Hz. "
      "The result is sampled at --rate (default: the recordings' rate)."),
@@ -92,7 +170,9 @@ _LEARNER_OPTIONS = (
     ("--delay", "delay", int, 20, "Velocity delay p in frames (paper: 20)."),
     ("--smoothing-window", "smoothing_window", int, 10,
      "Gaussian smoothing window in samples (paper: 10)."),
-    ("--band", "band", float, 0.1, "DTW band half-width as a fraction of the length."),
+    ("--band", "band", float, 0.1, "DTW band half-width as a fraction of the length, for the "
+     "paper's alignment to X_y,warped (--preset paper; the default preset's correspondence "
+     "DTW uses 0.25)."),
     ("--smooth", "smooth", float, 0.975, "Spline smoothing p, MATLAB csaps sense (paper: 0.975)."),
     ("--min-separation", "min_key_point_separation", int, 20,
      "Prune key points of X_delta closer than this many frames (paper: 20)."),
@@ -128,46 +208,23 @@ def input_options(func):
         click.option("--input-units", type=click.Choice(["mm", "m"]), default=None,
                      help="Units of x, y, z in files that do not state them (CSV, text, NPZ "
                           "without 'units'); C3D and ROS bags state their own."),
+        click.option("--max-frames", type=click.IntRange(min=1), default=None,
+                     expose_value=False, callback=_remember_max_frames, is_eager=True,
+                     help="Refuse inputs of more samples than this (all files together), "
+                          "before reading them (default: sized to this machine's memory, "
+                          "see docs/reliability.md)."),
     ]
     for o in reversed(opts):
         func = o(func)
     return func
 
 
-def load_inputs(files, *, rate, fmt, markers, topic, frame, orientation, units,
-                input_units=None):
-    """Read the demonstration FILES; positions end up in ``units`` when it is given.
+def load_inputs(files, **options):
+    """Read the demonstration FILES (:func:`keytraj.inputs.load_inputs`) with the
+    running command's ``--max-frames``."""
+    from .inputs import load_inputs as _load_inputs
 
-    A file that states its units (C3D ``POINT:UNITS``, ROS bags, the tool-pose text
-    layout, NPZ ``units``) is converted from them; one that does not takes
-    ``input_units`` and is then converted.  With neither, ``units`` can only label
-    the numbers, which is said in a warning rather than done silently.
-    """
-    from dataclasses import replace
-
-    from .io import convert_units, load_demonstrations
-
-    demos = load_demonstrations(
-        [str(f) for f in files], format=fmt, rate=rate,
-        markers=None if markers is None else [m.strip() for m in markers.split(",") if m.strip()],
-        topic=topic, frame=frame, orientation=orientation, units=None)
-    out, unlabelled = [], []
-    for d in demos:
-        if d.units is None and input_units is not None:
-            d = replace(d, units=input_units)
-        if units is not None:
-            if d.units is None:
-                unlabelled.append(d.source)
-                d = replace(d, units=units)
-            elif d.units != units:
-                d = convert_units(d, units)
-        out.append(d)
-    if unlabelled:
-        more = f" and {len(unlabelled) - 1} more" if len(unlabelled) > 1 else ""
-        warnings.warn(f"{unlabelled[0]}{more}: the files do not state their units; taking "
-                      f"them as {units!r} without converting (pass --input-units mm to "
-                      "convert from mm)", KeytrajWarning, stacklevel=2)
-    return out
+    return _load_inputs(files, max_frames=current_max_frames(), **options)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -181,20 +238,10 @@ def cli():
 
 
 def select_columns(demos, columns):
-    """Keep only the named columns (``--columns x,y,z``) of every demonstration."""
-    if not columns:
-        return demos
-    names = [c.strip() for c in columns.split(",") if c.strip()]
-    out = []
-    for d in demos:
-        missing = [n for n in names if n not in d.columns]
-        if missing:
-            raise InputError(f"has no column {missing[0]!r} (columns: {', '.join(d.columns)})",
-                             path=d.source)
-        idx = [d.columns.index(n) for n in names]
-        out.append(type(d)(time=d.time, data=d.data[:, idx], columns=tuple(names),
-                           source=d.source, units=getattr(d, "units", None)))
-    return out
+    """Keep only the named columns (``--columns x,y,z``); see :mod:`keytraj.inputs`."""
+    from .inputs import select_columns as _select_columns
+
+    return _select_columns(demos, columns)
 
 
 def screen_options(func):
@@ -263,7 +310,8 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
     from .io import write_trajectory
 
     report_path = params.pop("report_path")
-    output_format = check_output(output, output_format, model_path)
+    output_format = check_output(output, output_format, model_path, plot_dir=plot_dir,
+                                 inputs=files)
     check_report_path(report_path)
     if group_regex is not None and not drop_outliers:
         raise click.UsageError("--group is used by --drop-outliers; add --drop-outliers "
@@ -306,13 +354,17 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
     meta = {"keytraj_version": __version__, "method": method,
             "params": model.get_params(), "sources": sources,
             "units": getattr(demos[0], "units", None)}
-    write_trajectory(output, time_, traj, est.columns_, format=output_format, metadata=meta)
-    if model_path is not None:
-        model.save(model_path)
-    if plot_dir is not None:
-        from .plotting import plot_all
+    from ._files import staged_outputs
 
-        plot_all(model, plot_dir)
+    with staged_outputs(new_folders=[plot_dir]):  # every output, or none
+        write_trajectory(output, time_, traj, est.columns_, format=output_format,
+                         metadata=meta)
+        if model_path is not None:
+            model.save(model_path)
+        if plot_dir is not None:
+            from .plotting import plot_all
+
+            plot_all(model, plot_dir)
     if not quiet:
         click.echo(model.summary())
         click.echo(f"wrote {output}")
@@ -334,11 +386,14 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
             click.echo(f"wrote {report_path}")
 
 
-def check_output(output, output_format, model_path=None):
-    """Check before fitting that the output can be written; return the output format.
+def check_output(output, output_format, model_path=None, *, plot_dir=None, inputs=(),
+                 extra=()):
+    """Check before fitting that every output can be written; return the output format.
 
-    Fitting takes seconds to minutes, so an unknown extension, a missing folder, a
-    folder in the way of a file or a missing ``rosbags`` is reported first.
+    Fitting takes seconds to minutes, so an unknown extension, a missing or read-only
+    folder, a folder in the way of a file, an output that is one of the ``inputs``
+    or a missing ``rosbags`` is reported first.  ``extra``: more ``(path, what,
+    kind)`` targets (see :func:`check_targets`).
     """
     from .io import WRITE_FORMATS
 
@@ -351,18 +406,10 @@ def check_output(output, output_format, model_path=None):
                 f"cannot tell the format from the extension {output.suffix or '(none)'!r} of "
                 f"{output}; use .csv, .json or .npz, or --output-format one of "
                 f"{', '.join(WRITE_FORMATS)}", param_hint="'-o' / '--output'")
-    for path, what in ((output, "output"), (model_path, "model")):
-        if path is None:
-            continue
-        path = Path(path)
-        if not path.parent.is_dir():
-            raise DataError(f"{path}: the folder {path.parent} for the {what} does not exist")
-        if path.is_dir() and not (what == "output" and output_format == "rosbag2"):
-            raise DataError(f"{path}: is a directory, expected a {what} file name")
+    check_targets([(output, "output", "bag" if output_format == "rosbag2" else "file"),
+                   (model_path, "model", "file"), (plot_dir, "plot folder", "folder"),
+                   *extra], inputs=inputs)
     if output_format == "rosbag2":
-        if output.exists() and not (output / "metadata.yaml").is_file():
-            raise DataError(f"{output}: exists and is not a ROS 2 bag folder (no "
-                            "metadata.yaml); not overwriting it")
         try:
             import rosbags.rosbag2  # noqa: F401
         except ImportError:
@@ -418,6 +465,7 @@ def screen(files, group_regex, as_json, plot_path, columns, smoothing_window, ra
 
     from .screening import screen as _screen
 
+    check_targets([(plot_path, "plot", "file")], inputs=files)
     demos = load_inputs(files, rate=rate, fmt=fmt, markers=markers, topic=topic, frame=frame,
                         orientation=orientation, units=units,
                         input_units=input_units)
@@ -475,6 +523,7 @@ def compare(files, methods, refs, gmr_components, columns, as_json, plot_dir, ti
             if Path(r).resolve() not in resolved:
                 raise click.BadParameter(f"{r} is not one of the FILES", param_hint="'--ref'")
             references.append(resolved.index(Path(r).resolve()))
+    check_targets([(plot_dir, "plot folder", "folder")], inputs=files)
     demos = load_inputs(files, rate=rate, fmt=fmt, markers=markers, topic=topic, frame=frame,
                         orientation=orientation, units=units, input_units=input_units)
     demos = select_columns(demos, columns)
@@ -504,9 +553,13 @@ def emit_comparison(report, *, as_json=False, plot_dir=None, timings=False, echo
     else:
         echo(format_comparison(report, timings=timings))
     if plot_dir is not None:
+        from ._files import staged_outputs
         from .plotting import plot_comparison
 
-        plot_comparison(report["results"], plot_dir)
+        plot_dir = Path(plot_dir)
+        with staged_outputs(new_folders=[plot_dir]):
+            plot_dir.mkdir(parents=True, exist_ok=True)
+            plot_comparison(report["results"], plot_dir)
 
 
 @cli.command()
@@ -532,8 +585,12 @@ def plot(files, model_path, out, group_regex, columns, rate, fmt, markers, topic
     from .learner import TrajectoryLearner
     from .plotting import plot_all
 
+    from ._files import staged_outputs
+
     if (model_path is None) == (not files):
         raise click.UsageError("give either demonstration FILES or --model, not both")
+    check_targets([(out, "plot folder", "folder")],
+                  inputs=list(files) + ([model_path] if model_path is not None else []))
     screening = None
     if model_path is not None:
         model = TrajectoryLearner.load(model_path)
@@ -547,7 +604,17 @@ def plot(files, model_path, out, group_regex, columns, rate, fmt, markers, topic
         model = TrajectoryLearner(rate=rate, **params).fit(demos)
         screening = _screen(demos, groups=_groups(files, group_regex), rate=rate,
                             smoothing_window=params["smoothing_window"])
-    written = plot_all(model, out, screening=screening)
+    try:
+        with staged_outputs(new_folders=[out]):  # every figure, or none
+            written = plot_all(model, out, screening=screening)
+    except (ValueError, IndexError, TypeError, KeyError, AttributeError) as exc:
+        if model_path is None:
+            raise
+        from ._validation import InputError
+
+        text = " ".join(str(exc).split())[:200]
+        raise InputError(f"the model's arrays do not fit together ({type(exc).__name__}: "
+                         f"{text})", path=str(model_path)) from None
     for name, path in written.items():
         click.echo(f"{name}: {path}")
 
@@ -561,9 +628,13 @@ def plot(files, model_path, out, group_regex, columns, rate, fmt, markers, topic
               help="Shorter demonstrations (30%% of the length), no GMM/GMR baseline.")
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, help="Also write the paper's figures for both experiments here.")
+@click.option("--preset", type=click.Choice(["keytraj", "paper"]), default="keytraj",
+              show_default=True,
+              help="The learner's preset; 'paper' reproduces the paper's pipeline exactly "
+                   "(docs/experiments.md).")
 @handle_errors
 @with_progress
-def demo(out, seed, quick, plot_dir):
+def demo(out, seed, quick, plot_dir, preset):
     """Generate the paper's two painting experiments, learn each, compare, and write CSVs.
 
     \b
@@ -573,6 +644,7 @@ def demo(out, seed, quick, plot_dir):
     from .demo import run_demo
 
     run_demo(out, seed=seed, duration_scale=0.3 if quick else 1.0, echo=click.echo,
+             preset=preset,
              with_gmr=not quick, plot_dir=plot_dir)
 
 
@@ -727,6 +799,66 @@ def report(files, output, method, gmr_components, columns, drop_outliers, group_
                      comparison=comparison, smoothing_window=params["smoothing_window"])
     if not quiet:
         click.echo(f"wrote {output}")
+
+
+@cli.command()
+@click.argument("task_dirs", nargs=-1, required=True,
+                type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("-o", "--output", "out_dir", required=True,
+              type=click.Path(file_okay=False, path_type=Path),
+              help="Output folder: <task>/trajectory.csv, model.npz, summary.json, and "
+                   "batch.json.")
+@click.option("--scheduler", default=None,
+              help="Address of a running Dask scheduler (tcp://HOST:PORT); default: a "
+                   "local cluster.")
+@click.option("--workers", type=int, default=None,
+              help="Worker processes of the local cluster (default: one per core).")
+@click.option("--serial", is_flag=True, help="Learn the tasks one after another, without Dask.")
+@click.option("--force", is_flag=True, help="Re-learn tasks whose inputs have not changed.")
+@click.option("--columns", default=None, help="Learn only these columns, e.g. x,y,z.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar and no table.")
+@input_options
+@learner_options
+@handle_errors
+def batch(task_dirs, out_dir, scheduler, workers, serial, force, columns, quiet, rate, fmt,
+          markers, topic, frame, orientation, units, input_units, **params):
+    """Learn one task per TASK_DIR (its demonstration files), many at once on Dask.
+
+    Each task gets OUT_DIR/<task>/trajectory.csv, model.npz and summary.json;
+    OUT_DIR/batch.json has one row per task. Tasks whose inputs and options have
+    not changed since the last run are skipped (--force re-learns them).
+
+    \b
+    Example:
+      keytraj batch cell/program_* -o learned/ --workers 2
+    """
+    from .batch import format_table, learn_many
+
+    if workers is not None and workers < 1:
+        raise click.BadParameter(f"should be >= 1, got {workers}", param_hint="'--workers'")
+    if serial and scheduler is not None:
+        raise click.UsageError("--serial and --scheduler exclude each other")
+    if not out_dir.parent.is_dir():
+        raise DataError(f"{out_dir}: the folder {out_dir.parent} does not exist")
+    load = {"fmt": fmt, "markers": markers, "topic": topic, "frame": frame,
+            "orientation": orientation, "units": units, "input_units": input_units,
+            "columns": columns}
+    show = not quiet and sys.stderr.isatty()
+    bar = click.progressbar(length=len(task_dirs), label="learning", file=sys.stderr) \
+        if show else None
+    client = False if serial else scheduler
+    if bar is not None:
+        bar.__enter__()
+    try:
+        rows = learn_many(list(task_dirs), client, out_dir=out_dir, rate=rate,
+                          load_options=load, force=force, n_workers=workers,
+                          on_result=(lambda row: bar.update(1)) if bar else None, **params)
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+    if not quiet:
+        click.echo(format_table(rows))
+        click.echo(f"wrote {out_dir / 'batch.json'}")
 
 
 def main(argv=None):
