@@ -175,15 +175,21 @@ def test_turning_frames_by_hand_and_speed_independent():
 
 
 def test_select_key_frames_by_hand():
-    # turns 12 and 13 merge into 12.5; base 10 is within 5 of it and is dropped
-    out = select_key_frames([10, 50], [12, 13, 80], 101, min_separation=5, max_gap=0)
+    # turns 12 and 13 merge into 12.5; base 11 lies within min_separation / 2 = 2.5 of
+    # it and is dropped, base 10 (exactly 2.5 away) is kept
+    out = select_key_frames([11, 50], [12, 13, 80], 101, min_separation=5, max_gap=0)
     np.testing.assert_allclose(out, [0, 12.5, 50, 80, 100])
+    out = select_key_frames([10, 50], [12, 13, 80], 101, min_separation=5, max_gap=0)
+    np.testing.assert_allclose(out, [0, 10, 12.5, 50, 80, 100])
     # gaps over 30 frames get evenly spaced frames: 12.5 -> 50 is split in two
-    out = select_key_frames([10, 50], [12, 13, 80], 101, min_separation=5, max_gap=30)
+    out = select_key_frames([11, 50], [12, 13, 80], 101, min_separation=5, max_gap=30)
     np.testing.assert_allclose(out, [0, 12.5, 31.25, 50, 80, 100])
-    # frames at or outside the ends are not repeated; no turns keeps the base
-    out = select_key_frames([0, 40, 100], [], 101, min_separation=5, max_gap=0)
+    # frames at or near the ends are not repeated; no turns keeps the base
+    out = select_key_frames([0, 1, 40, 100], [], 101, min_separation=5, max_gap=0)
     np.testing.assert_allclose(out, [0, 40, 100])
+    # turns come before the base: a base frame next to a turn gives way to it
+    out = select_key_frames([30, 31], [29.0, 29.5], 50, min_separation=4, max_gap=0)
+    np.testing.assert_allclose(out, [0, 29.25, 49])
 
 
 def test_snap_to_turns_by_hand():
