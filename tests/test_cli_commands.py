@@ -285,13 +285,13 @@ def test_learn_baseline_methods_write_a_trajectory(method, extra, start_tol, sma
     _, keytraj_table = read_csv(learned["csv"])  # not the keytraj trajectory again
     assert table.shape != keytraj_table.shape or not np.allclose(table, keytraj_table)
     # the same values as the library's baseline fitted from the API's learner
-    from keytraj.baselines import AsfourBaseline, CalinonBaseline, GMRBaseline
+    from keytraj.baselines import AsfourBaseline, CalinonBaseline, DBABaseline, GMRBaseline
 
     if method == "gmr":
         est = GMRBaseline.from_learner(api_small, n_components=5, random_state=0)
     else:
-        est = {"calinon": CalinonBaseline, "asfour": AsfourBaseline}[method].from_learner(
-            api_small)
+        est = {"calinon": CalinonBaseline, "asfour": AsfourBaseline,
+               "dba": DBABaseline}[method].from_learner(api_small)
     np.testing.assert_allclose(table[:, 0], est.time_, rtol=0, atol=1e-9)
     np.testing.assert_allclose(table[:, 1:], est.trajectory_, rtol=0, atol=1e-9)
 
