@@ -151,6 +151,7 @@ def test_handwriting_like_2d_demos():
         m = TrajectoryLearner().fit(demos, columns=("x", "y"))
     assert m.n_symbols_ == 7000 // 250
     assert any("n_symbols" in a for a in m.adaptations_)
+    assert any("is more than 7000 frames support" in a for a in m.adaptations_)
     assert m.trajectory_.shape[1] == 2
     truth_end = np.array([50.0, 30.0])
     assert np.linalg.norm(m.trajectory_[-1] - truth_end) < 3.0

@@ -326,3 +326,30 @@ def test_paper_preset_with_dtw_correspondence_aligns_every_frame(small_set):
             small_set.demonstrations[:4], times=small_set.times[:4], columns=small_set.columns)
     assert m.params_["alignment_frames"] == 0 and m.alignment_stride_ == 1
     assert not m.null_mask_.any()
+    # and no key points at turns (turn_angle 0): the clusters are the eq. (5) key times
+    assert m.key_point_frames_.shape[1] <= m.n_states_ + 1
+
+
+def test_summary_names_delta_and_the_reference_1_based(small_model):
+    text = small_model.summary()
+    assert f"delta = demonstration {small_model.delta_ + 1} with" in text
+    assert f"reference X_y = demonstration {small_model.reference_ + 1}" in text
+
+
+def test_turn_angle_is_at_most_180_degrees():
+    demos = [np.zeros((50, 2)), np.ones((50, 2))]
+    with pytest.raises(ValueError, match="turn_angle"):
+        TrajectoryLearner(turn_angle=180.5).fit(demos)
+
+
+def test_the_same_fit_in_metres_as_in_millimetres(small_set):
+    # nothing in the pipeline depends on the unit of the positions
+    demos = small_set.demonstrations[:4]
+    metres = [np.column_stack([d[:, :3] / 1000.0, d[:, 3:]]) for d in demos]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KeytrajWarning)
+        mm = TrajectoryLearner().fit(demos, times=small_set.times[:4], columns=small_set.columns)
+        m = TrajectoryLearner().fit(metres, times=small_set.times[:4], columns=small_set.columns)
+    assert m.trajectory_.shape == mm.trajectory_.shape
+    np.testing.assert_allclose(m.trajectory_[:, :3] * 1000.0, mm.trajectory_[:, :3], atol=1e-6)
+    np.testing.assert_allclose(m.trajectory_[:, 3:], mm.trajectory_[:, 3:], atol=1e-9)
