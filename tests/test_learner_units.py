@@ -353,3 +353,38 @@ def test_the_same_fit_in_metres_as_in_millimetres(small_set):
     assert m.trajectory_.shape == mm.trajectory_.shape
     np.testing.assert_allclose(m.trajectory_[:, :3] * 1000.0, mm.trajectory_[:, :3], atol=1e-6)
     np.testing.assert_allclose(m.trajectory_[:, 3:], mm.trajectory_[:, 3:], atol=1e-9)
+
+
+def test_documented_defaults_are_the_defaults():
+    # every "name : type, default VALUE" line of the class docstring against get_params
+    import re
+
+    params = TrajectoryLearner().get_params()
+    found = 0
+    for line in TrajectoryLearner.__doc__.splitlines():
+        hit = re.match(r"^    ([a-z_, ]+) : .*default (.+)$", line)
+        if not hit:
+            continue
+        names = [n.strip() for n in hit.group(1).split(",")]
+        values = [v.strip() for v in hit.group(2).split(" and ")]
+        for name, text in zip(names, values):
+            if name not in params:
+                continue
+            want = eval(text, {})   # numbers, 2**24, quoted strings
+            assert params[name] == want, (name, params[name], want)
+            found += 1
+    assert found >= 18
+
+
+def test_time_stamps_spanning_too_long_are_refused_at_the_threshold():
+    # a span of more than 100 frames per sample plus 1000 frames is a glitch
+    from keytraj import InputError
+    from keytraj.learner import as_demonstration_arrays, preprocess_demonstrations
+
+    x = np.array([[0.0], [1.0]])
+    ok = as_demonstration_arrays([x, x], times=[[0.0, 11.995], [0.0, 11.995]])
+    demos, _ = preprocess_demonstrations(ok, rate=100.0, smoothing_window=0)
+    assert demos[0].shape[0] == 1200
+    bad = as_demonstration_arrays([x, x], times=[[0.0, 12.005], [0.0, 1.0]])
+    with pytest.raises(InputError, match="time stamps span 12.005 s for 2 samples"):
+        preprocess_demonstrations(bad, rate=100.0, smoothing_window=0)
