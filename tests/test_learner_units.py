@@ -388,3 +388,26 @@ def test_time_stamps_spanning_too_long_are_refused_at_the_threshold():
     bad = as_demonstration_arrays([x, x], times=[[0.0, 12.005], [0.0, 1.0]])
     with pytest.raises(InputError, match="time stamps span 12.005 s for 2 samples"):
         preprocess_demonstrations(bad, rate=100.0, smoothing_window=0)
+
+
+@pytest.mark.parametrize("which", ["small_model", "paper_model"])
+def test_fitted_weights_are_eqs_6_and_7_on_z_scored_key_points(which, request):
+    # recomputed here: z-scores over every frame of every demonstration, a loop for
+    # eq. (6), the thresholds and eq. (7) from keytraj.weighting (tested on its own)
+    from keytraj.weighting import epsilon_thresholds, weights_from_rmse
+
+    m = request.getfixturevalue(which)
+    allx = np.vstack(m.demonstrations_)
+    z = (m.key_points_ - allx.mean(axis=0)) / allx.std(axis=0)
+    M, J = m.null_mask_.shape
+    rmse = np.full(J, np.nan)
+    for j in range(J):
+        members = [z[i, j] for i in range(M) if not m.null_mask_[i, j]]
+        if len(members) >= 2:
+            c = np.mean(members, axis=0)
+            rmse[j] = np.sqrt(np.mean([np.sum((p - c) ** 2) for p in members]))
+    np.testing.assert_allclose(m.cluster_rmse_, rmse, rtol=1e-6, equal_nan=True)
+    w = weights_from_rmse(rmse, *epsilon_thresholds(rmse, low=m.eps_low, high=m.eps_high))
+    w = np.maximum(w, m.min_weight)
+    w[[0, -1]] = np.maximum(w[[0, -1]], m.endpoint_weight)
+    np.testing.assert_allclose(m.weights_, w, rtol=1e-6, atol=1e-9)
