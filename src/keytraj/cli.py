@@ -280,6 +280,9 @@ def _groups(files, regex):
               default=None, help="Also save the fitted model (keytraj-model .npz).")
 @click.option("--drop-outliers", is_flag=True,
               help="Screen the demonstrations first (keytraj screen) and learn from the rest.")
+@click.option("--repair-spikes", is_flag=True,
+              help="Interpolate over tracking glitches (a few frames off the path and back) "
+                   "before learning, with a warning naming the files.")
 @screen_options
 @click.option("--max-speed", type=float, default=None,
               help="Robot speed limit (position units/s) checked on the result.")
@@ -298,8 +301,9 @@ def _groups(files, regex):
 @handle_errors
 @with_progress
 def learn(files, output, output_format, method, gmr_components, columns, model_path,
-          drop_outliers, group_regex, max_speed, max_acc, retime, plot_dir, timings, quiet,
-          rate, fmt, markers, topic, frame, orientation, units, input_units, **params):
+          drop_outliers, repair_spikes, group_regex, max_speed, max_acc, retime, plot_dir,
+          timings, quiet, rate, fmt, markers, topic, frame, orientation, units, input_units,
+          **params):
     """Learn a generalized trajectory from demonstration FILES (one per demonstration).
 
     \b
@@ -324,6 +328,10 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
     demos = select_columns(demos, columns)
     loaded = demos
     sources = [str(f) for f in files]
+    if repair_spikes:
+        from .screening import repair_demonstrations
+
+        demos = repair_demonstrations(demos)
     if drop_outliers:
         from .screening import screen
 
@@ -333,10 +341,16 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
             kept = [i for i in result.kept()]
             click.echo("dropped as inconsistent (keytraj screen): "
                        + ", ".join(result.outliers), err=True)
+            for src in result.outliers:
+                click.echo(f"  {src}: " + "; ".join(result.reasons.get(src, [])), err=True)
             demos = [demos[i] for i in kept]
             sources = [sources[i] for i in kept]
         elif not quiet:
             click.echo("screening: no inconsistent demonstration", err=True)
+    else:
+        from .screening import warn_if_paths_differ
+
+        warn_if_paths_differ(demos)
     model, est = fit_method(method, demos, rate=rate, gmr_components=gmr_components, **params)
     time_, traj = est.time_, est.trajectory_
     unit = getattr(demos[0], "units", None) or "units"
@@ -364,7 +378,7 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
         if plot_dir is not None:
             from .plotting import plot_all
 
-            plot_all(model, plot_dir)
+            plot_all(model, plot_dir, screening=result if drop_outliers else None)
     if not quiet:
         click.echo(model.summary())
         click.echo(f"wrote {output}")
