@@ -8,7 +8,7 @@ from keytraj import KeytrajWarning, TrajectoryLearner, load_model
 from keytraj.demo import corner_errors
 from keytraj.learner import key_point_frames, prune_key_points
 
-from conftest import eq8_sums
+from conftest import assert_reference_is_most_likely, eq8_sums
 
 
 # ---------------------------------------------------------------- experiment 1
@@ -98,8 +98,8 @@ def test_intermediate_results_are_consistent(panel_model):
     assert np.all(m.aligned_key_times_ == m.aligned_key_times_[:1])
     assert np.all(np.diff(m.aligned_key_times_[0]) >= 0)
     assert m.weights_.shape == (K,)
-    # the reference is the most likely demonstration
-    assert m.reference_ == int(np.argmax(m.log_likelihoods_))
+    # the reference is the most likely demonstration, by hmmlearn's likelihoods
+    assert_reference_is_most_likely(m)
     # forbidden transitions are exactly zero
     A = m.transmat_
     ii, jj = np.indices(A.shape)
@@ -151,6 +151,7 @@ def test_handwriting_like_2d_demos():
         m = TrajectoryLearner().fit(demos, columns=("x", "y"))
     assert m.n_symbols_ == 7000 // 250
     assert any("n_symbols" in a for a in m.adaptations_)
+    assert any("is more than 7000 frames support" in a for a in m.adaptations_)
     assert m.trajectory_.shape[1] == 2
     truth_end = np.array([50.0, 30.0])
     assert np.linalg.norm(m.trajectory_[-1] - truth_end) < 3.0

@@ -28,7 +28,7 @@ def _csaps(x, Y, w, p, x_new):
 
 
 @pytest.mark.parametrize("n", [3, 4, 5, 12, 60])
-@pytest.mark.parametrize("p", [0.2, 0.9, 0.975, 0.9999, 1.0])
+@pytest.mark.parametrize("p", [0.2, 0.5, 0.9, 0.975, 0.9999, 1.0])   # 0.5: lam = 1
 def test_matches_csaps_with_weights(n, p):
     x, Y, w = _data(n, seed=n)
     grid = np.linspace(x[0], x[-1], 101)
@@ -188,6 +188,14 @@ def test_errors():
     with pytest.raises(ValueError, match=r"same number of points, got x.shape = \(6,\), "
                                          r"Y.shape = \(5, 3\)"):
         smoothing_spline(x, Y[:5], w)
+    # more values than times, or fewer weights, is just as wrong
+    with pytest.raises(ValueError, match=r"same number of points, got x.shape = \(5,\), "
+                                         r"Y.shape = \(6, 3\)"):
+        smoothing_spline(x[:5], Y, w[:5])
+    with pytest.raises(ValueError, match=r"weights.shape = \(5,\)"):
+        smoothing_spline(x, Y, w[:5])
+    with pytest.raises(ValueError, match=r"smooth=-0.5 should be >= 0.0"):
+        smooth_to_lam(-0.5)
     with pytest.raises(ValueError, match=r"smooth=1.5 should be <= 1.0"):
         smoothing_spline(x, Y, w, smooth=1.5)
     with pytest.raises(ValueError, match="x should not contain NaN"):

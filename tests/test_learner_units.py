@@ -1,0 +1,413 @@
+"""Hand-worked and targeted tests of the learner's small stages (eq. 5, the smoothing
+scale, the endpoint weights): each kills a mutation that the end-to-end tests let live."""
+import warnings
+
+import numpy as np
+import pytest
+
+from keytraj import KeytrajWarning, TrajectoryLearner
+from keytraj.learner import PAPER_STATE_DURATION, effective_smoothing, retimed_key_times
+
+from conftest import assert_reference_is_most_likely
+
+
+# ------------------------------------------------------------------------- eq. (5)
+def test_eq5_hand_worked():
+    # tau_bar = (10, 20.5, 30.25): cumulative sums 0, 10, 30.5, 60.75; L = round(60.75)
+    # = 61 frames (int() would give 60), so the last key point is frame 60.
+    key_times, L = retimed_key_times([10.0, 20.5, 30.25])
+    assert L == 61
+    np.testing.assert_array_equal(key_times, [0.0, 10.0, 30.5, 60.0])
+
+
+def test_eq5_rounds_down_too():
+    # sum 30.4 -> L = 30, last key point 29 (the cumulative sum 30.4 is clipped)
+    key_times, L = retimed_key_times([10.0, 20.4])
+    assert L == 30
+    np.testing.assert_array_equal(key_times, [0.0, 10.0, 29.0])
+
+
+def test_eq5_key_times_that_would_pass_the_end_are_clipped():
+    # Short final states: tau_bar = (10, 0.2, 0.2) sums to 10.4, so L = 10 and the
+    # last frame is 9, but the cumulative sums 10, 10.2 lie beyond it. Unclipped,
+    # the key times would read 0, 10, 10.2, 9: past the end and decreasing.
+    key_times, L = retimed_key_times([10.0, 0.2, 0.2])
+    assert L == 10
+    np.testing.assert_array_equal(key_times, [0.0, 9.0, 9.0, 9.0])
+    assert np.all(np.diff(key_times) >= 0)
+
+
+def test_eq5_rounding_up_of_the_length_is_not_clipped():
+    # tau_bar = (5, 4.6): sum 9.6, L = 10, last frame 9; the interior key point 5 stays.
+    key_times, L = retimed_key_times(np.array([5.0, 4.6]))
+    assert L == 10
+    np.testing.assert_array_equal(key_times, [0.0, 5.0, 9.0])
+
+
+def test_eq5_minimum_length_is_two_frames():
+    # sum 0.9 rounds to 1 frame; the generalized trajectory keeps 2 (start and end),
+    # and the end key point is frame 1 even though the cumulative sum is 0.9.
+    key_times, L = retimed_key_times([0.5, 0.4])
+    assert L == 2
+    np.testing.assert_array_equal(key_times, [0.0, 0.5, 1.0])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_eq5_properties_on_random_durations(seed):
+    rng = np.random.default_rng(seed)
+    tau = rng.uniform(0.0, 40.0, size=rng.integers(2, 30))
+    tau[-3:] *= rng.uniform(0.0, 0.1)   # short final states, as in skipped end states
+    key_times, L = retimed_key_times(tau)
+    assert L == max(int(round(tau.sum())), 2)
+    assert key_times.shape == (tau.size + 1,)
+    assert key_times[0] == 0.0 and key_times[-1] == L - 1
+    assert np.all(np.diff(key_times) >= 0)
+    assert key_times.max() <= L - 1
+    # below the end, the key times are the plain cumulative sums of eq. (5)
+    cum = np.concatenate([[0.0], np.cumsum(tau)])
+    inside = cum < L - 1
+    np.testing.assert_allclose(key_times[inside], cum[inside], rtol=0, atol=1e-12)
+
+
+def test_fitted_key_times_stay_inside_the_generalized_length(small_model):
+    m = small_model
+    L = m.trajectory_.shape[0]
+    t = m.aligned_key_times_[~m.null_mask_]
+    assert t.min() >= 0.0 and t.max() <= (L - 1) / m.rate_ + 1e-9
+    # tau_bar counts a skipped state as 0 frames: the durations sum to the mean length
+    assert m.mean_durations_.sum() == pytest.approx(np.mean(m.lengths_), rel=1e-12)
+
+
+# ------------------------------------------------------------ effective smoothing
+def test_paper_state_duration_is_section_5a():
+    # 5522 frames over N_s = 83 states at 100 Hz (Section V-A): 0.665 s
+    assert PAPER_STATE_DURATION == pytest.approx(0.6653, abs=1e-4)
+    assert PAPER_STATE_DURATION == 5522 / 83 / 100
+
+
+def test_effective_smoothing_is_the_papers_p_at_the_papers_time_scale():
+    for p in (0.5, 0.9, 0.975, 0.999):
+        assert effective_smoothing(p, PAPER_STATE_DURATION) == pytest.approx(p, rel=1e-14)
+    assert effective_smoothing(1.0, 3.0) == 1.0   # interpolation at any time scale
+
+
+@pytest.mark.parametrize("factor", [2.0, 0.5, 3.0])
+def test_effective_smoothing_scales_lambda_by_the_cube_of_the_duration(factor):
+    # csaps minimises p sum w r^2 + (1 - p) int f''^2: with lambda = (1 - p) / p,
+    # stretching time by a multiplies the roughness term by a^-3, so keeping the
+    # fit the same in units of the state duration needs lambda * a^3 (x8 for a = 2).
+    p = 0.975
+    lam_paper = (1 - p) / p
+    q = effective_smoothing(p, factor * PAPER_STATE_DURATION)
+    lam = (1 - q) / q
+    assert lam == pytest.approx(lam_paper * factor ** 3, rel=1e-12)
+    if factor == 2.0:
+        assert lam == pytest.approx(8 * lam_paper, rel=1e-12)
+
+
+def test_effective_smoothing_hand_worked():
+    # p = 0.8: lambda = 0.25; at twice the paper's state duration lambda = 2, p = 1/3
+    assert effective_smoothing(0.8, 2 * PAPER_STATE_DURATION) == pytest.approx(1 / 3, rel=1e-13)
+    # at a tenth: lambda = 0.25e-3, p = 1 / 1.00025
+    assert effective_smoothing(0.8, 0.1 * PAPER_STATE_DURATION) == pytest.approx(
+        1 / 1.00025, rel=1e-13)
+
+
+def test_fit_uses_the_state_duration_of_its_own_data(small_model):
+    m = small_model
+    duration = (m.trajectory_.shape[0] - 1) / m.rate_
+    assert m.smoothing_p_ == pytest.approx(
+        effective_smoothing(m.smooth, duration / m.n_states_), rel=1e-9)
+
+
+# ------------------------------------------------------------------- endpoint weight
+@pytest.fixture(scope="module")
+def there_and_back():
+    """Short painting demonstrations followed by their own reversal: both the start and
+    the end lie in the scattered approach, so eq. (7) gives both end clusters 0."""
+    from keytraj.synthetic import painting_panel
+
+    s = painting_panel(random_state=1, duration_scale=0.15)
+    demos = [np.vstack([d, d[::-1][1:]]) for d in s.demonstrations]
+    times = [np.arange(len(d)) / 100.0 for d in demos]
+    fits = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KeytrajWarning)
+        for ew in (1.0, 0.0):
+            fits[ew] = TrajectoryLearner(endpoint_weight=ew).fit(demos, times=times,
+                                                                columns=s.columns)
+    return fits
+
+
+def test_endpoint_weight_pulls_both_ends_to_the_mean_end_points(there_and_back):
+    one, zero = there_and_back[1.0], there_and_back[0.0]
+    assert np.all(one.eq7_weights_[[0, -1]] < 0.5)   # the end clusters are scattered
+    np.testing.assert_array_equal(one.weights_[[0, -1]], [1.0, 1.0])
+    np.testing.assert_allclose(zero.weights_[[0, -1]],
+                               np.maximum(zero.eq7_weights_[[0, -1]], zero.min_weight))
+    for index in (0, -1):
+        pts = np.array([d[index, :3] for d in one.demonstrations_])
+        mean = pts.mean(axis=0)
+        median = _geometric_median(pts)   # the point of least summed distance (eq. 8)
+        assert np.linalg.norm(pts - mean, axis=1).max() > 50.0   # mm: really scattered
+        # closer to the mean end point with the endpoint weight than without
+        assert (np.linalg.norm(one.trajectory_[index, :3] - mean)
+                < np.linalg.norm(zero.trajectory_[index, :3] - mean))
+        # and at the cluster's centre: measured 1.2 mm from the geometric median with
+        # weight 1 (3.5 mm from the mean), 9.9 mm with weight 0
+        near = np.linalg.norm(one.trajectory_[index, :3] - median)
+        far = np.linalg.norm(zero.trajectory_[index, :3] - median)
+        assert near < 2.0, (index, near)
+        assert far > 2 * near, (index, near, far)
+
+
+def _geometric_median(points, n_iter=500):
+    """Weiszfeld's iteration, written here (not keytraj's)."""
+    g = points.mean(axis=0)
+    for _ in range(n_iter):
+        w = 1.0 / np.maximum(np.linalg.norm(points - g, axis=1), 1e-12)
+        g = (points * w[:, None]).sum(axis=0) / w.sum()
+    return g
+
+
+# ------------------------------------------------ end to end on the short panel (fast)
+def test_short_panel_passes_near_the_corners_and_beats_the_median_demo(small_set, small_model):
+    # The 30 %-length panel: the same checks as the full-size tests, at a fraction of
+    # their cost, so that mutation runs of learner.py can use them (measured with the
+    # default preset: corner errors 0.6-0.8 mm; eq. 8 sum 0.76 of the demonstrations'
+    # median).
+    from keytraj.demo import corner_errors
+
+    from conftest import eq8_sums
+
+    assert np.all(corner_errors(small_model.trajectory_, small_set.corners) < 2.0)
+    gen_sum, demo_sums = eq8_sums(small_model.trajectory_, small_model.demonstrations_)
+    assert gen_sum < np.median(demo_sums)
+    L = small_model.trajectory_.shape[0]
+    mean_len = np.mean([d.shape[0] for d in small_set.demonstrations])
+    assert abs(L - mean_len) <= 1.0   # eq. (5): sum of tau_bar = the mean length
+
+
+@pytest.fixture(scope="module")
+def paper_model(small_set):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KeytrajWarning)
+        return TrajectoryLearner(preset="paper").fit(
+            small_set.demonstrations, times=small_set.times, columns=small_set.columns)
+
+
+def test_paper_preset_on_the_short_panel(small_set, paper_model):
+    # The paper's pipeline (HMM-state correspondences, null key points, eq. 5 key
+    # times through G_m): measured corner errors 0.3-2.2 mm, eq. 8 sum 0.93 of the
+    # median demonstration's, 54 null key points.
+    from keytraj.demo import corner_errors
+
+    from conftest import eq8_sums
+
+    m = paper_model
+    assert np.all(corner_errors(m.trajectory_, small_set.corners) < 4.0)
+    gen_sum, demo_sums = eq8_sums(m.trajectory_, m.demonstrations_)
+    assert gen_sum < np.median(demo_sums)
+    # state correspondences: key point j is the first frame of state j, null if skipped
+    assert m.null_mask_.any() and not m.null_mask_[:, [0, -1]].any()
+    assert np.array_equal(m.null_mask_, m.key_point_frames_ < 0)
+    assert np.isnan(m.aligned_key_times_[m.null_mask_]).all()
+    t = m.aligned_key_times_[~m.null_mask_]
+    assert t.min() >= 0.0 and t.max() <= m.time_[-1] + 1e-9
+    np.testing.assert_array_equal(m.weights_[[0, -1]], [1.0, 1.0])
+    assert m.smoothing_p_ == pytest.approx(
+        effective_smoothing(m.smooth, m.time_[-1] / m.n_states_), rel=1e-9)
+    assert_reference_is_most_likely(m)
+
+
+def test_default_preset_takes_its_clusters_from_the_dtw_alignment(small_model, paper_model):
+    # the default: one member per demonstration in every cluster, never null, all at
+    # one time per cluster; the paper's preset: HMM-state clusters with null members
+    m = small_model
+    assert m.params_["correspondence"] == "dtw" and paper_model.params_["correspondence"] == "state"
+    assert not m.null_mask_.any() and paper_model.null_mask_.any()
+    assert m.key_points_.shape[:2] == m.key_point_frames_.shape
+    assert np.all(m.aligned_key_times_ == m.aligned_key_times_[:1])
+    assert np.all(np.diff(m.key_point_frames_, axis=1) >= 0)
+    assert m.reference_refined_.shape == m.reference_warped_.shape
+    for j in (0, m.key_point_frames_.shape[1] // 2, -1):
+        for i in range(len(m.demonstrations_)):
+            np.testing.assert_array_equal(m.key_points_[i, j],
+                                          m.demonstrations_[i][m.key_point_frames_[i, j]])
+
+
+def test_coarse_alignment_uses_the_smallest_stride_within_alignment_frames(small_model):
+    # alignment_frames = 1000 by default: every demonstration is aligned on every s-th
+    # frame, s the smallest stride that leaves at most 1000 frames (the short panel's
+    # longest demonstration has 2100 frames, so s = 3 here)
+    m = small_model
+    longest = int(m.lengths_.max())
+    s = m.alignment_stride_
+    assert longest > 2000 and s == 3
+    assert -(-longest // s) <= 1000 < -(-longest // (s - 1))
+
+
+# ------------------------------------------------------------------ input handling
+def test_plain_arrays_default_to_100_hz_time_stamps():
+    from keytraj.learner import as_demonstration_arrays
+
+    raw = as_demonstration_arrays([np.zeros((5, 2)), np.ones((4, 2))])
+    np.testing.assert_allclose(raw[0].time, np.arange(5) / 100.0)
+    assert raw[0].columns == ("x0", "x1")
+    raw = as_demonstration_arrays([np.zeros(5), np.ones(4)], rate=50.0)   # 1-D: one column
+    assert raw[1].data.shape == (4, 1)
+    np.testing.assert_allclose(raw[1].time, np.arange(4) / 50.0)
+
+
+def test_a_single_array_is_not_a_list_of_demonstrations():
+    with pytest.raises(ValueError, match=r"should be a list of \(N_m, D\) arrays, got a single "
+                                         r"array with shape \(50, 2\)"):
+        TrajectoryLearner().fit(np.zeros((50, 2)))
+
+
+def test_codebook_sizes_below_two_are_rejected():
+    demos = [np.zeros((50, 2)), np.ones((50, 2))]
+    with pytest.raises(ValueError, match="n_symbols=1 should be >= 2"):
+        TrajectoryLearner(n_symbols=1).fit(demos)
+
+
+def test_preprocess_resamples_at_the_rate_given_or_the_recordings_median():
+    from keytraj.learner import as_demonstration_arrays, preprocess_demonstrations
+
+    t = np.arange(201) / 100.0
+    raw = as_demonstration_arrays([np.column_stack([t, -t])] * 2, times=[t, t])
+    demos, rate = preprocess_demonstrations(raw, rate=50.0, smoothing_window=0)
+    assert rate == 50.0 and demos[0].shape == (101, 2)
+    np.testing.assert_allclose(demos[0][:, 0], np.arange(101) / 50.0, atol=1e-12)
+    demos, rate = preprocess_demonstrations(raw, rate=None, smoothing_window=0)
+    assert rate == 100.0 and demos[0].shape == (201, 2)
+
+
+def test_times_shape_error_names_the_expected_length():
+    from keytraj.learner import as_demonstration_arrays
+
+    with pytest.raises(ValueError, match=r"times of demonstrations\[1\] should have shape "
+                                         r"\(6,\), got \(5,\)"):
+        as_demonstration_arrays([np.zeros((5, 3)), np.zeros((6, 3))],
+                                times=[np.arange(5.0), np.arange(5.0)])
+
+
+def test_preprocess_default_window_is_the_papers_10():
+    from keytraj.learner import as_demonstration_arrays, preprocess_demonstrations
+
+    rng = np.random.default_rng(0)
+    t = np.arange(300) / 100.0
+    raw = as_demonstration_arrays([np.cumsum(rng.normal(size=(300, 2)), axis=0)] * 2,
+                                  times=[t, t])
+    default, _ = preprocess_demonstrations(raw, rate=100.0)
+    ten, _ = preprocess_demonstrations(raw, rate=100.0, smoothing_window=10)
+    np.testing.assert_array_equal(default[0], ten[0])
+
+
+def test_smooth_must_be_positive():
+    demos = [np.zeros((50, 2)), np.ones((50, 2))]
+    for bad in (0.0, -0.5):
+        with pytest.raises(ValueError, match="smooth"):
+            TrajectoryLearner(smooth=bad).fit(demos)
+
+
+def test_learner_frame_times_are_seconds(small_model):
+    m = small_model
+    for n, t in zip(m.lengths_, m.times_):
+        np.testing.assert_allclose(t, np.arange(n) / m.learning_rate_, rtol=0, atol=1e-12)
+
+
+def test_paper_preset_with_dtw_correspondence_aligns_every_frame(small_set):
+    # the paper's preset has no coarse alignment (alignment_frames = 0): asked for the
+    # DTW correspondence, it aligns at full resolution
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KeytrajWarning)
+        m = TrajectoryLearner(preset="paper", correspondence="dtw").fit(
+            small_set.demonstrations[:4], times=small_set.times[:4], columns=small_set.columns)
+    assert m.params_["alignment_frames"] == 0 and m.alignment_stride_ == 1
+    assert not m.null_mask_.any()
+    # and no key points at turns (turn_angle 0): the clusters are the eq. (5) key times
+    assert m.key_point_frames_.shape[1] <= m.n_states_ + 1
+
+
+def test_summary_names_delta_and_the_reference_1_based(small_model):
+    text = small_model.summary()
+    assert f"delta = demonstration {small_model.delta_ + 1} with" in text
+    assert f"reference X_y = demonstration {small_model.reference_ + 1}" in text
+
+
+def test_turn_angle_is_at_most_180_degrees():
+    demos = [np.zeros((50, 2)), np.ones((50, 2))]
+    with pytest.raises(ValueError, match="turn_angle"):
+        TrajectoryLearner(turn_angle=180.5).fit(demos)
+
+
+def test_the_same_fit_in_metres_as_in_millimetres(small_set):
+    # nothing in the pipeline depends on the unit of the positions
+    demos = small_set.demonstrations[:4]
+    metres = [np.column_stack([d[:, :3] / 1000.0, d[:, 3:]]) for d in demos]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KeytrajWarning)
+        mm = TrajectoryLearner().fit(demos, times=small_set.times[:4], columns=small_set.columns)
+        m = TrajectoryLearner().fit(metres, times=small_set.times[:4], columns=small_set.columns)
+    assert m.trajectory_.shape == mm.trajectory_.shape
+    np.testing.assert_allclose(m.trajectory_[:, :3] * 1000.0, mm.trajectory_[:, :3], atol=1e-6)
+    np.testing.assert_allclose(m.trajectory_[:, 3:], mm.trajectory_[:, 3:], atol=1e-9)
+
+
+def test_documented_defaults_are_the_defaults():
+    # every "name : type, default VALUE" line of the class docstring against get_params
+    import re
+
+    params = TrajectoryLearner().get_params()
+    found = 0
+    for line in TrajectoryLearner.__doc__.splitlines():
+        hit = re.match(r"^    ([a-z_, ]+) : .*default (.+)$", line)
+        if not hit:
+            continue
+        names = [n.strip() for n in hit.group(1).split(",")]
+        values = [v.strip() for v in hit.group(2).split(" and ")]
+        for name, text in zip(names, values):
+            if name not in params:
+                continue
+            want = eval(text, {})   # numbers, 2**24, quoted strings
+            assert params[name] == want, (name, params[name], want)
+            found += 1
+    assert found >= 18
+
+
+def test_time_stamps_spanning_too_long_are_refused_at_the_threshold():
+    # a span of more than 100 frames per sample plus 1000 frames is a glitch
+    from keytraj import InputError
+    from keytraj.learner import as_demonstration_arrays, preprocess_demonstrations
+
+    x = np.array([[0.0], [1.0]])
+    ok = as_demonstration_arrays([x, x], times=[[0.0, 11.995], [0.0, 11.995]])
+    demos, _ = preprocess_demonstrations(ok, rate=100.0, smoothing_window=0)
+    assert demos[0].shape[0] == 1200
+    bad = as_demonstration_arrays([x, x], times=[[0.0, 12.005], [0.0, 1.0]])
+    with pytest.raises(InputError, match="time stamps span 12.005 s for 2 samples"):
+        preprocess_demonstrations(bad, rate=100.0, smoothing_window=0)
+
+
+@pytest.mark.parametrize("which", ["small_model", "paper_model"])
+def test_fitted_weights_are_eqs_6_and_7_on_z_scored_key_points(which, request):
+    # recomputed here: z-scores over every frame of every demonstration, a loop for
+    # eq. (6), the thresholds and eq. (7) from keytraj.weighting (tested on its own)
+    from keytraj.weighting import epsilon_thresholds, weights_from_rmse
+
+    m = request.getfixturevalue(which)
+    allx = np.vstack(m.demonstrations_)
+    z = (m.key_points_ - allx.mean(axis=0)) / allx.std(axis=0)
+    M, J = m.null_mask_.shape
+    rmse = np.full(J, np.nan)
+    for j in range(J):
+        members = [z[i, j] for i in range(M) if not m.null_mask_[i, j]]
+        if len(members) >= 2:
+            c = np.mean(members, axis=0)
+            rmse[j] = np.sqrt(np.mean([np.sum((p - c) ** 2) for p in members]))
+    np.testing.assert_allclose(m.cluster_rmse_, rmse, rtol=1e-6, equal_nan=True)
+    w = weights_from_rmse(rmse, *epsilon_thresholds(rmse, low=m.eps_low, high=m.eps_high))
+    w = np.maximum(w, m.min_weight)
+    w[[0, -1]] = np.maximum(w[[0, -1]], m.endpoint_weight)
+    np.testing.assert_allclose(m.weights_, w, rtol=1e-6, atol=1e-9)
