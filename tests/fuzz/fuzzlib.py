@@ -83,8 +83,26 @@ def npz_arrays(k=0):
             "units": np.array("mm")}
 
 
+def npz_bytes(arrays, compress=False) -> bytes:
+    """An ``.npz`` of ``arrays`` that is byte-for-byte the same on every run.
+
+    ``np.savez`` stamps each member with the current time; here every member is
+    dated 1980-01-01, so that a seed and its mutations do not depend on the clock.
+    """
+    buf = io.BytesIO()
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    with zipfile.ZipFile(buf, "w", compression=method) as z:
+        for name, value in arrays.items():
+            member = io.BytesIO()
+            np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+            info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = method
+            z.writestr(info, member.getvalue())
+    return buf.getvalue()
+
+
 def write_npz(path, k=0, arrays=None):
-    np.savez(path, **(npz_arrays(k) if arrays is None else arrays))
+    Path(path).write_bytes(npz_bytes(npz_arrays(k) if arrays is None else arrays))
     return path
 
 
@@ -176,6 +194,15 @@ def make_corpus(folder) -> dict:
                                    str(folder / "seed_out.csv"), "--model", str(model), "-q"])
     if res.exit_code != 0:
         raise RuntimeError(f"the model seed could not be made: {res.output}")
+    # the model records CPU times and the corpus paths: fix them, so that the seed (and
+    # every mutation of it) is the same on every run
+    z = np.load(model, allow_pickle=False)
+    arrays = {k: z[k] for k in z.files}
+    meta = json.loads(str(arrays["__meta__"]))
+    meta["scalars"]["timings_"] = {k: [0.0, 0.0] for k in meta["scalars"]["timings_"]}
+    meta["scalars"]["sources_"] = [f"seed{k}_csv.csv" for k in range(2)]
+    arrays["__meta__"] = np.array(json.dumps(meta))
+    model.write_bytes(npz_bytes(arrays, compress=True))
     corpus["model"] = [model]
     return corpus
 
@@ -250,9 +277,7 @@ def scale_time(raw, rng, sep=","):
 
 
 def _npz_bytes(arrays):
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    return buf.getvalue()
+    return npz_bytes(arrays, compress=True)
 
 
 def npz_shapes(raw, rng):
@@ -303,7 +328,7 @@ def _set_npy_shape(raw, member, shape):
                 header = header + " " * pad + "\n"
                 data = data[:8] + struct.pack("<H", len(header)) + header.encode("latin1") + \
                     data[10 + head_len:]
-            dst.writestr(info.filename, data)
+            dst.writestr(zipfile.ZipInfo(info.filename, date_time=(1980, 1, 1, 0, 0, 0)), data)
     return buf.getvalue()
 
 
