@@ -411,3 +411,33 @@ def test_fitted_weights_are_eqs_6_and_7_on_z_scored_key_points(which, request):
     w = np.maximum(w, m.min_weight)
     w[[0, -1]] = np.maximum(w[[0, -1]], m.endpoint_weight)
     np.testing.assert_allclose(m.weights_, w, rtol=1e-6, atol=1e-9)
+
+
+# ------------------------------------------------- the last two learner survivors
+def test_each_end_cluster_takes_its_own_weight_when_the_endpoint_weight_is_low(small_set):
+    # endpoint_weight below the eq. (7) weights: each end keeps its own floored eq. (7)
+    # weight, w_end = max(eq7_end, min_weight, endpoint_weight), not its neighbour's
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KeytrajWarning)
+        m = TrajectoryLearner(endpoint_weight=0.05, min_weight=0.0).fit(
+            small_set.demonstrations, times=small_set.times, columns=small_set.columns)
+    # make the last cluster perfectly tight (eq. 7 gives it 1) and the start cluster
+    # scattered, then recompute eqs. (6)-(7)
+    m.key_points_[:, -1] = m.key_points_[0, -1]
+    m._weight()
+    assert m.eq7_weights_[-1] == 1.0 and m.eq7_weights_[1] < 0.5
+    expected = m.eq7_weights_.copy()
+    expected[[0, -1]] = np.maximum(expected[[0, -1]], 0.05)
+    np.testing.assert_array_equal(m.weights_, expected)
+
+
+def test_key_frames_stay_half_a_frame_apart_even_without_a_separation(small_set):
+    # min_key_point_separation = 0: the correspondence still keeps key frames at least
+    # 0.5 frame apart (its separation is floored at 1 frame), so no two clusters
+    # sit on the same or neighbouring reference frames
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KeytrajWarning)
+        m = TrajectoryLearner(min_key_point_separation=0).fit(
+            small_set.demonstrations, times=small_set.times, columns=small_set.columns)
+    gaps = np.diff(m.reference_key_frames_)
+    assert gaps.min() >= 0.5
