@@ -441,3 +441,69 @@ def test_key_frames_stay_half_a_frame_apart_even_without_a_separation(small_set)
             small_set.demonstrations, times=small_set.times, columns=small_set.columns)
     gaps = np.diff(m.reference_key_frames_)
     assert gaps.min() >= 0.5
+
+
+# ------------------------------------------- survivors of a fresh sample (seed 3)
+def test_bounded_key_points_keeps_as_many_as_the_bound_allows():
+    from keytraj.learner import bounded_key_points
+
+    # 99 candidates 10 frames apart (10..990); N_s <= 50 allows 49 key points. The
+    # smallest separation that leaves at most 49 is 11 (it keeps 20, 40, ..., 980:
+    # 49), so exactly 49 are kept, not fewer (at 21 only 33 would remain)
+    kp = np.arange(10, 1000, 10)
+    kept, sep = bounded_key_points(kp, 10, 1030, 50)
+    assert kept.size == 49 and sep == 11
+    np.testing.assert_array_equal(kept, np.arange(20, 981, 20))
+    unbounded, sep0 = bounded_key_points(kp, 10, 1030, None)
+    assert unbounded.size == 99 and sep0 == 10
+
+
+def test_learning_rate_none_learns_at_the_output_rate():
+    t = np.arange(400) / 50.0                       # 50 Hz recordings
+    demos = [np.column_stack([np.sin(t + 0.05 * k), np.cos(0.7 * t)]) for k in range(3)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", KeytrajWarning)
+        at_rate = TrajectoryLearner(learning_rate=None).fit(demos, times=[t] * 3)
+        at_100 = TrajectoryLearner().fit(demos, times=[t] * 3)
+    assert at_rate.rate_ == 50.0 and at_rate.learning_rate_ == 50.0 and at_rate.dt_ == 0.02
+    assert at_100.learning_rate_ == 100.0 and at_100.dt_ == 0.01
+
+
+def test_delay_is_shortened_to_fit_the_shortest_demonstration():
+    # 40 frames at 100 Hz: p = 20 needs 2p + 2 = 42, so p = (40 - 2) // 2 = 19
+    t = np.arange(40) / 100.0
+    demos = [np.column_stack([np.sin(5 * t + 0.1 * k), t ** 2]) for k in range(3)]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", KeytrajWarning)
+        m = TrajectoryLearner().fit(demos, times=[t] * 3)
+    assert m.delay_ == 19
+    assert any("delay p=20 is too long" in str(w.message) and "using p=19" in str(w.message)
+               for w in caught)
+
+
+def test_no_codebook_reduction_is_reported_when_none_happened(small_model):
+    assert not any("codebook reduced" in a for a in small_model.adaptations_)
+
+
+def test_hmm_initialisation_counts_each_segment_of_x_delta_by_hand():
+    # X_delta: 10 frames, key points at frames 2 and 5 -> states of 2, 3 and 5 frames
+    from keytraj import hmm as _hmm
+
+    m = TrajectoryLearner()
+    m.lengths_ = np.array([10])
+    m.delta_ = 0
+    m.delta_key_points_ = np.array([2, 5])
+    m.n_states_, m.n_symbols_ = 3, 3
+    m.observations_ = [np.array([0, 0, 1, 1, 1, 2, 2, 2, 2, 2])]
+    counts = np.array([[2.0, 0, 0], [0, 3.0, 0], [0, 0, 5.0]])
+    expected = _hmm.bakis_init_from_durations(np.array([2, 3, 5]), counts)
+    for got, want in zip(m._init_hmm(), expected):
+        np.testing.assert_array_equal(got, want)
+
+
+def test_state_key_times_are_seconds_on_the_reference(small_model):
+    # the HMM key points timed through the correspondence alignment, in seconds:
+    # the first at 0, the last at the end of the generalized time span
+    t = small_model.state_key_times_
+    np.testing.assert_allclose(t[:, 0], 0.0)
+    np.testing.assert_allclose(t[:, -1], (small_model.reference_length_ - 1) * small_model.dt_)
