@@ -411,3 +411,33 @@ def test_fitted_weights_are_eqs_6_and_7_on_z_scored_key_points(which, request):
     w = np.maximum(w, m.min_weight)
     w[[0, -1]] = np.maximum(w[[0, -1]], m.endpoint_weight)
     np.testing.assert_allclose(m.weights_, w, rtol=1e-6, atol=1e-9)
+
+
+def test_bounded_key_points_finds_the_smallest_separation_by_hand_and_by_scan():
+    from keytraj.learner import bounded_key_points, prune_key_points
+
+    kp = np.arange(10, 200, 10)
+    # separation 30 keeps 30, 60, ..., 180 (6); 31 keeps 40, 80, 120, 160 (4 <= 5)
+    kept, sep = bounded_key_points(kp, 5, 210, 6)
+    assert sep == 31 and kept.tolist() == [40, 80, 120, 160]
+    kept, sep = bounded_key_points(kp, 5, 210, None)
+    assert sep == 5 and kept.size == 19
+    kept, sep = bounded_key_points(kp, 5, 210, 20)   # the bound is not active
+    assert sep == 5 and kept.size == 19
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        n = int(rng.integers(200, 2000))
+        cand = np.unique(rng.integers(1, n - 1, size=rng.integers(5, 80)))
+        max_states = int(rng.integers(2, 12))
+        kept, sep = bounded_key_points(cand, 3, n, max_states)
+        scan = next(s for s in range(3, n + 1)
+                    if prune_key_points(cand, s, n).size <= max_states - 1)
+        assert sep == scan and kept.size <= max_states - 1, (sep, scan)
+
+
+def test_null_key_points_are_marked_minus_one_and_the_summary_counts_clusters(paper_model,
+                                                                            small_model):
+    m = paper_model
+    assert np.all(m.key_point_frames_[m.null_mask_] == -1)
+    K = small_model.key_points_.shape[1]
+    assert f"key-point clusters: {K}," in small_model.summary()
