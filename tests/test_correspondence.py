@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from keytraj import correspondence as corr
 from keytraj import dtw as kdtw
 from keytraj.correspondence import (
     average_progress,
@@ -224,3 +225,34 @@ def test_cluster_members_by_hand():
     # v at 0.5 is 2.2 -> frame 2
     assert frames.tolist() == [[0, 2, 9]]
     np.testing.assert_array_equal(points[0], x[[0, 2, 9]])
+
+
+# ------------------------------------------- survivors of a fresh sample (seed 3)
+def test_refine_reference_stops_on_a_relative_decrease():
+    # scripted total costs 100 -> 99.95 -> 99.9: the first update gains 0.05, below
+    # tol * total = 0.1, so DBA stops after one update (an absolute or per-unit
+    # threshold would go on)
+    x = np.arange(5.0)[:, None]
+    path = np.column_stack([np.arange(5), np.arange(5)])
+    costs = iter([100.0, 99.95, 99.9, 99.85])
+
+    def align(ref, series):
+        return [(next(costs), path)]
+
+    _, _, n_updates = corr.refine_reference(x, [x], align, n_iter=5, tol=1e-3)
+    assert n_updates == 1
+
+
+def test_turning_frames_of_a_one_dimensional_path():
+    # a 1-D path that goes out and back turns by 180 degrees at its far end
+    assert corr.turning_frames([0.0, 1.0, 2.0, 3.0, 2.0, 1.0, 0.0], radius=1.0).tolist() == [3]
+
+
+def test_turning_frames_of_the_shortest_path_that_can_turn():
+    # three frames are enough for one turn
+    assert corr.turning_frames([[0, 0], [1, 0], [1, 1]], radius=1.0).tolist() == [1]
+
+
+def test_key_frames_fill_gaps_below_one_frame():
+    frames = corr.select_key_frames([], [], 5, min_separation=1.0, max_gap=0.5)
+    np.testing.assert_allclose(frames, np.arange(0.0, 4.01, 0.5))
