@@ -537,3 +537,46 @@ def test_null_key_points_are_marked_minus_one_and_the_summary_counts_clusters(pa
     assert np.all(m.key_point_frames_[m.null_mask_] == -1)
     K = small_model.key_points_.shape[1]
     assert f"key-point clusters: {K}," in small_model.summary()
+
+
+# ------------------------------------------- survivors of a fresh sample (seed 4)
+def test_columns_are_checked_against_the_first_demonstration():
+    a = np.zeros((50, 2))
+    with pytest.raises(ValueError, match=r"demonstrations\[1\] has columns \['x', 'y'\], "
+                                         r"expected the columns of demonstrations\[0\]"):
+        TrajectoryLearner().fit([_Demo(a, ("u", "v")), _Demo(a, ("x", "y")),
+                                 _Demo(a, ("x", "y"))])
+
+
+class _Demo:
+    def __init__(self, data, columns):
+        self.data, self.columns = data, columns
+        self.time = np.arange(data.shape[0]) / 100.0
+
+
+def test_dtw_max_cells_accepts_one_and_refuses_zero():
+    TrajectoryLearner(dtw_max_cells=1)._validate_params()
+    with pytest.raises(ValueError, match="dtw_max_cells"):
+        TrajectoryLearner(dtw_max_cells=0)._validate_params()
+
+
+def test_delay_is_kept_when_the_shortest_demonstration_is_long_enough():
+    # 50 frames >= 2p + 2 = 42: the paper's p = 20 stands, without a warning about it
+    t = np.arange(50) / 100.0
+    demos = [np.column_stack([np.sin(5 * t + 0.1 * k), t ** 2]) for k in range(3)]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", KeytrajWarning)
+        m = TrajectoryLearner().fit(demos, times=[t] * 3)
+    assert m.delay_ == 20
+    assert not any("delay p=" in str(w.message) for w in caught)
+
+
+def test_alignment_scale_shares_one_position_scale_and_weights_angles(small_model):
+    # positions: one scale, the RMS of their standard deviations; angles: their own
+    # standard deviation divided by angle_weight (0.25)
+    X = np.concatenate(small_model.demonstrations_, axis=0)
+    std = X.std(axis=0)
+    mean, scale = small_model._alignment_scale()
+    np.testing.assert_allclose(mean, X.mean(axis=0))
+    np.testing.assert_allclose(scale[:3], np.sqrt(np.mean(std[:3] ** 2)))
+    np.testing.assert_allclose(scale[3:], std[3:] / 0.25)
