@@ -71,7 +71,8 @@ def configure(package_dir=None) -> str | None:
     try:
         target.mkdir(parents=True, exist_ok=True)
     except OSError:
-        target = Path(tempfile.gettempdir()) / f"keytraj-numba-{os.getuid() if hasattr(os, 'getuid') else 'user'}"
+        user = os.getuid() if hasattr(os, "getuid") else "user"
+        target = Path(tempfile.gettempdir()) / f"keytraj-numba-{user}"
         target.mkdir(parents=True, exist_ok=True)
     os.environ["NUMBA_CACHE_DIR"] = str(target)
     config = sys.modules.get("numba.core.config")
