@@ -16,9 +16,10 @@ takes the correspondences from the alignment that the paper already computes:
    banded multidimensional DTW of eqs. (3)-(4);
 2. :func:`matched_frames`: through each final warping path G_m, the demonstration
    frame matched to every reference frame;
-3. :func:`average_progress`: the mean over demonstrations of their normalised time
-   at each reference frame, so the generalized timing is the average timing (what
-   eq. 5 approximates with mean state durations);
+3. :func:`median_progress` (the default) or :func:`average_progress`: the median or
+   mean over demonstrations of their timing at each reference frame, so the
+   generalized timing is a central timing (what eq. 5 approximates with mean state
+   durations);
 4. :func:`turning_frames` and :func:`select_key_frames`: key points at the
    reference's eq. (5) key times, at every sharp turn of any demonstration (mapped
    onto the reference), and no further apart than a maximum gap;

@@ -765,9 +765,9 @@ class TrajectoryLearner(TrajectoryEstimator):
         reference. The key frames are the eq. (5) key times of X_y,warped, every
         sharp turn of any demonstration (mapped onto the reference), and evenly
         spaced frames where they would be more than ``key_gap`` apart. A cluster's
-        time is the demonstrations' average normalised time there times the mean
-        duration, so key-point times never run backwards. See
-        :mod:`keytraj.correspondence`.
+        time is the demonstrations' median (``timing="median"``) or mean normalised
+        time there times the mean duration, so key-point times never run backwards.
+        See :mod:`keytraj.correspondence`.
         """
         prm = self.params_
         mean, scale = self._alignment_scale()
@@ -783,20 +783,19 @@ class TrajectoryLearner(TrajectoryEstimator):
         refined, results, n_updates = _corr.refine_reference(
             ref0, tests, lambda r, t: self._dtw_all(r, t, band=band),
             n_iter=prm["refine_iter"])
-        R = L
         self.alignment_stride_ = stride
         self.reference_refined_ = np.column_stack([
-            np.interp(np.arange(R, dtype=float), ref_idx, refined[:, d] * scale[d] + mean[d])
+            np.interp(np.arange(L, dtype=float), ref_idx, refined[:, d] * scale[d] + mean[d])
             for d in range(refined.shape[1])])
         self.refine_updates_ = int(n_updates)
         self.dtw_costs_ = np.asarray([cost for cost, _ in results])
-        v_of_u = [_corr.upsample_map(_corr.matched_frames(path, ref_idx.size), ref_idx, i, R)
+        v_of_u = [_corr.upsample_map(_corr.matched_frames(path, ref_idx.size), ref_idx, i, L)
                   for (_, path), i in zip(results, idx)]
         self.dtw_paths_ = [_corr.map_to_path(v, int(n)) for v, n in zip(v_of_u, self.lengths_)]
         u_of_v = [_dtw.dtw_path_to_map(path, int(n))
                   for path, n in zip(self.dtw_paths_, self.lengths_)]
         if prm["timing"] == "median":
-            progress = _corr.median_progress(self.dtw_paths_, self.lengths_, R)
+            progress = _corr.median_progress(self.dtw_paths_, self.lengths_, L)
         else:
             progress = _corr.average_progress(v_of_u, self.lengths_)
         # the paper's key points, timed through the same alignment (the baselines use them)
@@ -819,13 +818,13 @@ class TrajectoryLearner(TrajectoryEstimator):
         turns = np.concatenate([u[t] for u, t in zip(u_of_v, demo_turns)])
         sep = max(1.0, self.min_key_point_separation / 2)
         gap = prm["key_gap"] / self.dt_
-        key_frames = _corr.select_key_frames(self.reference_key_times_, turns, R,
+        key_frames = _corr.select_key_frames(self.reference_key_times_, turns, L,
                                              min_separation=sep, max_gap=gap)
         frames, _ = _corr.cluster_members(self.demonstrations_, v_of_u, key_frames)
         frames = _corr.snap_to_turns(frames, demo_turns, u_of_v, key_frames, window=sep)
         points = np.stack([x[f] for x, f in zip(self.demonstrations_, frames)])
         duration = (self.reference_length_ - 1) * self.dt_
-        times = np.interp(key_frames, np.arange(R, dtype=float), progress) * duration
+        times = np.interp(key_frames, np.arange(L, dtype=float), progress) * duration
         self.reference_key_frames_ = key_frames
         self.turn_frames_ = turns
         self.key_point_frames_ = frames
