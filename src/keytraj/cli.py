@@ -244,6 +244,23 @@ def select_columns(demos, columns):
     return _select_columns(demos, columns)
 
 
+def limit_options(func):
+    """The robot limits checked on the result, and retiming to meet them."""
+    opts = [
+        click.option("--max-speed", type=float, default=None,
+                     help="Robot speed limit (position units/s) checked on the result."),
+        click.option("--max-acc", type=float, default=None,
+                     help="Robot acceleration limit (position units/s^2) checked on the "
+                          "result."),
+        click.option("--retime", is_flag=True,
+                     help="Slow the result down along the same path until it meets the "
+                          "limits."),
+    ]
+    for o in reversed(opts):
+        func = o(func)
+    return func
+
+
 def screen_options(func):
     opts = [
         click.option("--group", "group_regex", default=None,
@@ -284,12 +301,7 @@ def _groups(files, regex):
               help="Interpolate over tracking glitches (a few frames off the path and back) "
                    "before learning, with a warning naming the files.")
 @screen_options
-@click.option("--max-speed", type=float, default=None,
-              help="Robot speed limit (position units/s) checked on the result.")
-@click.option("--max-acc", type=float, default=None,
-              help="Robot acceleration limit (position units/s^2) checked on the result.")
-@click.option("--retime", is_flag=True,
-              help="Slow the result down along the same path until it meets the limits.")
+@limit_options
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, help="Write the paper's figures (PNG) into this folder.")
 @click.option("--timings", is_flag=True, help="Print the CPU time of each step (Table II).")
@@ -741,12 +753,7 @@ def write_run_report(path, *, demos, model, files, estimator=None, method="keytr
 @click.option("--drop-outliers", is_flag=True,
               help="Learn only from the demonstrations the screening keeps.")
 @screen_options
-@click.option("--max-speed", type=float, default=None,
-              help="Robot speed limit (position units/s) checked on the result.")
-@click.option("--max-acc", type=float, default=None,
-              help="Robot acceleration limit (position units/s^2) checked on the result.")
-@click.option("--retime", is_flag=True,
-              help="Slow the result down along the same path until it meets the limits.")
+@limit_options
 @click.option("--compare", "with_compare", is_flag=True,
               help="Add the eq. (8) comparison with the baselines (slow with gmr).")
 @click.option("--methods", default="keytraj,calinon,asfour,gmr", show_default=True,
