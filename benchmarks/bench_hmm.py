@@ -8,9 +8,9 @@ random Bakis model.  hmmlearn runs a few EM iterations only; times are per itera
 
 ``--pipeline`` fits on the painting-panel demonstrations after the pipeline's
 preprocessing, clustering and Bakis initialisation, where the scaled recursions lose
-precision for some sequences in the first iterations (the log-space fallback): it
-reports the fit time, n_iter_, the sequences redone in log space per iteration and
-the largest relative error of score_samples against the dense log-space reference.
+precision for some sequences in the first iterations (the extended-range fallback):
+it reports the fit time, n_iter_, the sequences redone by the fallback per iteration
+and the largest relative error of score_samples against the dense log-space reference.
 """
 from __future__ import annotations
 
@@ -82,7 +82,7 @@ def bench_pipeline():
     _, ll0_used = hmm._forward_many(*hmm._check_params(sp, a, b),
                                     *hmm._check_sequences(seqs, m.n_symbols_)[1:])
     print(f"fit {t_fit:.3f} s, n_iter_={h.n_iter_}, converged_={h.converged_}")
-    print(f"sequences redone in log space per EM iteration: {h.n_log_space_history_}")
+    print(f"sequences redone by the fallback per EM iteration: {h.n_fallback_history_}")
     print(f"  (at the initial model: {np.flatnonzero(ll0_used).tolist()})")
     print(f"score_samples {t_score:.4f} s, max relative error vs dense log reference "
           f"{np.max(np.abs(ll - ref) / np.abs(ref)):.2e}")
@@ -126,20 +126,19 @@ def main():
     forward_par(s, band, e, concat, offsets)
     t_fs, (_, used_fwd) = timed(lambda: hmm._forward_many(s, band, e, concat, offsets))
     t_fp, _ = timed(lambda: forward_par(s, band, e, concat, offsets))
-    # the log-space fallback kernels, run on every sequence, for comparison
-    ls, lband, le = hmm._log(s), hmm._log(band), hmm._log(e)
+    # the extended-range fallback kernels, run on every sequence, for comparison
     seqs64 = [concat[offsets[m]:offsets[m + 1]] for m in range(len(seqs))]
-    hmm._forward_log(ls, lband, le, seqs64[0][:10])
-    t_flog, _ = timed(lambda: [hmm._forward_log(ls, lband, le, q) for q in seqs64])
+    hmm._forward_ext(s, band, e, seqs64[0][:10])
+    t_flog, _ = timed(lambda: [hmm._forward_ext(s, band, e, q) for q in seqs64])
 
-    def e_step_log():
+    def e_step_ext():
         n, q = e.shape
         for seq in seqs64:
-            hmm._accumulate_one_log(ls, lband, le, seq, np.zeros(n), np.zeros((n, 3)),
+            hmm._accumulate_one_ext(s, band, e, seq, np.zeros(n), np.zeros((n, 3)),
                                     np.zeros((n, q)))
 
-    e_step_log()
-    t_elog, _ = timed(e_step_log)
+    e_step_ext()
+    t_elog, _ = timed(e_step_ext)
 
     t_fit, model = timed(lambda: hmm.BakisHMM(args.states, args.symbols, n_iter=args.iter,
                                               tol=0.0).fit(seqs, **init), repeat=1)
@@ -173,8 +172,9 @@ def main():
     print(f"E-step counts, threaded driver : {t_par:.4f} s  ({t_serial / t_par:.2f}x)")
     print(f"forward only, serial driver  : {t_fs:.4f} s")
     print(f"forward only, threaded driver  : {t_fp:.4f} s  ({t_fs / t_fp:.2f}x)")
-    print(f"log-space fallback, all seqs : E-step {t_elog:.4f} s, forward {t_flog:.4f} s")
-    print(f"sequences redone in log space: fit {model.n_log_space_history_}, "
+    print(f"extended-range fallback, all seqs : E-step {t_elog:.4f} s, "
+          f"forward {t_flog:.4f} s")
+    print(f"sequences redone by the fallback: fit {model.n_fallback_history_}, "
           f"score {int(used_fwd.sum())}")
     ll_ours = float(hmm._forward_many(s, band, e, concat, offsets)[0].sum())
     print(f"\nlog-likelihood at init: keytraj {ll_ours:.3f}  "

@@ -15,13 +15,15 @@ from keytraj.hmm import (
     _LOSS_TOL,
     _accumulate_many,
     _accumulate_many_parallel,
-    _accumulate_one_log,
+    _LOG_S,
+    _accumulate_one_ext,
     _backward_scaled,
-    _forward_log,
+    _forward_ext,
     _forward_many,
     _forward_scaled,
     _log,
     _mstep_emissions,
+    _split,
     _reference_accumulate,
     _reference_backward_log,
     _reference_forward_log,
@@ -208,9 +210,9 @@ def test_kernels_against_brute_force_enumeration(seed):
             trans[path[t], path[t + 1]] += w
         for t in range(t_len):
             emis[path[t], seq[t]] += w
-    s_c, b_c, e_c, ll, used_log = _accumulate_many(pi, dense_to_band(A), B, seq,
+    s_c, b_c, e_c, ll, used_ext = _accumulate_many(pi, dense_to_band(A), B, seq,
                                                    np.array([0, t_len], dtype=np.int64))
-    assert not used_log[0]
+    assert not used_ext[0]
     np.testing.assert_allclose(s_c[0], start, atol=1e-14)
     np.testing.assert_allclose(band_to_dense(b_c[0]), trans, atol=1e-14)
     np.testing.assert_allclose(e_c[0], emis, atol=1e-14)
@@ -239,9 +241,9 @@ def test_scaled_kernels_match_log_space_references(seed):
     suffix = np.concatenate([np.cumsum(log_c[::-1])[::-1][1:], [0.0]])
     np.testing.assert_allclose(beta, np.exp(log_beta - suffix[:, None]), rtol=1e-9)
 
-    s_c, b_c, e_c, lls, used_log = _accumulate_many(pi, band, B, seq,
+    s_c, b_c, e_c, lls, used_ext = _accumulate_many(pi, band, B, seq,
                                                     np.array([0, len(seq)], dtype=np.int64))
-    assert not used_log[0]
+    assert not used_ext[0]
     r_s, r_t, r_e, r_ll = _reference_accumulate(pi, A, B, seq)
     np.testing.assert_allclose(s_c[0], r_s, rtol=1e-9, atol=1e-13)
     np.testing.assert_allclose(band_to_dense(b_c[0]), r_t, rtol=1e-9, atol=1e-12)
@@ -286,7 +288,7 @@ def test_long_sequence_does_not_underflow():
 
 
 # --------------------------------------------------------------------------------------
-# Precision loss of the scaled recursions and the log-space fallback
+# Precision loss of the scaled recursions and the extended-range fallback
 # --------------------------------------------------------------------------------------
 
 def lost_mass_case():
@@ -323,9 +325,9 @@ def test_scaled_forward_loses_the_mass_and_is_flagged():
     # ... and the plain scaled likelihood is off by ~150 nats
     assert np.log(scale).sum() < ref - 100
     assert not _scaled_loss_bound(band, B, seq, alpha, scale) <= _LOSS_TOL
-    # the public forward redoes it in log space and is exact
-    ll, used_log = _forward_many(pi, band, B, seq, offsets_of([seq]))
-    assert used_log[0]
+    # the public forward redoes it in extended range and is exact
+    ll, used_ext = _forward_many(pi, band, B, seq, offsets_of([seq]))
+    assert used_ext[0]
     assert ll[0] == pytest.approx(ref, rel=1e-12)
     assert forward_log_likelihood(pi, A, B, seq) == pytest.approx(ref, rel=1e-12)
     hl = hmmlearn_model(pi, A, B, implementation="log").score(seq[:, None])
@@ -337,8 +339,8 @@ def test_lost_mass_counts_and_posterior_match_references():
     pi, A, B, seq = lost_mass_case()
     band = dense_to_band(A)
     for drive in (_accumulate_many, _accumulate_many_parallel):
-        s_c, b_c, e_c, ll, used_log = drive(pi, band, B, seq, offsets_of([seq]))
-        assert used_log[0]
+        s_c, b_c, e_c, ll, used_ext = drive(pi, band, B, seq, offsets_of([seq]))
+        assert used_ext[0]
         r_s, r_t, r_e, r_ll = _reference_accumulate(pi, A, B, seq)
         np.testing.assert_allclose(s_c[0], r_s, rtol=1e-9, atol=1e-13)
         np.testing.assert_allclose(band_to_dense(b_c[0]), r_t, rtol=1e-9, atol=1e-9)
@@ -360,7 +362,7 @@ def test_one_em_step_on_lost_mass_case_matches_hmmlearn_log():
     seqs = [ordinary, seq]
     ours = BakisHMM(3, 3, n_iter=1, emission_floor=0.0).fit(
         seqs, startprob=pi, transmat=A, emissionprob=B)
-    assert ours.n_log_space_history_ == [1]
+    assert ours.n_fallback_history_ == [1]
     ref = hmmlearn_model(pi, A, B, n_iter=1, params="ste", implementation="log")
     ref.fit(np.concatenate(seqs)[:, None], [len(s) for s in seqs])
     assert_same_em_step(ours, ref)
@@ -374,7 +376,7 @@ def test_lost_mass_fit_is_monotone():
     model = BakisHMM(3, 3, n_iter=15, tol=0.0).fit(seqs, startprob=pi, transmat=A,
                                                   emissionprob=B)
     hist = np.array(model.log_likelihood_history_)
-    assert model.n_log_space_history_[0] >= 1
+    assert model.n_fallback_history_[0] >= 1
     assert np.all(np.diff(hist) >= -1e-9 * np.abs(hist[1:]))
     ref = sum(_reference_forward_log(model.startprob_, model.transmat_,
                                      model.emissionprob_, s)[1] for s in seqs)
@@ -394,8 +396,8 @@ def test_flag_stays_off_on_ordinary_long_data(seed):
     band = dense_to_band(A)
     alpha, _ = _forward_scaled(pi, band, B, seqs[0])
     assert np.any((alpha > 0) & (alpha < _FLUSH)) and np.any(alpha == -1.0)
-    ll, used_log = _forward_many(pi, band, B, np.concatenate(seqs), offsets_of(seqs))
-    assert not used_log.any()
+    ll, used_ext = _forward_many(pi, band, B, np.concatenate(seqs), offsets_of(seqs))
+    assert not used_ext.any()
     *_, ll_e, used_e = _accumulate_many(pi, band, B, np.concatenate(seqs), offsets_of(seqs))
     assert not used_e.any()
     ref = [_reference_forward_log(pi, A, B, s)[1] for s in seqs]
@@ -404,22 +406,26 @@ def test_flag_stays_off_on_ordinary_long_data(seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_log_space_kernels_match_references(seed):
+def test_extended_range_kernels_match_references(seed):
     rng = np.random.default_rng(seed)
     n, q = 6, 5
     pi, A, B = random_bakis(n, q, rng, first_state_start=seed % 2 == 0)
-    B[rng.integers(0, n), rng.integers(0, q)] = 0.0          # some -inf emissions
+    B[rng.integers(0, n), rng.integers(0, q)] = 0.0          # some zero emissions
     B /= B.sum(axis=1, keepdims=True)
     seq = sample(pi, A, B, 50, rng)
     band = dense_to_band(A)
-    log_alpha, ll = _forward_log(_log(pi), _log(band), _log(B), seq)
+    am, ak, log_c = _forward_ext(pi, band, B, seq)
     r_log_alpha, r_ll = _reference_forward_log(pi, A, B, seq)
-    np.testing.assert_array_equal(np.isfinite(log_alpha), np.isfinite(r_log_alpha))
+    # the pairs (am, ak) are the filtered probabilities alpha_t / P(o_1..o_t)
+    np.testing.assert_array_equal(am > 0, np.isfinite(r_log_alpha))
     fin = np.isfinite(r_log_alpha)
-    np.testing.assert_allclose(log_alpha[fin], r_log_alpha[fin], rtol=1e-12)
-    assert ll == pytest.approx(r_ll, rel=1e-12)
+    assert np.all((am[fin] >= 2.0 ** -256) & (am[fin] < 1.0)) and np.all(ak >= -1)
+    r_filtered = r_log_alpha - np.cumsum(log_c)[:, None]
+    np.testing.assert_allclose(np.log(am[fin]) + ak[fin] * _LOG_S, r_filtered[fin], rtol=0,
+                               atol=1e-11)
+    assert np.sum(log_c) == pytest.approx(r_ll, rel=1e-12)
     counts = np.zeros(n), np.zeros((n, 3)), np.zeros((n, q))
-    ll2 = _accumulate_one_log(_log(pi), _log(band), _log(B), seq, *counts)
+    ll2 = _accumulate_one_ext(pi, band, B, seq, *counts)
     r_s, r_t, r_e, _ = _reference_accumulate(pi, A, B, seq)
     assert ll2 == pytest.approx(r_ll, rel=1e-12)
     np.testing.assert_allclose(counts[0], r_s, rtol=1e-9, atol=1e-13)
@@ -427,9 +433,51 @@ def test_log_space_kernels_match_references(seed):
     np.testing.assert_allclose(counts[2], r_e, rtol=1e-9, atol=1e-12)
     # impossible sequence: -inf, nothing added
     z = np.zeros(n), np.zeros((n, 3)), np.zeros((n, q))
-    pi0 = np.zeros(n)
-    assert _accumulate_one_log(_log(pi0), _log(band), _log(B), seq, *z) == -np.inf
+    assert _accumulate_one_ext(np.zeros(n), band, B, seq, *z) == -np.inf
     assert all(not c.any() for c in z)
+
+
+def test_split_is_an_exact_power_of_two_rescaling():
+    x = np.array([0.0, 5e-324, 1e-310, 1e-300, 2.0 ** -256, 1e-77, 0.3, 1.0, 7.5, 1e300])
+    m, k = _split(x)
+    assert m[0] == 0.0 and k[0] == 0
+    assert np.all((m[1:] >= 2.0 ** -256) & (m[1:] < 1.0))
+    # m * 2**(-256 k) == x exactly (ldexp back; Python ints keep the huge exponents)
+    np.testing.assert_array_equal(np.ldexp(m, (-256 * k).astype(np.int32)), x)
+
+
+def test_extended_range_keeps_states_far_below_the_double_range():
+    """A state left 1e-3000 behind the filter, which later carries the likelihood.
+
+    Hand-worked: state 0 emits symbol 0 with probability 1e-200 and symbol 1 with
+    1 - 1e-200; state 1 the reverse.  From state 0 the chain moves to state 1 with
+    probability 1/2 per frame and then stays.  After 15 frames of symbol 0 the
+    filter sits in state 1 and state 0 is 2**-15 * 1e-3000 of it, then 20 frames of
+    symbol 1 are only possible (up to 1e-200 per frame) from state 0.  The exact
+    likelihood is that of the path that stays in state 0 all along,
+    ``34 log(1/2) + 15 log(1e-200) + 20 log(1 - 1e-200)``: every other path
+    has at least one more factor 1e-200.
+    """
+    pi = np.array([1.0, 0.0])
+    A = np.array([[0.5, 0.5], [0.0, 1.0]])
+    B = np.array([[1e-200, 1.0 - 1e-200], [1.0 - 1e-200, 1e-200]])
+    seq = np.array([0] * 15 + [1] * 20, dtype=np.int64)
+    ll_exact = 34 * np.log(0.5) + 15 * np.log(1e-200) + 20 * np.log1p(-1e-200)
+    am, ak, log_c = _forward_ext(pi, dense_to_band(A), B, seq)
+    # after the 15 zeros, state 0 is 0.5**13 * 1e-2800 of state 1 (which holds the
+    # mass from the first switch on), 36 levels of 2**-256 down
+    assert ak[14, 0] == 36
+    assert np.log(am[14, 0]) + ak[14, 0] * _LOG_S == pytest.approx(
+        13 * np.log(0.5) + 14 * np.log(1e-200), rel=1e-12)
+    assert np.sum(log_c) == pytest.approx(ll_exact, rel=1e-13)
+    counts = np.zeros(2), np.zeros((2, 3)), np.zeros((2, 2))
+    assert _accumulate_one_ext(pi, dense_to_band(A), B, seq, *counts) == \
+        pytest.approx(ll_exact, rel=1e-13)
+    # the posterior is state 0 at every frame: 34 self-transitions, all symbols in state 0
+    np.testing.assert_allclose(counts[0], [1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(counts[1][0], [34.0, 0.0, 0.0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(counts[2], [[15.0, 20.0], [0.0, 0.0]], rtol=1e-12, atol=1e-12)
+    assert forward_log_likelihood(pi, A, B, seq) == pytest.approx(ll_exact, rel=1e-13)
 
 
 def test_mixed_drivers_flag_per_sequence():

@@ -64,14 +64,14 @@ def test_numba_cache_goes_to_the_user_dir_when_the_package_is_read_only(tmp_path
                PYTHONDONTWRITEBYTECODE="1")
     code = ("import os, keytraj.dtw as d; d.dtw([1., 2., 3.], [1., 2.]); "
             "print(os.environ['NUMBA_CACHE_DIR']); "
-            "print(sum(d._dtw_band_kernel.stats.cache_hits.values()))")
+            "print(sum(d._dtw_window_kernel.stats.cache_hits.values()))")
     runs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                            text=True, timeout=300) for _ in range(2)]
     for r in runs:
         assert r.returncode == 0, r.stderr
     cache = tmp_path / "cache" / "keytraj" / "numba"
     assert runs[0].stdout.split()[0] == str(cache)
-    assert list(cache.rglob("*_dtw_band_kernel*.nbi"))
+    assert list(cache.rglob("*_dtw_window_kernel*.nbi"))
     assert runs[0].stdout.split()[1] == "0"      # compiled the first time
     assert int(runs[1].stdout.split()[1]) >= 1   # loaded from the user cache
 

@@ -38,6 +38,27 @@ def test_matches_csaps_with_weights(n, p):
     np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-8 * np.abs(ref).max())
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 12, 60, 2000])
+@pytest.mark.parametrize("p", [0.0, 0.2, 0.975, 1.0])
+def test_fit_evaluate_equals_the_scipy_route(n, p):
+    """fit_evaluate's own Reinsch solver and piece evaluation against the BSpline of
+    smoothing_spline (scipy's make_smoothing_spline for n >= 5), inside the knots,
+    at them, and extrapolated on both sides."""
+    x, Y, w = _data(n, d=2, seed=n + 7)
+    grid = np.concatenate([np.linspace(x[0] - 1.0, x[-1] + 1.0, 301), x])
+    ref = smoothing_spline(x, Y, w, smooth=p)(grid)
+    ours = fit_evaluate(x, Y, w, grid, smooth=p)
+    # 2000 knots 2.5 ms apart are ill-conditioned: both routes are then ~1e-9 off the
+    # dense solution (ours 1.1e-9, scipy's 4.1e-9 at p = 0.2)
+    scale = max(1.0, np.abs(ref).max())
+    np.testing.assert_allclose(ours, ref, rtol=0, atol=(1e-8 if n >= 1000 else 1e-11) * scale)
+    if n >= 3 and 0 < p:
+        dense = _reference_smoothing_values(x, Y, w, smooth_to_lam(p))
+        np.testing.assert_allclose(ours[-n:], dense, rtol=0, atol=3e-9 * scale)
+    one_d = fit_evaluate(x, Y[:, 0], w, grid, smooth=p)
+    np.testing.assert_allclose(one_d, ours[:, 0], rtol=0, atol=1e-13 * scale)
+
+
 def test_clustered_times_like_aligned_key_points():
     """12 demonstrations x 15 clusters, key times on a 10 ms grid, ties and zero weights.
 

@@ -199,14 +199,14 @@ def _band_storage(n_ref: int, n_test: int, w: int, return_path: bool = True) -> 
 # ---------------------------------------------------------------------------
 # Kernels
 # ---------------------------------------------------------------------------
-@numba.njit(cache=True, nogil=True)
 def _dtw_band_kernel(reference, test, lo, hi, width, store_directions):
     """Banded DTW forward pass, eqs. (3) and (4).
 
     Prior validation is assumed: ``reference`` (R, D) and ``test`` (F, D) C-contiguous
     float64 and finite; ``lo``, ``hi`` (R,) int64 band bounds with a path inside them;
     ``width >= max(hi - lo + 1)``.  :func:`_dtw_window_kernel` with rows of a
-    fixed stride ``width``.
+    fixed stride ``width`` (a Python wrapper: jitted, it cost 0.6 s more to compile
+    on the first run and nothing less to run).
 
     Returns
     -------
@@ -219,18 +219,17 @@ def _dtw_band_kernel(reference, test, lo, hi, width, store_directions):
         Accumulated costs of the last row (one of the two rows ever stored).
     """
     n_ref = reference.shape[0]
-    starts = np.arange(n_ref + 1) * width
+    starts = np.arange(n_ref + 1, dtype=np.int64) * width
     cost, flat, last = _dtw_window_kernel(reference, test, lo, hi, starts, store_directions)
     return cost, flat.reshape((n_ref if store_directions else 0, width)), last
 
 
-@numba.njit(cache=True, nogil=True)
 def _backtrack_kernel(directions, lo, n_test):
     """Follow the direction codes from ``(R-1, F-1)`` back to ``(0, 0)``.
 
     Returns the path, ``(P, 2)`` int64 of ``(u, v)`` in increasing order.
     """
-    starts = np.arange(directions.shape[0] + 1) * directions.shape[1]
+    starts = np.arange(directions.shape[0] + 1, dtype=np.int64) * directions.shape[1]
     return _backtrack_window_kernel(directions.reshape(-1), lo, starts, n_test)
 
 

@@ -31,12 +31,23 @@ The minimiser is a natural cubic spline with knots at the distinct ``x``
 (Reinsch 1967; Green & Silverman 1994, Section 2.3), for each of the D
 dimensions independently.  Points are merged and dropped first, see
 :func:`smoothing_spline`.
+
+Two routes to the same function
+-------------------------------
+:func:`smoothing_spline` returns a :class:`scipy.interpolate.BSpline` from
+:func:`scipy.interpolate.make_smoothing_spline`.  :func:`fit_evaluate`, which
+the learner calls, solves the Reinsch equations itself (a banded LDL^T of the
+pentadiagonal system, :func:`_reinsch_kernel`, O(n)) and evaluates the cubic
+pieces directly, because importing ``scipy.interpolate`` costs 0.3 s, a third of
+a whole ``keytraj learn`` at the paper's size (measured 2026-12-15, SciPy 1.17).
+The tests hold the two routes, csaps and the dense Reinsch solution to the same
+values (1e-8 of the data's range).
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import BSpline, make_interp_spline, make_smoothing_spline
 
 from ._validation import check_array, check_float
 
@@ -103,32 +114,148 @@ def _reference_smoothing_values(x: np.ndarray, Y: np.ndarray, w: np.ndarray,
     return Y - lam * WinvQ @ gamma
 
 
-def _line_spline(x0: float, x1: float, y0: np.ndarray, y1: np.ndarray) -> BSpline:
+def _line_spline(x0: float, x1: float, y0: np.ndarray, y1: np.ndarray):
     """Degree-1 B-spline of the straight line through ``(x0, y0)`` and ``(x1, y1)``."""
+    from scipy.interpolate import BSpline
+
     return BSpline(np.array([x0, x0, x1, x1]), np.stack([y0, y1]), 1, extrapolate=True)
 
 
-def _weighted_line(x: np.ndarray, Y: np.ndarray, w: np.ndarray) -> BSpline:
-    """The weighted least-squares straight line (the ``smooth = 0`` limit), n >= 2."""
+def _weighted_line_ends(x: np.ndarray, Y: np.ndarray, w: np.ndarray):
+    """The weighted least-squares straight line (the ``smooth = 0`` limit), n >= 2.
+
+    Returns its values ``(y0, y1)`` at ``x[0]`` and ``x[-1]``.
+    """
     xm = np.sum(w * x) / np.sum(w)
     Ym = (w @ Y) / np.sum(w)
     slope = (w * (x - xm)) @ (Y - Ym) / np.sum(w * (x - xm) ** 2)
-    return _line_spline(x[0], x[-1], Ym + slope * (x[0] - xm), Ym + slope * (x[-1] - xm))
+    return Ym + slope * (x[0] - xm), Ym + slope * (x[-1] - xm)
 
 
-def _fit(x: np.ndarray, Y: np.ndarray, w: np.ndarray, lam: float) -> BSpline:
+def _fit(x: np.ndarray, Y: np.ndarray, w: np.ndarray, lam: float):
     """Kernel: the spline through merged points ``x`` (n,) increasing, ``Y`` (n, D)."""
+    from scipy.interpolate import BSpline, make_interp_spline, make_smoothing_spline
+
     n = x.shape[0]
     if n == 1:
         return BSpline(np.array([x[0], x[0] + 1.0]), Y[:1], 0, extrapolate=True)
     if n == 2:
         return _line_spline(x[0], x[1], Y[0], Y[1])
     if np.isinf(lam):
-        return _weighted_line(x, Y, w)
+        return _line_spline(x[0], x[-1], *_weighted_line_ends(x, Y, w))
     if n >= 5:
         return make_smoothing_spline(x, Y, w=w, lam=lam)
     g = Y if lam == 0.0 else _reference_smoothing_values(x, Y, w, lam)
     return make_interp_spline(x, g, k=3, bc_type="natural")
+
+
+@numba.njit(cache=True)
+def _reinsch_kernel(h, Y, w, lam):
+    """Natural cubic smoothing spline by the Reinsch algorithm, O(n) (G & S 1994, 2.3.3).
+
+    Solves ``(R + lam Q^T W^{-1} Q) gamma = Q^T Y`` (see
+    :func:`_reference_smoothing_values`) with a banded LDL^T factorisation of the
+    symmetric pentadiagonal matrix, then ``g = Y - lam W^{-1} Q gamma``.  Prior
+    validation is assumed: ``h`` (n-1,) > 0 the knot spacings, ``Y`` (n, D), ``w``
+    (n,) > 0, ``lam`` finite >= 0, n >= 3.
+
+    Returns ``g`` (n, D), the fitted values at the knots, and ``gamma`` (n, D), the
+    second derivatives there (0 at both ends).
+    """
+    n, d = Y.shape
+    m = n - 2
+    q0 = np.empty(m)            # Q[j, j], Q[j + 1, j], Q[j + 2, j] of column j
+    q1 = np.empty(m)
+    q2 = np.empty(m)
+    for j in range(m):
+        q0[j] = 1.0 / h[j]
+        q2[j] = 1.0 / h[j + 1]
+        q1[j] = -q0[j] - q2[j]
+    # diagonals of M = R + lam Q^T W^-1 Q: a0 (j, j), a1 (j, j + 1), a2 (j, j + 2)
+    a0 = np.empty(m)
+    a1 = np.zeros(m)
+    a2 = np.zeros(m)
+    for j in range(m):
+        a0[j] = (h[j] + h[j + 1]) / 3.0 + lam * (q0[j] ** 2 / w[j] + q1[j] ** 2 / w[j + 1]
+                                                  + q2[j] ** 2 / w[j + 2])
+        if j + 1 < m:
+            a1[j] = h[j + 1] / 6.0 + lam * (q1[j] * q0[j + 1] / w[j + 1]
+                                            + q2[j] * q1[j + 1] / w[j + 2])
+        if j + 2 < m:
+            a2[j] = lam * q2[j] * q0[j + 2] / w[j + 2]
+    # M = L D L^T, L unit lower triangular with subdiagonals l1 (i, i-1), l2 (i, i-2)
+    dd = np.empty(m)
+    l1 = np.zeros(m)
+    l2 = np.zeros(m)
+    for i in range(m):
+        v = a0[i]
+        if i >= 2:
+            l2[i] = a2[i - 2] / dd[i - 2]
+            v -= l2[i] * l2[i] * dd[i - 2]
+        if i >= 1:
+            x = a1[i - 1]
+            if i >= 2:
+                x -= l2[i] * dd[i - 2] * l1[i - 1]
+            l1[i] = x / dd[i - 1]
+            v -= l1[i] * l1[i] * dd[i - 1]
+        dd[i] = v
+    gamma = np.zeros((n, d))
+    z = np.empty(m)
+    g = np.empty((n, d))
+    for c in range(d):
+        for j in range(m):              # z = L^-1 Q^T Y
+            v = q0[j] * Y[j, c] + q1[j] * Y[j + 1, c] + q2[j] * Y[j + 2, c]
+            if j >= 1:
+                v -= l1[j] * z[j - 1]
+            if j >= 2:
+                v -= l2[j] * z[j - 2]
+            z[j] = v
+        for j in range(m - 1, -1, -1):  # gamma = L^-T D^-1 z
+            v = z[j] / dd[j]
+            if j + 1 < m:
+                v -= l1[j + 1] * gamma[j + 2, c]
+            if j + 2 < m:
+                v -= l2[j + 2] * gamma[j + 3, c]
+            gamma[j + 1, c] = v
+        for r in range(n):              # g = Y - lam W^-1 Q gamma
+            qg = 0.0
+            if r < m:
+                qg += q0[r] * gamma[r + 1, c]
+            if 1 <= r <= m:
+                qg += q1[r - 1] * gamma[r, c]
+            if r >= 2:
+                qg += q2[r - 2] * gamma[r - 1, c]
+            g[r, c] = Y[r, c] - lam * qg / w[r]
+    return g, gamma
+
+
+def _eval_pieces(x, g, gamma, x_new):
+    """Values at ``x_new`` of the natural cubic spline with knot values ``g`` (n, D)
+    and second derivatives ``gamma`` (n, D) at knots ``x`` (n,) (G & S eq. 2.5).
+
+    Outside ``[x[0], x[-1]]`` the end pieces are continued, as
+    ``BSpline(extrapolate=True)`` and csaps do.
+    """
+    i = np.clip(np.searchsorted(x, x_new, side="right") - 1, 0, x.shape[0] - 2)
+    h = (x[i + 1] - x[i])[:, None]
+    a = (x_new - x[i])[:, None]             # t - x_i
+    b = (x[i + 1] - x_new)[:, None]         # x_{i+1} - t
+    return ((a * g[i + 1] + b * g[i]) / h
+            - a * b / 6.0 * ((1.0 + a / h) * gamma[i + 1] + (1.0 + b / h) * gamma[i]))
+
+
+def _values(x: np.ndarray, Y: np.ndarray, w: np.ndarray, lam: float,
+            x_new: np.ndarray) -> np.ndarray:
+    """Kernel: the values at ``x_new`` of :func:`_fit`'s spline, without SciPy."""
+    n = x.shape[0]
+    if n == 1:
+        return np.repeat(Y[:1], x_new.shape[0], axis=0)
+    if n == 2 or np.isinf(lam):
+        y0, y1 = (Y[0], Y[1]) if n == 2 else _weighted_line_ends(x, Y, w)
+        u = ((x_new - x[0]) / (x[-1] - x[0]))[:, None]
+        return (1.0 - u) * y0 + u * y1
+    g, gamma = _reinsch_kernel(np.diff(x), np.ascontiguousarray(Y), w, float(lam))
+    return _eval_pieces(x, g, gamma, x_new)
 
 
 # ----------------------------------------------------------------------------- public API
@@ -159,7 +286,7 @@ def _validate(x, Y, weights):
 
 
 def smoothing_spline(x: ArrayLike, Y: ArrayLike, weights: ArrayLike, *,
-                     smooth: float = 0.975) -> BSpline:
+                     smooth: float = 0.975):
     """Fit the weighted cubic smoothing spline of Section IV-C.
 
     Minimises, independently for each column d of ``Y``,
@@ -220,14 +347,19 @@ def smoothing_spline(x: ArrayLike, Y: ArrayLike, weights: ArrayLike, *,
     return _squeeze(spl) if Y.ndim == 1 else spl
 
 
-def _squeeze(spl: BSpline) -> BSpline:
+def _squeeze(spl):
     """Turn a spline with coefficients (n_coef, 1) into a scalar-valued one."""
+    from scipy.interpolate import BSpline
+
     return BSpline(spl.t, spl.c[:, 0], spl.k, extrapolate=spl.extrapolate)
 
 
 def fit_evaluate(x: ArrayLike, Y: ArrayLike, weights: ArrayLike, x_new: ArrayLike, *,
                  smooth: float = 0.975) -> np.ndarray:
-    """Fit :func:`smoothing_spline` and evaluate it at ``x_new``.
+    """The values at ``x_new`` of :func:`smoothing_spline`, computed without SciPy.
+
+    The same minimiser and the same extrapolation (the end cubic pieces), from the
+    O(n) Reinsch solution :func:`_reinsch_kernel`; see the module notes for why.
 
     Parameters
     ----------
@@ -242,6 +374,8 @@ def fit_evaluate(x: ArrayLike, Y: ArrayLike, weights: ArrayLike, x_new: ArrayLik
     ndarray, shape (K, D)
         ``(K,)`` when ``Y`` is 1-D.
     """
-    spl = smoothing_spline(x, Y, weights, smooth=smooth)
+    x, Y, Y2, w = _validate(x, Y, weights)
+    lam = smooth_to_lam(smooth)
     x_new = check_array(x_new, "x_new", ndim=1, min_rows=0)
-    return np.asarray(spl(x_new), dtype=float)
+    out = _values(*_merge_points(x, Y2, w), lam, x_new)
+    return out[:, 0] if Y.ndim == 1 else out
