@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/bench_batch.py [--tasks 100] [--workers N]
+    python benchmarks/bench_batch.py [--tasks 100] [--workers N] [--repeat 2]
 
 Builds ``--tasks`` LASA-sized tasks (2-D, 7 demonstrations of about 1000 frames,
 as the LASA handwriting set; synthetic: a random smooth planar shape per task,
@@ -13,7 +13,12 @@ dependency), then learns all of them
 * on a fresh ``LocalCluster`` of one single-threaded worker process per core
   (``learn_many(..., client=None)``; cluster start-up included),
 
-and prints both wall times and the speed-up.  Both write the full output layout.
+* on a running cluster (``learn_many(..., client=c)`` with a ``LocalCluster`` started
+  and warmed up beforehand: each worker has imported keytraj and loaded the kernels),
+  which is what ``keytraj batch --scheduler`` sees,
+
+and prints the wall times and the speed-ups, best of ``--repeat`` runs each (the wall
+time of one run varies by 10 % on a 2-core VM).  All write the full output layout.
 """
 from __future__ import annotations
 
@@ -50,6 +55,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tasks", type=int, default=100)
     ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--repeat", type=int, default=2, help="runs of each, the best is kept")
     args = ap.parse_args()
     from keytraj.batch import learn_many
 
@@ -61,20 +67,39 @@ def main():
             make_task(tmp / "tasks" / f"task{k:03d}", rng)
             dirs.append(tmp / "tasks" / f"task{k:03d}")
         learn_many(dirs[:1], client=False, out_dir=tmp / "warm")   # load the kernels
-        t0 = time.perf_counter()
-        serial = learn_many(dirs, client=False, out_dir=tmp / "serial")
-        t_serial = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        batch = learn_many(dirs, client=None, out_dir=tmp / "batch", n_workers=args.workers)
-        t_batch = time.perf_counter() - t0
+
+        def best(run):
+            times = []
+            for k in range(args.repeat):
+                t0 = time.perf_counter()
+                rows = run(k)
+                times.append(time.perf_counter() - t0)
+            return min(times), rows
+
+        t_serial, serial = best(lambda k: learn_many(dirs, client=False,
+                                                     out_dir=tmp / f"serial{k}"))
+        t_batch, batch = best(lambda k: learn_many(dirs, client=None, out_dir=tmp / f"batch{k}",
+                                                   n_workers=args.workers))
+        import logging
+
+        from distributed import Client, LocalCluster
+
+        with LocalCluster(n_workers=args.workers or os.cpu_count(), threads_per_worker=1,
+                          processes=True, dashboard_address=None,
+                          silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+            learn_many(dirs[:2 * (args.workers or os.cpu_count())], client=client,
+                       out_dir=tmp / "warmup")
+            t_warm, warm = best(lambda k: learn_many(dirs, client=client,
+                                                     out_dir=tmp / f"running{k}"))
         ok_s = sum(r["status"] == "ok" for r in serial)
         ok_b = sum(r["status"] == "ok" for r in batch)
+        ok_w = sum(r["status"] == "ok" for r in warm)
         same = all(
-            np.array_equal(np.loadtxt(tmp / "serial" / d.name / "trajectory.csv",
+            np.array_equal(np.loadtxt(tmp / "serial0" / d.name / "trajectory.csv",
                                       delimiter=",", comments="#", skiprows=1),
-                           np.loadtxt(tmp / "batch" / d.name / "trajectory.csv",
+                           np.loadtxt(tmp / out / d.name / "trajectory.csv",
                                       delimiter=",", comments="#", skiprows=1))
-            for d in dirs)
+            for d in dirs for out in ("batch0", "running0"))
         frames = sum(r["frames"] for r in serial)
     workers = args.workers or os.cpu_count()
     print(f"{args.tasks} tasks, {frames} frames in all (2-D, 7 demonstrations each); "
@@ -84,7 +109,11 @@ def main():
     print(f"| serial, one process | {t_serial:.1f} | {ok_s} | {t_serial / args.tasks:.2f} |")
     print(f"| batch, LocalCluster of {workers} worker processes (start-up included) | "
           f"{t_batch:.1f} | {ok_b} | {t_batch / args.tasks:.2f} |")
-    print(f"speed-up: {t_serial / t_batch:.2f}x; trajectories identical: {same}")
+    print(f"| batch, on a running {workers}-worker cluster | "
+          f"{t_warm:.1f} | {ok_w} | {t_warm / args.tasks:.2f} |")
+    print(f"speed-up: {t_serial / t_batch:.2f}x with the cluster's start-up, "
+          f"{t_serial / t_warm:.2f}x on a running cluster (best of {args.repeat}); "
+          f"trajectories identical: {same}")
 
 
 if __name__ == "__main__":
