@@ -95,3 +95,29 @@ def test_import_and_help_load_nothing_heavy():
     # keytraj.load_model(path) is TrajectoryLearner.load(path), defined in the package
     # itself so that model_io never imports the learner (the import-cycle test)
     assert r.stdout.split() == ["TrajectoryLearner", "keytraj"], r.stderr
+
+
+def test_learn_imports_no_interpolation_learning_or_plotting_library(tmp_path):
+    """A plain `keytraj learn` loads neither scipy.interpolate (the learner solves its
+    spline itself: the import cost 0.3 s), nor scikit-learn, matplotlib, plotly or dask.
+    (numba itself imports scipy.linalg for its own BLAS check, which is not ours.)"""
+    from keytraj.io import write_trajectory
+    from keytraj.synthetic import painting_panel
+
+    s = painting_panel(random_state=0, duration_scale=0.05, n_subjects=2,
+                       demos_per_subject=2)
+    files = []
+    for m, (t, x) in enumerate(zip(s.times, s.demonstrations)):
+        files.append(str(tmp_path / f"d{m}.csv"))
+        write_trajectory(files[-1], t, x, s.columns)
+    code = ("import sys, warnings; warnings.simplefilter('ignore'); import keytraj.cli\n"
+            "try:\n    keytraj.cli.main(['learn', '-q', *sys.argv[1:]])\n"
+            "except SystemExit as e:\n    assert not e.code, e.code\n"
+            "print(' '.join(m for m in ('scipy.interpolate', 'sklearn', 'matplotlib', "
+            "'plotly', 'dask') if m in sys.modules))")
+    env = {**os.environ, "PYTHONPATH": str(SRC.parent)}
+    r = subprocess.run([sys.executable, "-c", code, *files, "-o", str(tmp_path / "out.csv")],
+                       env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "out.csv").stat().st_size > 0
+    assert r.stdout.strip().splitlines()[-1:] in ([], [""]), r.stdout
