@@ -9,9 +9,18 @@ dtaidistance uses a squared-Euclidean local cost and a slightly different window
 ours; it is a speed reference only.  Its ``warping_paths`` stores the full
 ``(R+1) x (F+1)`` float64 matrix, which the table reports next to our band storage.
 
+``--multiscale`` instead checks the coarse-to-fine solver (used above
+``TrajectoryLearner.dtw_max_cells`` band cells) against the exact banded DTW on the
+paper-sized set: the 12 ``painting_panel()`` demonstrations, z-scored positions as the
+learner aligns them, against the median-length one, band 0.1, the solver forced with
+``max_cells=1``.  It prints, per demonstration, both costs, their ratio, the mean and
+largest difference of the two frame maps (the reference frame matched to each test
+frame, in frames) and both times.
+
 Run::
 
     python benchmarks/bench_dtw.py [--demos 12] [--band 0.1] [--seed 0] [--no-dtaidistance]
+    python benchmarks/bench_dtw.py --multiscale [--band 0.1]
 """
 from __future__ import annotations
 
@@ -50,6 +59,44 @@ def _mib(nbytes: float) -> str:
     return f"{nbytes / 2**20:8.2f}"
 
 
+def compare_multiscale(band):
+    """Coarse-to-fine against exact banded DTW on ``painting_panel()``'s positions."""
+    from keytraj.synthetic import painting_panel
+
+    s = painting_panel(random_state=0)
+    pos = [d[:, :3] for d in s.demonstrations]
+    mean = np.mean(np.concatenate(pos), axis=0)
+    sd = np.std(np.concatenate(pos), axis=0)
+    pos = [np.ascontiguousarray((p - mean) / sd) for p in pos]
+    r = int(np.argsort([len(p) for p in pos])[len(pos) // 2])
+    ref = pos[r]
+    kdtw.dtw(ref[:50], pos[0][:50], band=band)                     # compile
+    kdtw.dtw(ref[:200], pos[0][:200], band=band, max_cells=1)
+    print(f"reference: demonstration {r} ({len(ref)} frames), band {band}, "
+          f"radius {kdtw.MULTISCALE_RADIUS}")
+    print("| demo | frames | exact cost | coarse-to-fine cost | ratio | map diff mean | "
+          "map diff max | exact s | c-t-f s |")
+    print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    ratios, means = [], []
+    for m, x in enumerate(pos):
+        if m == r:
+            continue
+        t0 = time.perf_counter()
+        c_e, p_e = kdtw.dtw(ref, x, band=band)
+        t1 = time.perf_counter()
+        c_m, p_m = kdtw.dtw(ref, x, band=band, max_cells=1)
+        t2 = time.perf_counter()
+        u_e = kdtw.dtw_path_to_map(p_e, len(x))
+        u_m = kdtw.dtw_path_to_map(p_m, len(x))
+        diff = np.abs(u_e - u_m)
+        ratios.append(c_m / c_e)
+        means.append(diff.mean())
+        print(f"| {m} | {len(x)} | {c_e:.2f} | {c_m:.2f} | {c_m / c_e:.5f} | "
+              f"{diff.mean():.2f} | {diff.max():.0f} | {t1 - t0:.3f} | {t2 - t1:.3f} |")
+    print(f"cost ratio: median {np.median(ratios):.5f}, worst {max(ratios):.5f}; "
+          f"mean map difference {np.mean(means):.2f} frames")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--demos", type=int, default=12)
@@ -57,7 +104,12 @@ def main(argv=None):
     parser.add_argument("--band", type=float, default=0.1)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-dtaidistance", action="store_true")
+    parser.add_argument("--multiscale", action="store_true",
+                        help="coarse-to-fine against exact, on the paper-sized set")
     args = parser.parse_args(argv)
+    if args.multiscale:
+        compare_multiscale(args.band)
+        return
 
     reference, demos = make_demos(args.demos, args.ref_length, args.seed)
     R = reference.shape[0]

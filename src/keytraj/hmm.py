@@ -556,9 +556,9 @@ def _forward_ext(startprob, band, emis, seq):
 
     The filtered probabilities ``P(s_t = j | o_1..o_t)`` are ``am[t, j] *
     S**ak[t, j]`` (each row sums to 1, so ``ak >= -1``, and -1 only for a value
-    of exactly 1); ``log_c[t] = log
-    P(o_t | o_1..o_{t-1})``, so ``log P(O | lambda) = sum_t log_c[t]``.  From the
-    first impossible frame on ``log_c`` is ``-inf`` and the rest of the arrays 0.
+    of exactly 1); ``log_c[t] = log P(o_t | o_1..o_{t-1})``, so ``log P(O |
+    lambda) = sum_t log_c[t]``.  From the first impossible frame on ``log_c`` is
+    ``-inf`` and the rest of the arrays 0.
 
     Returns ``am`` (T, N) float64, ``ak`` (T, N) int32, ``log_c`` (T,).
     """
@@ -637,8 +637,8 @@ def _accumulate_one_ext(startprob, band, emis, seq, start_counts, trans_counts, 
     as ``(m, k)`` too (any sign of ``k``: it is huge exactly where the filter left a
     state behind), and ``xi_t(i, d) = alpha_t(i) a_{i,i+d} b_{i+d}(o_{t+1})
     beta_{t+1}(i+d) / c_{t+1}`` is formed from the pairs, ``gamma_t(i) = sum_d
-    xi_t(i, d)`` (``t < T``).  Exact whatever the dynamic range (posteriors below
-    ``S**2 ~ 7e-155`` are dropped).  Adds nothing and returns ``-inf`` if the
+    xi_t(i, d)`` (``t < T``).  Exact whatever the dynamic range (a posterior below
+    ``S**2 ~ 7e-155`` may be dropped).  Adds nothing and returns ``-inf`` if the
     sequence is impossible.
     """
     bm, bk = _split(band)
