@@ -341,9 +341,16 @@ def learn_many(tasks, client=None, *, out_dir=None, rate=None, load_options=None
 
         own_cluster = own_client = None
         if client is None:
+            import dask
+
             n = n_workers or os.cpu_count() or 1
-            own_cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=logging.ERROR)
+            # no dashboard, so nothing reads the workers' sampling profiler (a thread
+            # that takes the GIL every 10 ms): off, 100 LASA-sized tasks took 13.4 s
+            # instead of 14.3 (medians of 3, benchmarks/bench_batch.py's tasks)
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                own_cluster = LocalCluster(n_workers=n, threads_per_worker=1,
+                                           processes=True, dashboard_address=None,
+                                           silence_logs=logging.ERROR)
             client = own_client = Client(own_cluster)
         elif isinstance(client, str):
             client = own_client = Client(client)
