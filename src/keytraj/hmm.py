@@ -522,11 +522,15 @@ def _add3(x0, k0, x1, k1, x2, k2):
 
 @numba.njit(cache=True)
 def _value(x, k):
-    """``x * S**k`` as a plain double, for ``S**3 <= x < 1/S``.
+    """``x * S**k`` as a plain double, for ``0 <= x < 1/S`` and a result <= about 1.
 
-    Results below about 1e-300 are returned as 0 without forming them, so no
-    subnormal number is ever computed.
+    Results below about 1e-300, and any ``x`` below 1e-290 (then the result is below
+    ``1e-290 / S**2 ~ 1e-136``: only the backward pass's unnormalised products of
+    three or four mantissas get there, with parameters near 1e-77), are returned as
+    0 without forming them, so no subnormal number is ever computed.
     """
+    if x < 1e-290:
+        return 0.0
     while k < 0:
         x *= _INV_S
         k += 1
@@ -588,23 +592,30 @@ def _forward_ext_kernel(startprob, bm, bk, em, ek, seq):
                 e = em[j, o]
                 if e == 0.0:
                     continue
-                # predecessors of j in the band: j (d = 0), j - 1 (d = 1), j - 2 (d = 2)
+                # predecessors of j in the band: j (d = 0), j - 1 (d = 1), j - 2 (d = 2);
+                # products of two mantissas lie in [S**2, 1), so terms at one level add
+                # as they are (the usual case) and only mixed levels need _add3
                 x0 = am[t - 1, j] * bm[j, 0]
-                k0 = 0
-                if x0 > 0.0:
-                    x0, k0 = _norm(x0, ak[t - 1, j] + bk[j, 0])
+                k0 = ak[t - 1, j] + bk[j, 0]
                 x1 = 0.0
-                k1 = 0
+                k1 = k0
                 if j >= 1:
                     x1 = am[t - 1, j - 1] * bm[j - 1, 1]
-                    if x1 > 0.0:
-                        x1, k1 = _norm(x1, ak[t - 1, j - 1] + bk[j - 1, 1])
+                    k1 = ak[t - 1, j - 1] + bk[j - 1, 1]
                 x2 = 0.0
-                k2 = 0
+                k2 = k0
                 if j >= 2:
                     x2 = am[t - 1, j - 2] * bm[j - 2, 2]
-                    if x2 > 0.0:
-                        x2, k2 = _norm(x2, ak[t - 1, j - 2] + bk[j - 2, 2])
+                    k2 = ak[t - 1, j - 2] + bk[j - 2, 2]
+                if x0 > 0.0 and (x1 == 0.0 or k1 == k0) and (x2 == 0.0 or k2 == k0):
+                    vm[j], vk[j] = _norm((x0 + x1 + x2) * e, k0 + ek[j, o])
+                    continue
+                if x0 > 0.0:
+                    x0, k0 = _norm(x0, k0)
+                if x1 > 0.0:
+                    x1, k1 = _norm(x1, k1)
+                if x2 > 0.0:
+                    x2, k2 = _norm(x2, k2)
                 v, kk = _add3(x0, k0, x1, k1, x2, k2)
                 if v > 0.0:
                     vm[j], vk[j] = _norm(v * e, kk + ek[j, o])
@@ -638,7 +649,7 @@ def _accumulate_one_ext(startprob, band, emis, seq, start_counts, trans_counts, 
     state behind), and ``xi_t(i, d) = alpha_t(i) a_{i,i+d} b_{i+d}(o_{t+1})
     beta_{t+1}(i+d) / c_{t+1}`` is formed from the pairs, ``gamma_t(i) = sum_d
     xi_t(i, d)`` (``t < T``).  Exact whatever the dynamic range (a posterior below
-    ``S**2 ~ 7e-155`` may be dropped).  Adds nothing and returns ``-inf`` if the
+    ``S**2 ~ 7e-155``, or with extreme parameters below 1e-136, may be dropped).  Adds nothing and returns ``-inf`` if the
     sequence is impossible.
     """
     bm, bk = _split(band)
@@ -676,22 +687,28 @@ def _backward_ext_kernel(bm, bk, em, ek, seq, am, ak, log_c, start_counts, trans
             cm[i] = 0.0
             ck[i] = 0
             y0 = bm[i, 0] * em[i, o_next] * nm[i]
-            q0 = 0
-            if y0 > 0.0:
-                y0, q0 = _norm(y0, bk[i, 0] + ek[i, o_next] + nk[i])
+            q0 = bk[i, 0] + ek[i, o_next] + nk[i]
             y1 = 0.0
-            q1 = 0
+            q1 = q0
             if i + 1 < n:
                 y1 = bm[i, 1] * em[i + 1, o_next] * nm[i + 1]
-                if y1 > 0.0:
-                    y1, q1 = _norm(y1, bk[i, 1] + ek[i + 1, o_next] + nk[i + 1])
+                q1 = bk[i, 1] + ek[i + 1, o_next] + nk[i + 1]
             y2 = 0.0
-            q2 = 0
+            q2 = q0
             if i + 2 < n:
                 y2 = bm[i, 2] * em[i + 2, o_next] * nm[i + 2]
+                q2 = bk[i, 2] + ek[i + 2, o_next] + nk[i + 2]
+            # products of three mantissas lie in [S**3, 1): one level adds as it is
+            if y0 > 0.0 and (y1 == 0.0 or q1 == q0) and (y2 == 0.0 or q2 == q0):
+                v, kk = y0 + y1 + y2, q0
+            else:
+                if y0 > 0.0:
+                    y0, q0 = _norm(y0, q0)
+                if y1 > 0.0:
+                    y1, q1 = _norm(y1, q1)
                 if y2 > 0.0:
-                    y2, q2 = _norm(y2, bk[i, 2] + ek[i + 2, o_next] + nk[i + 2])
-            v, kk = _add3(y0, q0, y1, q1, y2, q2)
+                    y2, q2 = _norm(y2, q2)
+                v, kk = _add3(y0, q0, y1, q1, y2, q2)
             if v == 0.0:
                 continue
             cm[i], ck[i] = _norm(v * inv_c, kk - lev)
