@@ -777,3 +777,23 @@ def test_decode_end_in_last_state_constraint():
             if lp > best:
                 best, best_path = lp, path
     assert np.array_equal(ended, best_path) and best < lp_free
+
+
+def test_decode_on_a_thread_per_core_equals_one_viterbi_per_sequence():
+    """Above _PARALLEL_MIN_FRAMES frames in all, decode runs the sequences on a thread
+    per core: the same paths, in order, as the public viterbi() one by one."""
+    from keytraj.hmm import _PARALLEL_MIN_FRAMES
+
+    rng = np.random.default_rng(3)
+    n, q = 12, 16
+    pi, A, B = random_bakis(n, q, rng, first_state_start=True)
+    A = band_to_dense(np.where(dense_to_band(A) > 0, [0.995, 0.004, 0.001], 0.0))
+    A /= A.sum(axis=1, keepdims=True)
+    seqs = [sample(pi, A, B, length, rng) for length in (9000, 4000, 8000, 3000)]
+    assert sum(map(len, seqs)) >= _PARALLEL_MIN_FRAMES
+    model = BakisHMM(n, q)
+    model.startprob_, model.transmat_, model.emissionprob_ = pi, A, B
+    paths = model.decode(seqs)
+    assert [len(p) for p in paths] == [len(s) for s in seqs]
+    for p, s in zip(paths, seqs):
+        np.testing.assert_array_equal(p, viterbi(pi, A, B, s)[0])

@@ -1477,14 +1477,21 @@ class BakisHMM:
         when that state is reachable (a left-right model of whole movements).
         """
         s, band, e = self._fitted()
-        seqs, _, _ = _check_sequences(sequences, e.shape[1])
+        seqs, concat, _ = _check_sequences(sequences, e.shape[1])
         ls, lband, le = _log(s), _log(band), _log(e)
         final = s.shape[0] - 1 if end_in_last_state else -1
-        out = []
-        for m, seq in enumerate(seqs):
-            path, logp = _viterbi_log(ls, lband, le, seq, final)
+
+        def one(seq):
+            return _viterbi_log(ls, lband, le, seq, final)
+
+        workers = min(len(seqs), os.cpu_count() or 1)
+        if concat.shape[0] < _PARALLEL_MIN_FRAMES or workers <= 1:
+            results = [one(seq) for seq in seqs]
+        else:                   # the kernel releases the GIL: a thread per core
+            with ThreadPoolExecutor(max_workers=workers) as pool:
+                results = list(pool.map(one, seqs))
+        for m, (seq, (_, logp)) in enumerate(zip(seqs, results)):
             if not np.isfinite(logp):
                 raise InputError(f"sequences[{m}] (length {seq.shape[0]}) has zero "
                                  f"probability under the model: no state path can emit it.")
-            out.append(path)
-        return out
+        return [path for path, _ in results]
