@@ -36,16 +36,16 @@ Two routes to the same function
 -------------------------------
 :func:`smoothing_spline` returns a :class:`scipy.interpolate.BSpline` from
 :func:`scipy.interpolate.make_smoothing_spline`.  :func:`fit_evaluate`, which
-the learner calls, solves the Reinsch equations itself (a banded LDL^T of the
-pentadiagonal system, :func:`_reinsch_kernel`, O(n)) and evaluates the cubic
-pieces directly, because importing ``scipy.interpolate`` costs 0.3 s, a third of
+the learner calls, solves the Reinsch equations itself (:func:`_reinsch`: the
+pentadiagonal system by LAPACK's banded Cholesky, O(n)) and evaluates the cubic
+pieces directly, because importing ``scipy.interpolate`` costs 0.3 s, a sixth of
 a whole ``keytraj learn`` at the paper's size (measured 2026-12-15, SciPy 1.17).
+A numba version of the solver cost 0.8 s to compile on the first run.
 The tests hold the two routes, csaps and the dense Reinsch solution to the same
 values (1e-8 of the data's range).
 """
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -149,84 +149,42 @@ def _fit(x: np.ndarray, Y: np.ndarray, w: np.ndarray, lam: float):
     return make_interp_spline(x, g, k=3, bc_type="natural")
 
 
-@numba.njit(cache=True)
-def _reinsch_kernel(h, Y, w, lam):
+def _reinsch(x, Y, w, lam):
     """Natural cubic smoothing spline by the Reinsch algorithm, O(n) (G & S 1994, 2.3.3).
 
     Solves ``(R + lam Q^T W^{-1} Q) gamma = Q^T Y`` (see
-    :func:`_reference_smoothing_values`) with a banded LDL^T factorisation of the
-    symmetric pentadiagonal matrix, then ``g = Y - lam W^{-1} Q gamma``.  Prior
-    validation is assumed: ``h`` (n-1,) > 0 the knot spacings, ``Y`` (n, D), ``w``
-    (n,) > 0, ``lam`` finite >= 0, n >= 3.
+    :func:`_reference_smoothing_values`), a symmetric positive definite
+    pentadiagonal system, with LAPACK's banded Cholesky
+    (:func:`scipy.linalg.solveh_banded`), then ``g = Y - lam W^{-1} Q gamma``.
+    ``scipy.linalg`` costs no import here: numba has imported it already, for its
+    own BLAS check, by the time a kernel has run.  Prior validation is assumed:
+    ``x`` (n,) strictly increasing, ``Y`` (n, D), ``w`` (n,) > 0, ``lam`` finite
+    >= 0, n >= 3.
 
     Returns ``g`` (n, D), the fitted values at the knots, and ``gamma`` (n, D), the
     second derivatives there (0 at both ends).
     """
-    n, d = Y.shape
-    m = n - 2
-    q0 = np.empty(m)            # Q[j, j], Q[j + 1, j], Q[j + 2, j] of column j
-    q1 = np.empty(m)
-    q2 = np.empty(m)
-    for j in range(m):
-        q0[j] = 1.0 / h[j]
-        q2[j] = 1.0 / h[j + 1]
-        q1[j] = -q0[j] - q2[j]
-    # diagonals of M = R + lam Q^T W^-1 Q: a0 (j, j), a1 (j, j + 1), a2 (j, j + 2)
-    a0 = np.empty(m)
-    a1 = np.zeros(m)
-    a2 = np.zeros(m)
-    for j in range(m):
-        a0[j] = (h[j] + h[j + 1]) / 3.0 + lam * (q0[j] ** 2 / w[j] + q1[j] ** 2 / w[j + 1]
-                                                  + q2[j] ** 2 / w[j + 2])
-        if j + 1 < m:
-            a1[j] = h[j + 1] / 6.0 + lam * (q1[j] * q0[j + 1] / w[j + 1]
-                                            + q2[j] * q1[j + 1] / w[j + 2])
-        if j + 2 < m:
-            a2[j] = lam * q2[j] * q0[j + 2] / w[j + 2]
-    # M = L D L^T, L unit lower triangular with subdiagonals l1 (i, i-1), l2 (i, i-2)
-    dd = np.empty(m)
-    l1 = np.zeros(m)
-    l2 = np.zeros(m)
-    for i in range(m):
-        v = a0[i]
-        if i >= 2:
-            l2[i] = a2[i - 2] / dd[i - 2]
-            v -= l2[i] * l2[i] * dd[i - 2]
-        if i >= 1:
-            x = a1[i - 1]
-            if i >= 2:
-                x -= l2[i] * dd[i - 2] * l1[i - 1]
-            l1[i] = x / dd[i - 1]
-            v -= l1[i] * l1[i] * dd[i - 1]
-        dd[i] = v
-    gamma = np.zeros((n, d))
-    z = np.empty(m)
-    g = np.empty((n, d))
-    for c in range(d):
-        for j in range(m):              # z = L^-1 Q^T Y
-            v = q0[j] * Y[j, c] + q1[j] * Y[j + 1, c] + q2[j] * Y[j + 2, c]
-            if j >= 1:
-                v -= l1[j] * z[j - 1]
-            if j >= 2:
-                v -= l2[j] * z[j - 2]
-            z[j] = v
-        for j in range(m - 1, -1, -1):  # gamma = L^-T D^-1 z
-            v = z[j] / dd[j]
-            if j + 1 < m:
-                v -= l1[j + 1] * gamma[j + 2, c]
-            if j + 2 < m:
-                v -= l2[j + 2] * gamma[j + 3, c]
-            gamma[j + 1, c] = v
-        for r in range(n):              # g = Y - lam W^-1 Q gamma
-            qg = 0.0
-            if r < m:
-                qg += q0[r] * gamma[r + 1, c]
-            if 1 <= r <= m:
-                qg += q1[r - 1] * gamma[r, c]
-            if r >= 2:
-                qg += q2[r - 2] * gamma[r - 1, c]
-            g[r, c] = Y[r, c] - lam * qg / w[r]
-    return g, gamma
+    from scipy.linalg import solveh_banded
+
+    h = np.diff(x)
+    q0 = 1.0 / h[:-1]                   # Q[j, j], Q[j + 1, j], Q[j + 2, j] of column j
+    q2 = 1.0 / h[1:]
+    q1 = -q0 - q2
+    m = q0.shape[0]
+    ab = np.zeros((3, m))               # upper banded storage of R + lam Q^T W^-1 Q
+    ab[2] = (h[:-1] + h[1:]) / 3.0 + lam * (q0 ** 2 / w[:-2] + q1 ** 2 / w[1:-1]
+                                             + q2 ** 2 / w[2:])
+    ab[1, 1:] = h[1:-1] / 6.0 + lam * (q1[:-1] * q0[1:] / w[1:-2]
+                                       + q2[:-1] * q1[1:] / w[2:-1])
+    ab[0, 2:] = lam * q2[:-2] * q0[2:] / w[2:-2]
+    rhs = q0[:, None] * Y[:-2] + q1[:, None] * Y[1:-1] + q2[:, None] * Y[2:]
+    gamma = np.zeros_like(Y)
+    gamma[1:-1] = solveh_banded(ab, rhs)
+    qg = np.zeros_like(Y)               # Q gamma
+    qg[:-2] += q0[:, None] * gamma[1:-1]
+    qg[1:-1] += q1[:, None] * gamma[1:-1]
+    qg[2:] += q2[:, None] * gamma[1:-1]
+    return Y - lam * qg / w[:, None], gamma
 
 
 def _eval_pieces(x, g, gamma, x_new):
@@ -254,7 +212,7 @@ def _values(x: np.ndarray, Y: np.ndarray, w: np.ndarray, lam: float,
         y0, y1 = (Y[0], Y[1]) if n == 2 else _weighted_line_ends(x, Y, w)
         u = ((x_new - x[0]) / (x[-1] - x[0]))[:, None]
         return (1.0 - u) * y0 + u * y1
-    g, gamma = _reinsch_kernel(np.diff(x), np.ascontiguousarray(Y), w, float(lam))
+    g, gamma = _reinsch(x, Y, w, float(lam))
     return _eval_pieces(x, g, gamma, x_new)
 
 
@@ -359,7 +317,7 @@ def fit_evaluate(x: ArrayLike, Y: ArrayLike, weights: ArrayLike, x_new: ArrayLik
     """The values at ``x_new`` of :func:`smoothing_spline`, computed without SciPy.
 
     The same minimiser and the same extrapolation (the end cubic pieces), from the
-    O(n) Reinsch solution :func:`_reinsch_kernel`; see the module notes for why.
+    O(n) Reinsch solution :func:`_reinsch`; see the module notes for why.
 
     Parameters
     ----------
