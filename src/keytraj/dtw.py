@@ -27,9 +27,10 @@ Band (the paper's shape-preserving constraint, after Sakoe and Chiba)
 
 Layers
 ------
-``_dtw_band_kernel`` and ``_backtrack_kernel`` are numba kernels over validated,
-contiguous arrays; :func:`dtw` validates and calls them; ``_reference_dtw`` is the
-plain NumPy O(R F) oracle the tests compare against.
+``_dtw_window_kernel`` and ``_backtrack_window_kernel`` are numba kernels over
+validated, contiguous arrays (``_dtw_band_kernel`` and ``_backtrack_kernel`` call them
+with rows of a fixed stride); :func:`dtw` validates and calls them; ``_reference_dtw``
+is the plain NumPy O(R F) oracle the tests compare against.
 """
 from __future__ import annotations
 
