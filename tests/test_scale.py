@@ -3,6 +3,7 @@ import os
 import shutil
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -97,19 +98,25 @@ def test_import_and_help_load_nothing_heavy():
     assert r.stdout.split() == ["TrajectoryLearner", "keytraj"], r.stderr
 
 
+def _small_csv_set(folder, random_state):
+    """4 short painting demonstrations (2 subjects) as CSV files in ``folder``; their paths."""
+    from keytraj.io import write_trajectory
+    from keytraj.synthetic import painting_panel
+
+    s = painting_panel(random_state=random_state, duration_scale=0.05, n_subjects=2,
+                       demos_per_subject=2)
+    files = []
+    for m, (t, x) in enumerate(zip(s.times, s.demonstrations)):
+        files.append(str(folder / f"d{m}.csv"))
+        write_trajectory(files[-1], t, x, s.columns)
+    return files
+
+
 def test_learn_imports_no_interpolation_learning_or_plotting_library(tmp_path):
     """A plain `keytraj learn` loads neither scipy.interpolate (the learner solves its
     spline itself: the import cost 0.3 s), nor scikit-learn, matplotlib, plotly or dask.
     (numba itself imports scipy.linalg for its own BLAS check, which is not ours.)"""
-    from keytraj.io import write_trajectory
-    from keytraj.synthetic import painting_panel
-
-    s = painting_panel(random_state=0, duration_scale=0.05, n_subjects=2,
-                       demos_per_subject=2)
-    files = []
-    for m, (t, x) in enumerate(zip(s.times, s.demonstrations)):
-        files.append(str(tmp_path / f"d{m}.csv"))
-        write_trajectory(files[-1], t, x, s.columns)
+    files = _small_csv_set(tmp_path, random_state=0)
     code = ("import sys, warnings; warnings.simplefilter('ignore'); import keytraj.cli\n"
             "try:\n    keytraj.cli.main(['learn', '-q', *sys.argv[1:]])\n"
             "except SystemExit as e:\n    assert not e.code, e.code\n"
@@ -121,3 +128,33 @@ def test_learn_imports_no_interpolation_learning_or_plotting_library(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "out.csv").stat().st_size > 0
     assert r.stdout.strip().splitlines()[-1:] in ([], [""]), r.stdout
+
+
+def test_first_run_compiles_the_hmm_kernels_in_a_second_process(tmp_path):
+    """With an empty numba cache, `keytraj learn` starts keytraj._warmup's child, which
+    compiles the Baum-Welch kernels while the command compiles DTW and LBG; the learner
+    waits for it and *loads* those kernels from the cache (a cache hit is only possible
+    from the child: the cache was empty).  The trajectory is the one of an ordinary fit."""
+    from keytraj.io import load_demonstrations
+
+    files = _small_csv_set(tmp_path, random_state=1)
+    out = tmp_path / "out.csv"
+    code = ("import sys, warnings; warnings.simplefilter('ignore')\n"
+            "import keytraj._warmup as w, keytraj.cli, keytraj.hmm as h\n"
+            "assert not w.hmm_kernels_cached()\n"
+            "try:\n    keytraj.cli.main(['learn', '-q', *sys.argv[1:]])\n"
+            "except SystemExit as e:\n    assert not e.code, e.code\n"
+            "print(sum(h._accumulate_one.stats.cache_hits.values()), "
+            "sum(h._accumulate_one.stats.cache_misses.values()), w.hmm_kernels_cached())")
+    env = {k: v for k, v in os.environ.items() if k != "KEYTRAJ_NO_WARMUP"}
+    env.update(PYTHONPATH=str(SRC.parent), NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    r = subprocess.run([sys.executable, "-c", code, *files, "-o", str(out)], env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    hits, misses, cached = r.stdout.split()[-3:]
+    assert int(hits) >= 1 and int(misses) == 0 and cached == "True", r.stdout
+    ours = np.loadtxt(out, delimiter=",", skiprows=1, comments="#")
+    with warnings.catch_warnings():     # tiny data: Q and N_s are lowered, with warnings
+        warnings.simplefilter("ignore")
+        model = TrajectoryLearner().fit(load_demonstrations(files))
+    np.testing.assert_allclose(ours[:, 1:], model.trajectory_, rtol=0, atol=1e-9)

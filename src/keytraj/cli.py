@@ -334,6 +334,10 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
                                "(or run 'keytraj screen --group')")
     if retime and max_speed is None and max_acc is None:
         raise click.UsageError("--retime needs a limit: --max-speed and/or --max-acc")
+    if method in ("keytraj", "calinon", "asfour"):
+        from . import _warmup
+
+        _warmup.start()     # first run only: the HMM kernels compile in a second process
     demos = load_inputs(files, rate=rate, fmt=fmt, markers=markers, topic=topic, frame=frame,
                         orientation=orientation, units=units,
                         input_units=input_units)
@@ -667,8 +671,10 @@ def demo(out, seed, quick, plot_dir, preset):
     Example:
       keytraj demo --quick --out keytraj-demo
     """
+    from . import _warmup
     from .demo import run_demo
 
+    _warmup.start()         # first run only: the HMM kernels compile in a second process
     run_demo(out, seed=seed, duration_scale=0.3 if quick else 1.0, echo=click.echo,
              preset=preset,
              with_gmr=not quick, plot_dir=plot_dir)

@@ -655,6 +655,9 @@ class TrajectoryLearner(TrajectoryEstimator):
 
     # Step 4 -----------------------------------------------------------------
     def _train_hmm(self, init):
+        from . import _warmup
+
+        _warmup.wait()      # a first run's compiling child (keytraj._warmup), if any
         startprob, transmat, emissionprob = init
         self.hmm_ = _hmm.BakisHMM(self.n_states_, self.n_symbols_, n_iter=self.n_iter,
                                   tol=self.tol)
