@@ -113,15 +113,17 @@ def _small_csv_set(folder, random_state):
 
 
 def test_learn_imports_no_interpolation_learning_or_plotting_library(tmp_path):
-    """A plain `keytraj learn` loads neither scipy.interpolate (the learner solves its
-    spline itself: the import cost 0.3 s), nor scikit-learn, matplotlib, plotly or dask.
+    """A plain `keytraj learn` of CSV files loads neither scipy.interpolate (the learner
+    solves its spline itself: the import cost 0.3 s) nor SciPy's spatial, ndimage or
+    optimize, scikit-learn, matplotlib, plotly, dask or the C3D and ROS readers.
     (numba itself imports scipy.linalg for its own BLAS check, which is not ours.)"""
     files = _small_csv_set(tmp_path, random_state=0)
     code = ("import sys, warnings; warnings.simplefilter('ignore'); import keytraj.cli\n"
             "try:\n    keytraj.cli.main(['learn', '-q', *sys.argv[1:]])\n"
             "except SystemExit as e:\n    assert not e.code, e.code\n"
-            "print(' '.join(m for m in ('scipy.interpolate', 'sklearn', 'matplotlib', "
-            "'plotly', 'dask') if m in sys.modules))")
+            "print(' '.join(m for m in ('scipy.interpolate', 'scipy.spatial', "
+            "'scipy.ndimage', 'scipy.optimize', 'sklearn', 'matplotlib', 'plotly', 'dask', "
+            "'ezc3d', 'rosbags') if m in sys.modules))")
     env = {**os.environ, "PYTHONPATH": str(SRC.parent)}
     r = subprocess.run([sys.executable, "-c", code, *files, "-o", str(tmp_path / "out.csv")],
                        env=env, capture_output=True, text=True, timeout=300)
