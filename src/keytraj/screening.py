@@ -224,6 +224,16 @@ def _summary(values: np.ndarray) -> dict:
             "p99": float(p99)}
 
 
+def _positive_values(values) -> np.ndarray:
+    """``values`` as a float array, checked: 1-D, not empty, finite and > 0."""
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 1 or v.size == 0:
+        raise ValueError(f"values should be a non-empty 1-D array, got shape {v.shape}.")
+    if not np.all(np.isfinite(v)) or np.any(v <= 0):
+        raise ValueError(f"values should be finite and > 0, got {v.tolist()}.")
+    return v
+
+
 def robust_outliers(values, *, threshold: float = 3.5, min_ratio: float = 1.5):
     """Flag values far above the others on a log scale (the screening rule).
 
@@ -258,11 +268,7 @@ def robust_outliers(values, *, threshold: float = 3.5, min_ratio: float = 1.5):
     ratio : ndarray (K,)
         ``values / exp(median(log values))``.
     """
-    v = np.asarray(values, dtype=float)
-    if v.ndim != 1 or v.size == 0:
-        raise ValueError(f"values should be a non-empty 1-D array, got shape {v.shape}.")
-    if not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise ValueError(f"values should be finite and > 0, got {v.tolist()}.")
+    v = _positive_values(values)
     threshold = check_float(threshold, "threshold", min_value=0.0)
     min_ratio = check_float(min_ratio, "min_ratio", min_value=1.0)
     lv = np.log(v)
@@ -851,11 +857,7 @@ def upper_outliers(values, *, min_ratio: float, threshold: float = 3.5, floor=No
     >>> flags.tolist(), round(float(ratio[-1]), 2)
     ([False, False, False, False, True], 4.76)
     """
-    v = np.asarray(values, dtype=float)
-    if v.ndim != 1 or v.size == 0:
-        raise ValueError(f"values should be a non-empty 1-D array, got shape {v.shape}.")
-    if not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise ValueError(f"values should be finite and > 0, got {v.tolist()}.")
+    v = _positive_values(values)
     min_ratio = check_float(min_ratio, "min_ratio", min_value=1.0)
     threshold = check_float(threshold, "threshold", min_value=0.0)
     lv = np.log(v)
