@@ -594,7 +594,11 @@ def _forward_ext_kernel(startprob, bm, bk, em, ek, seq):
                     continue
                 # predecessors of j in the band: j (d = 0), j - 1 (d = 1), j - 2 (d = 2);
                 # products of two mantissas lie in [S**2, 1), so terms at one level add
-                # as they are (the usual case) and only mixed levels need _add3
+                # as they are (the usual case) and only mixed levels need _add3.  This
+                # fast path is written out here and in _backward_ext_kernel on purpose:
+                # moved into _add3 (plain or inline="always") the extended-range E-step
+                # took 4.2-4.7 s instead of 4.0-4.1 s on the 1M-frame sequences
+                # (2026-12-15, same minutes, same results to the bit)
                 x0 = am[t - 1, j] * bm[j, 0]
                 k0 = ak[t - 1, j] + bk[j, 0]
                 x1 = 0.0

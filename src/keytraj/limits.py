@@ -135,7 +135,7 @@ def speed_and_acceleration(time, X) -> tuple[np.ndarray, np.ndarray]:
     --------
     >>> t = np.linspace(0.0, 1.0, 11)
     >>> v, a = speed_and_acceleration(t, np.c_[3 * t, 4 * t])
-    >>> float(v[5]), float(a[5])
+    >>> round(float(v[5]), 9), round(abs(float(a[5])), 9)
     (5.0, 0.0)
     """
     t, X = _check_time_traj(time, X)

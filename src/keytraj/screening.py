@@ -132,7 +132,7 @@ def derivative_magnitudes(X, dt: float) -> dict:
     Examples
     --------
     >>> out = derivative_magnitudes(np.arange(5.0)[:, None] ** 2, 1.0)
-    >>> out["acceleration"][2]  # d2/dt2 of t**2 at an interior sample
+    >>> float(out["acceleration"][2])  # d2/dt2 of t**2 at an interior sample
     2.0
     """
     X = np.asarray(X, dtype=float)
