@@ -261,6 +261,37 @@ def limit_options(func):
     return func
 
 
+def check_retime(retime, max_speed, max_acc):
+    """``--retime`` needs ``--max-speed`` or ``--max-acc`` (a usage error otherwise)."""
+    if retime and max_speed is None and max_acc is None:
+        raise click.UsageError("--retime needs a limit: --max-speed and/or --max-acc")
+
+
+def limited_result(est, *, max_speed, max_acc, retime, unit="units", echo=None):
+    """The estimator's ``(time, trajectory)`` checked against the robot limits.
+
+    Retimed along the same path (:func:`keytraj.limits.retime`) when ``retime`` is
+    set and a limit is exceeded; ``echo``, if given, prints the violations and the
+    retiming.  Without limits the result is returned as it is.
+    """
+    time_, traj = est.time_, est.trajectory_
+    if max_speed is None and max_acc is None:
+        return time_, traj
+    from .limits import check_limits, format_violations, retime as _retime
+
+    violations = check_limits(time_, traj, est.columns_, max_speed=max_speed,
+                              max_acc=max_acc, unit=unit)
+    if echo is not None:
+        echo(format_violations(violations))
+    if violations and retime:
+        time_, traj = _retime(time_, traj, max_speed=max_speed, max_acc=max_acc,
+                              columns=est.columns_)
+        if echo is not None:
+            echo(f"retimed: {time_[-1] - time_[0]:.2f} s instead of "
+                 f"{est.time_[-1] - est.time_[0]:.2f} s, same path")
+    return time_, traj
+
+
 def screen_options(func):
     opts = [
         click.option("--group", "group_regex", default=None,
@@ -332,8 +363,7 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
     if group_regex is not None and not drop_outliers:
         raise click.UsageError("--group is used by --drop-outliers; add --drop-outliers "
                                "(or run 'keytraj screen --group')")
-    if retime and max_speed is None and max_acc is None:
-        raise click.UsageError("--retime needs a limit: --max-speed and/or --max-acc")
+    check_retime(retime, max_speed, max_acc)
     if method in ("keytraj", "calinon", "asfour"):
         from . import _warmup
 
@@ -368,19 +398,9 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
 
         warn_if_paths_differ(demos)
     model, est = fit_method(method, demos, rate=rate, gmr_components=gmr_components, **params)
-    time_, traj = est.time_, est.trajectory_
-    unit = getattr(demos[0], "units", None) or "units"
-    if max_speed is not None or max_acc is not None:
-        from .limits import check_limits, format_violations, retime as _retime
-
-        violations = check_limits(time_, traj, est.columns_, max_speed=max_speed,
-                                  max_acc=max_acc, unit=unit)
-        click.echo(format_violations(violations))
-        if violations and retime:
-            time_, traj = _retime(time_, traj, max_speed=max_speed, max_acc=max_acc,
-                                  columns=est.columns_)
-            click.echo(f"retimed: {time_[-1] - time_[0]:.2f} s instead of "
-                       f"{est.time_[-1] - est.time_[0]:.2f} s, same path")
+    time_, traj = limited_result(est, max_speed=max_speed, max_acc=max_acc, retime=retime,
+                                 unit=getattr(demos[0], "units", None) or "units",
+                                 echo=click.echo)
     meta = {"keytraj_version": __version__, "method": method,
             "params": model.get_params(), "sources": sources,
             "units": getattr(demos[0], "units", None)}
@@ -788,8 +808,7 @@ def report(files, output, method, gmr_components, columns, drop_outliers, group_
     check_report_path(output)
     if group_regex is not None and not drop_outliers:
         raise click.UsageError("--group is used by --drop-outliers; add --drop-outliers")
-    if retime and max_speed is None and max_acc is None:
-        raise click.UsageError("--retime needs a limit: --max-speed and/or --max-acc")
+    check_retime(retime, max_speed, max_acc)
     names = [m.strip().lower() for m in methods.split(",") if m.strip()]
     if with_compare and (not names or any(m not in ("keytraj", "calinon", "asfour", "gmr")
                                           for m in names)):
@@ -812,13 +831,7 @@ def report(files, output, method, gmr_components, columns, drop_outliers, group_
     else:
         model, est = fit_method(method, learn_from, rate=rate, gmr_components=gmr_components,
                                 **params)
-    time_, traj = est.time_, est.trajectory_
-    if retime:
-        from .limits import check_limits, retime as _retime
-
-        if check_limits(time_, traj, est.columns_, max_speed=max_speed, max_acc=max_acc):
-            time_, traj = _retime(time_, traj, max_speed=max_speed, max_acc=max_acc,
-                                  columns=est.columns_)
+    time_, traj = limited_result(est, max_speed=max_speed, max_acc=max_acc, retime=retime)
     write_run_report(output, demos=demos, model=model, estimator=est, method=method,
                      screening=screening, kept=kept, files=files,
                      group_regex=group_regex, rate=rate, max_speed=max_speed, max_acc=max_acc,
