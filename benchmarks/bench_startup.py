@@ -1,0 +1,111 @@
+"""Where the wall time of a fresh ``keytraj learn`` goes, against programs that do less.
+
+Usage::
+
+    python benchmarks/bench_startup.py [--repeat 5]
+
+Times fresh processes, interleaved in ``--repeat`` rounds so that a drift of the
+machine's speed touches every row alike, and prints the best and the median wall
+time of each:
+
+* the interpreter alone, ``import numpy``, ``import numba``, and ``import
+  scipy.linalg`` after NumPy (what numba's CPU target imports for its BLAS check);
+* the smallest numba program: one ``@njit(cache=True)`` function of one line,
+  compiled and cached by a first run, called once.  Every process that runs a
+  numba kernel pays this;
+* ``keytraj --help``, and ``keytraj learn`` on the paper-sized painting set (12
+  CSV files, 66,687 frames, as ``bench_pipeline.py``), with the kernels cached.
+
+It then times ``TrajectoryLearner.fit`` on the same demonstrations in this (warm)
+process, and prints the sum of the smallest numba program and that fit: a bound
+below which no numba-based ``keytraj learn`` of this data can go on this machine.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+_ONE_KERNEL = textwrap.dedent("""\
+    import numba
+
+    @numba.njit(cache=True)
+    def f(x):
+        return x + 1.0
+
+    f(1.0)
+    """)
+
+
+def _wall(cmd, env):
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+
+    from keytraj import TrajectoryLearner, load_demonstrations
+    from keytraj.synthetic import painting_panel, save_csv_set
+
+    py = sys.executable
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        files = [str(p) for p in save_csv_set(painting_panel(random_state=0), tmp, "panel")]
+        kernel = tmp / "one_kernel.py"
+        kernel.write_text(_ONE_KERNEL)
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp / "numba_cache"))
+        learn = [py, "-m", "keytraj", "learn", "-q", *files, "-o", str(tmp / "gen.csv")]
+        rows = [
+            ("python -c pass", [py, "-c", "pass"], os.environ),
+            ("import numpy", [py, "-c", "import numpy"], os.environ),
+            ("import numpy, scipy.linalg", [py, "-c", "import numpy, scipy.linalg"],
+             os.environ),
+            ("import numba", [py, "-c", "import numba"], os.environ),
+            ("one cached numba kernel, called once", [py, str(kernel)], env),
+            ("keytraj --help", [py, "-m", "keytraj", "--help"], os.environ),
+            ("keytraj learn, paper-sized set", learn, os.environ),
+        ]
+        for _, cmd, e in rows[-3:]:          # compile and cache before timing
+            _wall(cmd, e)
+        walls = {name: [] for name, _, _ in rows}
+        for _ in range(args.repeat):
+            for name, cmd, e in rows:
+                walls[name].append(_wall(cmd, e))
+
+        demos = load_demonstrations(files)
+        TrajectoryLearner().fit(demos)
+        fits = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            TrajectoryLearner().fit(demos)
+            fits.append(time.perf_counter() - t0)
+
+    n = [d.data.shape[0] for d in demos]
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
+          f"{platform.python_version()}, {platform.system()} {platform.release()}; "
+          f"load average at the end {os.getloadavg()[0]:.2f}")
+    print(f"data: {len(n)} demonstrations, {sum(n)} frames; {args.repeat} interleaved rounds")
+    print()
+    print(f"{'fresh process':<40}{'best s':>9}{'median s':>10}")
+    for name, w in walls.items():
+        print(f"{name:<40}{min(w):>9.3f}{statistics.median(w):>10.3f}")
+    print()
+    floor = min(walls["one cached numba kernel, called once"])
+    print(f"{'TrajectoryLearner.fit, warm, in process':<40}{min(fits):>9.3f}"
+          f"{statistics.median(fits):>10.3f}")
+    print(f"{'one-kernel program + fit (best)':<40}{floor + min(fits):>9.3f}")
+
+
+if __name__ == "__main__":
+    main()
