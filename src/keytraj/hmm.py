@@ -735,15 +735,14 @@ def _backward_ext_kernel(bm, bk, em, ek, seq, am, ak, log_c, start_counts, trans
             start_counts[i] += _value(am[0, i] * nm[i], ak[0, i] + nk[i])
 
 
-def _accumulate_many(startprob, band, emis, seqs, offsets, exact=None):
+def _accumulate_many(startprob, band, emis, seqs, offsets):
     """Expected counts of every sequence; ``seqs`` concatenated, ``offsets`` (M+1,).
 
     Each sequence goes through the scaled :func:`_accumulate_one`; if that flags
     precision loss, its counts are discarded and it is redone by the extended-range
-    :func:`_accumulate_one_ext`.  ``exact`` (M,) bool, optional, sends sequences
-    straight to :func:`_accumulate_one_ext` (the fit passes the sequences flagged in
-    the previous iteration: a long sequence that lost precision once usually does
-    again, and the failed scaled pass would be wasted).  Returns per-sequence counts
+    :func:`_accumulate_one_ext`.  (Sending the sequences flagged in earlier
+    iterations straight to the fallback was measured slower: at 2M frames the
+    flagged set changes between iterations.)  Returns per-sequence counts
     ``start`` (M, N), ``trans`` (M, N, 3), ``emis`` (M, N, Q), log-likelihoods (M,)
     and ``used_ext`` (M,) bool; the caller sums over M.
 
@@ -761,13 +760,12 @@ def _accumulate_many(startprob, band, emis, seqs, offsets, exact=None):
     used_ext = np.zeros(m_seq, dtype=np.bool_)
     for m in range(m_seq):
         seq = seqs[offsets[m]:offsets[m + 1]]
-        if exact is None or not exact[m]:
-            ll, bound = _accumulate_one(startprob, band, emis, seq, start[m], trans[m],
-                                        emis_c[m])
-            if bound <= _LOSS_TOL:
-                loglik[m] = ll
-                continue
-            start[m], trans[m], emis_c[m] = 0.0, 0.0, 0.0
+        ll, bound = _accumulate_one(startprob, band, emis, seq, start[m], trans[m],
+                                    emis_c[m])
+        if bound <= _LOSS_TOL:
+            loglik[m] = ll
+            continue
+        start[m], trans[m], emis_c[m] = 0.0, 0.0, 0.0
         used_ext[m] = True
         loglik[m] = _accumulate_one_ext(startprob, band, emis, seq, start[m], trans[m],
                                         emis_c[m])
@@ -1032,11 +1030,8 @@ def _check_sequences(sequences, n_symbols):
     return seqs, np.concatenate(seqs), offsets
 
 
-def _expected_counts(startprob, band, emis, concat, offsets, exact=None):
+def _expected_counts(startprob, band, emis, concat, offsets):
     """Summed expected counts, per-sequence log-likelihoods (M,) and ``used_ext`` (M,).
-
-    ``exact`` (M,) bool, optional: sequences to send straight to the extended-range
-    kernel (see :func:`_accumulate_many`).
 
     The drivers return per-sequence counts, ``(M, N_s, Q)`` for the emissions: with
     many short demonstrations that is more memory than the data (2000 sequences,
@@ -1062,8 +1057,7 @@ def _expected_counts(startprob, band, emis, concat, offsets, exact=None):
     def one(group):
         a, b = group
         return _accumulate_many(startprob, band, emis, concat[offsets[a]:offsets[b]],
-                                offsets[a:b + 1] - offsets[a],
-                                None if exact is None else exact[a:b])
+                                offsets[a:b + 1] - offsets[a])
 
     order = sorted(range(len(groups)), key=lambda g: -int(lengths[groups[g][0]:groups[g][1]]
                                                           .sum()))
