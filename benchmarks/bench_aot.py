@@ -11,6 +11,10 @@ the numba kernel on the HMM and the quantised sequences of the paper-sized paint
 set.  Prints the time per lattice cell (sequence frames x states) of each, best of
 ``--repeat`` passes over the 12 sequences, and whether the outputs are bit-identical.
 
+Then it builds a busy loop with numba's own ahead-of-time compiler, ``numba.pycc``,
+and times one call against two calls on two threads, beside the same loop as a
+``@njit(nogil=True)`` function: whether pycc-built kernels could still use both cores.
+
 This measures the question behind issue 10's 1-second start: numba's per-process cost
 (``bench_startup.py``) could be avoided by building the kernels at install time, but
 only if that is worth a second implementation, which it is not if the compiled kernels
@@ -20,10 +24,13 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import importlib
 import shutil
 import subprocess
 import sys
 import tempfile
+import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -93,6 +100,63 @@ done:
 """
 
 
+_PYCC_BUILD = textwrap.dedent("""\
+    import sys
+    from numba.pycc import CC
+
+    cc = CC("spin_aot")
+    cc.output_dir = sys.argv[1]
+
+    @cc.export("spin", "f8(i8)")
+    def spin(n):
+        s = 0.0
+        for i in range(n):
+            s += (i % 7) * 0.5
+        return s
+
+    cc.compile()
+    """)
+
+
+def _spin(n):
+    s = 0.0
+    for i in range(n):
+        s += (i % 7) * 0.5
+    return s
+
+
+def _one_and_two_threads(f, n):
+    f(n)                                    # load or compile
+    t0 = time.perf_counter()
+    f(n)
+    one = time.perf_counter() - t0
+    threads = [threading.Thread(target=f, args=(n,)) for _ in range(2)]
+    t0 = time.perf_counter()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return one, time.perf_counter() - t0
+
+
+def _gil_check(tmp):
+    import numba
+
+    build = tmp / "build_spin.py"
+    build.write_text(_PYCC_BUILD)
+    subprocess.run([sys.executable, str(build), str(tmp)], check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sys.path.insert(0, str(tmp))
+    aot = importlib.import_module("spin_aot").spin
+    n = 200_000_000
+    print()
+    print(f"{f'a loop of {n:,} steps':<38}{'one call s':>11}{'two threads s':>15}")
+    for name, f in (("numba.pycc (ahead of time)", aot),
+                    ("@njit(nogil=True)", numba.njit(nogil=True)(_spin))):
+        one, two = _one_and_two_threads(f, n)
+        print(f"{name:<38}{one:>11.2f}{two:>15.2f}")
+
+
 def _compile(tmp, opt):
     src = tmp / "forward.c"
     src.write_text(_C)
@@ -155,6 +219,7 @@ def main():
             same = all(np.array_equal(a, b) and np.array_equal(c, d)
                        for (a, c), (b, d) in zip(out, reference))
             print(f"{name:<38}{best / cells * 1e9:>9.2f}{str(same):>25}")
+        _gil_check(tmp)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,10 @@ time of each:
   scipy.linalg`` after NumPy (what numba's CPU target imports for its BLAS check);
 * the smallest numba program: one ``@njit(cache=True)`` function of one line,
   compiled and cached by a first run, called once.  Every process that runs a
-  numba kernel pays this;
+  numba kernel pays this.  The same program under the numba and SciPy settings
+  that might shorten numba's start (``NUMBA_OPT=0``, ``NUMBA_DISABLE_INTEL_SVML=1``,
+  ``SCIPY_ARRAY_API=1``), and the same function built ahead of time by
+  ``numba.pycc`` (if ``gcc`` is on PATH), imported and called without numba;
 * ``keytraj --help``, and ``keytraj learn`` on the paper-sized painting set (12
   CSV files, 66,687 frames, as ``bench_pipeline.py``), with the kernels cached.
 
@@ -25,6 +28,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import shutil
 import statistics
 import subprocess
 import sys
@@ -41,6 +45,20 @@ _ONE_KERNEL = textwrap.dedent("""\
         return x + 1.0
 
     f(1.0)
+    """)
+
+_PYCC_BUILD = textwrap.dedent("""\
+    import sys
+    from numba.pycc import CC
+
+    cc = CC("one_kernel_aot")
+    cc.output_dir = sys.argv[1]
+
+    @cc.export("f", "f8(f8)")
+    def f(x):
+        return x + 1.0
+
+    cc.compile()
     """)
 
 
@@ -73,10 +91,23 @@ def main():
              os.environ),
             ("import numba", [py, "-c", "import numba"], os.environ),
             ("one cached numba kernel, called once", [py, str(kernel)], env),
+        ]
+        for setting in ("NUMBA_OPT=0", "NUMBA_DISABLE_INTEL_SVML=1", "SCIPY_ARRAY_API=1"):
+            key, value = setting.split("=")
+            rows.append((f"  the same, {setting}", [py, str(kernel)], dict(env, **{key: value})))
+        if shutil.which("gcc"):
+            build = tmp / "build_aot.py"
+            build.write_text(_PYCC_BUILD)
+            subprocess.run([py, str(build), str(tmp)], check=True, env=env,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            rows.append(("  the same function by numba.pycc",
+                         [py, "-c", "import one_kernel_aot; one_kernel_aot.f(1.0)"],
+                         dict(env, PYTHONPATH=str(tmp))))
+        rows += [
             ("keytraj --help", [py, "-m", "keytraj", "--help"], os.environ),
             ("keytraj learn, paper-sized set", learn, os.environ),
         ]
-        for _, cmd, e in rows[-3:]:          # compile and cache before timing
+        for _, cmd, e in rows[4:]:           # compile and cache before timing
             _wall(cmd, e)
         walls = {name: [] for name, _, _ in rows}
         for _ in range(args.repeat):
