@@ -216,9 +216,10 @@ def main():
                 t0 = time.perf_counter()
                 out = run()
                 best = min(best, time.perf_counter() - t0)
-            same = all(np.array_equal(a, b) and np.array_equal(c, d)
-                       for (a, c), (b, d) in zip(out, reference))
-            print(f"{name:<38}{best / cells * 1e9:>9.2f}{str(same):>25}")
+            same = "-" if run is numba_pass else str(all(
+                np.array_equal(a, b) and np.array_equal(c, d)
+                for (a, c), (b, d) in zip(out, reference)))
+            print(f"{name:<38}{best / cells * 1e9:>9.2f}{same:>25}")
         _gil_check(tmp)
 
 

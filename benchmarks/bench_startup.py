@@ -14,10 +14,14 @@ time of each:
   compiled and cached by a first run, called once.  Every process that runs a
   numba kernel pays this.  The same program under the numba and SciPy settings
   that might shorten numba's start (``NUMBA_OPT=0``, ``NUMBA_DISABLE_INTEL_SVML=1``,
-  ``SCIPY_ARRAY_API=1``), and the same function built ahead of time by
-  ``numba.pycc`` (if ``gcc`` is on PATH), imported and called without numba;
+  ``SCIPY_ARRAY_API=1``; the cached code is loaded either way, so these rows show
+  only whether the setting changes the start), and the same function built ahead
+  of time by ``numba.pycc`` (if ``gcc`` is on PATH), imported and called without
+  numba;
 * ``keytraj --help``, and ``keytraj learn`` on the paper-sized painting set (12
-  CSV files, 66,687 frames, as ``bench_pipeline.py``), with the kernels cached.
+  CSV files, 66,675 frames, as ``bench_pipeline.py``), with the kernels cached;
+  ``--help`` also through the ``keytraj`` console script beside the interpreter
+  (a wrapper such as pyenv's shim adds its own start to that).
 
 It then times ``TrajectoryLearner.fit`` on the same demonstrations in this (warm)
 process, and prints the sum of the smallest numba program and that fit: a bound
@@ -103,8 +107,12 @@ def main():
             rows.append(("  the same function by numba.pycc",
                          [py, "-c", "import one_kernel_aot; one_kernel_aot.f(1.0)"],
                          dict(env, PYTHONPATH=str(tmp))))
+        rows.append(("python -m keytraj --help", [py, "-m", "keytraj", "--help"], os.environ))
+        script = Path(py).parent / "keytraj"
+        if script.is_file():
+            rows.append(("keytraj --help (console script)", [str(script), "--help"],
+                         os.environ))
         rows += [
-            ("keytraj --help", [py, "-m", "keytraj", "--help"], os.environ),
             ("keytraj learn, paper-sized set", learn, os.environ),
         ]
         for _, cmd, e in rows[4:]:           # compile and cache before timing

@@ -740,9 +740,11 @@ def _accumulate_many(startprob, band, emis, seqs, offsets):
 
     Each sequence goes through the scaled :func:`_accumulate_one`; if that flags
     precision loss, its counts are discarded and it is redone by the extended-range
-    :func:`_accumulate_one_ext`.  (Sending the sequences flagged in earlier
-    iterations straight to the fallback was measured slower: at 2M frames the
-    flagged set changes between iterations.)  Returns per-sequence counts
+    :func:`_accumulate_one_ext`.  (Sending the sequences flagged in the two
+    previous iterations straight to the fallback was measured slower at 2M frames,
+    65 s against 53 s of Baum-Welch: there the flagged set changes between
+    iterations.  At 1M frames it settles on two sequences, whose failed scaled
+    passes such a hint would spare.)  Returns per-sequence counts
     ``start`` (M, N), ``trans`` (M, N, 3), ``emis`` (M, N, Q), log-likelihoods (M,)
     and ``used_ext`` (M,) bool; the caller sums over M.
 
