@@ -17,23 +17,24 @@ def invoke(args):
     return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
 
 
+def _faulty_csv_files(tmp_path_factory, kind, prefix, demos_per_subject, seed):
+    """A severe ``kind`` faulty panel of 3 subjects as CSV files, and the bad one's path."""
+    fs = faulty_panel(kind, "severe", n_subjects=3, demos_per_subject=demos_per_subject,
+                      duration_scale=0.3, random_state=seed)
+    folder = tmp_path_factory.mktemp(kind)
+    files = [str(p) for p in save_csv_set(fs.set, folder, prefix)]
+    return files, files[fs.bad[0]]
+
+
 @pytest.fixture(scope="module")
 def stopped(tmp_path_factory):
     """3 subjects x 2 demonstrations at natural length; one stops at 40 %."""
-    fs = faulty_panel("stopped", "severe", n_subjects=3, demos_per_subject=2,
-                      duration_scale=0.3, random_state=1)
-    folder = tmp_path_factory.mktemp("stopped")
-    files = [str(p) for p in save_csv_set(fs.set, folder, "stop")]
-    return files, files[fs.bad[0]]
+    return _faulty_csv_files(tmp_path_factory, "stopped", "stop", 2, seed=1)
 
 
 @pytest.fixture(scope="module")
 def glitchy(tmp_path_factory):
-    fs = faulty_panel("glitch", "severe", n_subjects=3, demos_per_subject=1,
-                      duration_scale=0.3, random_state=2)
-    folder = tmp_path_factory.mktemp("glitch")
-    files = [str(p) for p in save_csv_set(fs.set, folder, "gl")]
-    return files, files[fs.bad[0]]
+    return _faulty_csv_files(tmp_path_factory, "glitch", "gl", 1, seed=2)
 
 
 def test_screen_json_reasons_keyed_by_the_paths_as_given(stopped, monkeypatch):

@@ -26,6 +26,12 @@ PEG = Path(__file__).resolve().parents[2] / "shared" / "data" / "tool-demos" / "
 
 
 # ------------------------------------------------------------------------------ the rule
+def _as_demonstrations(s, pattern):
+    """The demonstrations of synthetic set ``s`` in mm, named ``pattern.format(i)``."""
+    return [Demonstration(t, x, s.columns, pattern.format(i), "mm")
+            for i, (t, x) in enumerate(zip(s.times, s.demonstrations))]
+
+
 def test_upper_outliers_hand_worked():
     # logs 0, 0, 0, log 2, log 8: lower median (rank 3 of 5) = 0, lower half {0, 0, 0}
     # -> one-sided MAD 0 -> z = inf above 0; the ratio decides
@@ -99,8 +105,7 @@ def test_repair_demonstrations_warns_once_and_fixes_the_glitch():
     fs = faulty_panel("glitch", "severe", n_subjects=3, demos_per_subject=1,
                       duration_scale=0.3, random_state=2)
     s = fs.set
-    demos = [Demonstration(t, x, s.columns, f"d{i}.csv", "mm")
-             for i, (t, x) in enumerate(zip(s.times, s.demonstrations))]
+    demos = _as_demonstrations(s, "d{}.csv")
     with pytest.warns(KeytrajWarning, match=r"repaired tracking glitches .*d%d\.csv"
                       % fs.bad[0]) as rec:
         out = repair_demonstrations(demos)
@@ -166,8 +171,7 @@ def test_json_has_outliers_reasons_and_stats():
     fs = faulty_panel("stopped", "severe", n_subjects=3, demos_per_subject=2,
                       duration_scale=0.3, random_state=1)
     s = fs.set
-    demos = [Demonstration(t, x, s.columns, f"dir/p_{i}.csv", "mm")
-             for i, (t, x) in enumerate(zip(s.times, s.demonstrations))]
+    demos = _as_demonstrations(s, "dir/p_{}.csv")
     doc = json.loads(json.dumps(screen(demos).to_dict()))
     bad = f"dir/p_{fs.bad[0]}.csv"
     assert doc["outliers"] == [bad]
