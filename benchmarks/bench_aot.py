@@ -177,7 +177,7 @@ def main():
 
     from keytraj import TrajectoryLearner, load_demonstrations
     from keytraj.hmm import _forward_scaled
-    from keytraj.synthetic import painting_panel, save_csv_set
+    from keytraj.datasets import painting_panel, save_csv_set
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

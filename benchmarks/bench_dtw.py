@@ -61,7 +61,7 @@ def _mib(nbytes: float) -> str:
 
 def compare_multiscale(band):
     """Coarse-to-fine against exact banded DTW on ``painting_panel()``'s positions."""
-    from keytraj.synthetic import painting_panel
+    from keytraj.datasets import painting_panel
 
     s = painting_panel(random_state=0)
     pos = [d[:, :3] for d in s.demonstrations]

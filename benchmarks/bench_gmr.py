@@ -23,7 +23,7 @@ import numpy as np
 
 from keytraj.baselines import GMR_TIMING_STEPS, GMRBaseline
 from keytraj.learner import TIMING_STEPS, TrajectoryLearner
-from keytraj.synthetic import painting_panel
+from keytraj.datasets import painting_panel
 
 
 def _fit_timed(make, data):

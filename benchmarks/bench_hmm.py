@@ -57,8 +57,8 @@ def timed(fn, repeat=3):
 def bench_pipeline():
     """Fit on the pipeline's real sequences (see the module docstring)."""
     from keytraj import TrajectoryLearner
-    from keytraj.learner import as_demonstration_arrays
-    from keytraj.synthetic import painting_panel
+    from keytraj.preprocessing import as_demonstration_arrays
+    from keytraj.datasets import painting_panel
 
     s = painting_panel(random_state=0)
     m = TrajectoryLearner()

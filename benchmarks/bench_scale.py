@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/bench_scale.py [--family slow|many|both] [--sizes 50000,100000,...]
 
-Two families of synthetic painting data (``keytraj.synthetic.painting_panel``),
+Two families of synthetic painting data (``keytraj.datasets.painting_panel``),
 each at total frame counts from 50k to 2M (6 sizes by default):
 
 * ``slow``: the same task slowed down: 12 demonstrations, 6-D, ``duration_scale``
@@ -32,7 +32,7 @@ import sys
 CHILD = r"""
 import json, resource, sys, time, warnings
 warnings.simplefilter("ignore")
-from keytraj.synthetic import painting_panel
+from keytraj.datasets import painting_panel
 from keytraj.learner import TrajectoryLearner
 rss_start = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 family, size = sys.argv[1], int(sys.argv[2])

@@ -78,7 +78,7 @@ def main():
     args = ap.parse_args()
 
     from keytraj import TrajectoryLearner, load_demonstrations
-    from keytraj.synthetic import painting_panel, save_csv_set
+    from keytraj.datasets import painting_panel, save_csv_set
 
     py = sys.executable
     with tempfile.TemporaryDirectory() as tmp:

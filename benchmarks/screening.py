@@ -1,9 +1,9 @@
 """Screening benchmark (issue 9): detection and false-alarm rates per kind of bad demonstration.
 
-For every kind of :data:`keytraj.synthetic.FAULT_KINDS` at every severity, and
+For every kind of :data:`keytraj.datasets.FAULT_KINDS` at every severity, and
 for the fault-free families ("clean", "tempo": subjects 2x faster than the
 others), ``--seeds`` sets of 16 painting demonstrations (4 subjects x 4) are
-drawn with :func:`keytraj.synthetic.faulty_panel` and screened per
+drawn with :func:`keytraj.datasets.faulty_panel` and screened per
 demonstration with :func:`keytraj.screening.screen` (default rule).
 
 Reported per kind and severity:
@@ -35,7 +35,7 @@ import warnings
 import numpy as np
 
 from keytraj.screening import screen
-from keytraj.synthetic import (FAULT_FREE_KINDS, FAULT_KINDS, SEVERITIES, faulty_panel,
+from keytraj.datasets import (FAULT_FREE_KINDS, FAULT_KINDS, SEVERITIES, faulty_panel,
                                painting_panel)
 
 #: The words a reason must contain for each kind to count as caught for the right reason.

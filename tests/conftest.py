@@ -9,7 +9,7 @@ import pytest
 @pytest.fixture(scope="session")
 def panel_set():
     """Experiment 1 at the paper's size: 3 subjects x 4 demonstrations, ~5500 frames."""
-    from keytraj.synthetic import painting_panel
+    from keytraj.datasets import painting_panel
 
     return painting_panel(random_state=0)
 
@@ -25,7 +25,7 @@ def panel_model(panel_set):
 @pytest.fixture(scope="session")
 def small_set():
     """A short version (30 % of the length) for tests that need any fitted model."""
-    from keytraj.synthetic import painting_panel
+    from keytraj.datasets import painting_panel
 
     return painting_panel(random_state=1, duration_scale=0.3)
 

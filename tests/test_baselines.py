@@ -24,7 +24,7 @@ from keytraj.baselines import (
 )
 from keytraj.compare import compare
 from keytraj.learner import TrajectoryLearner
-from keytraj.synthetic import painting_panel
+from keytraj.datasets import painting_panel
 
 from conftest import assert_reference_is_most_likely
 

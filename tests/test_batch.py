@@ -23,7 +23,7 @@ def _data(path):
 @pytest.fixture(scope="module")
 def tasks(tmp_path_factory):
     """Four small good tasks and one broken one (an unreadable file)."""
-    from keytraj.synthetic import painting_panel, save_csv_set
+    from keytraj.datasets import painting_panel, save_csv_set
 
     root = tmp_path_factory.mktemp("tasks")
     good = []

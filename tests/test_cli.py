@@ -12,7 +12,7 @@ from keytraj.cli import cli
 
 @pytest.fixture(scope="module")
 def csv_files(tmp_path_factory):
-    from keytraj.synthetic import painting_panel, save_csv_set
+    from keytraj.datasets import painting_panel, save_csv_set
 
     s = painting_panel(n_subjects=2, demos_per_subject=2, duration_scale=0.3, random_state=5)
     folder = tmp_path_factory.mktemp("demos")
@@ -195,7 +195,7 @@ def test_progress_goes_to_stderr_only(monkeypatch, tmp_path):
     import json
 
     import keytraj.cli as cli_module
-    from keytraj.synthetic import painting_panel, save_csv_set
+    from keytraj.datasets import painting_panel, save_csv_set
 
     files = [str(f) for f in save_csv_set(painting_panel(random_state=2, duration_scale=0.1),
                                           tmp_path, "p")]

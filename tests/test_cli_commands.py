@@ -3,7 +3,7 @@
 The commands run in-process through click's ``CliRunner`` (fast, and optional
 imports can be monkeypatched) and, where exit codes and the absence of a
 traceback matter, as ``python -m keytraj`` subprocesses.  Data are short synthetic
-painting demonstrations (:mod:`keytraj.synthetic`) written in ``tmp_path`` as CSV,
+painting demonstrations (:mod:`keytraj.datasets`) written in ``tmp_path`` as CSV,
 tool-pose text, NPZ, C3D (ezc3d) and ROS 2 bags (rosbags); results are checked
 against the known truth (the panel's corners), finite differences computed here,
 and files read back with the libraries that define the formats.
@@ -80,7 +80,7 @@ def speed_acc(t, xyz):
 @pytest.fixture(scope="module")
 def panel(tmp_path_factory):
     """4 subjects x 2 demonstrations; subject 4 is jerky.  CSV files in mm."""
-    from keytraj.synthetic import painting_panel, save_csv_set
+    from keytraj.datasets import painting_panel, save_csv_set
 
     s = painting_panel(n_subjects=4, demos_per_subject=2, duration_scale=0.3,
                        jerky_subjects=(4,), random_state=0)
@@ -91,7 +91,7 @@ def panel(tmp_path_factory):
 @pytest.fixture(scope="module")
 def small(tmp_path_factory):
     """3 demonstrations of one subject (the set most tests learn from), CSV in mm."""
-    from keytraj.synthetic import painting_panel, save_csv_set
+    from keytraj.datasets import painting_panel, save_csv_set
 
     s = painting_panel(n_subjects=1, demos_per_subject=3, duration_scale=0.3, random_state=1)
     folder = tmp_path_factory.mktemp("small")

@@ -8,7 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from keytraj.cli import cli
-from keytraj.synthetic import faulty_panel, save_csv_set
+from keytraj.datasets import faulty_panel, save_csv_set
 
 PEG = Path(__file__).resolve().parents[2] / "shared" / "data" / "tool-demos" / "peg"
 

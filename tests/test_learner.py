@@ -6,7 +6,7 @@ import pytest
 
 from keytraj import KeytrajWarning, TrajectoryLearner, load_model
 from keytraj.demo import corner_errors
-from keytraj.learner import key_point_frames, prune_key_points
+from keytraj.keypoints import key_point_frames, prune_key_points
 
 from conftest import assert_reference_is_most_likely, eq8_sums
 
@@ -166,7 +166,7 @@ def test_handwriting_like_2d_demos():
 
 
 def test_short_demos_adapt_defaults_with_warnings():
-    from keytraj.synthetic import painting_panel
+    from keytraj.datasets import painting_panel
 
     s = painting_panel(n_subjects=2, demos_per_subject=2, duration_scale=300 / 5500,
                        random_state=2)
@@ -179,7 +179,7 @@ def test_short_demos_adapt_defaults_with_warnings():
 
 
 def test_dropouts_are_interpolated():
-    from keytraj.synthetic import painting_panel
+    from keytraj.datasets import painting_panel
 
     s = painting_panel(random_state=4, duration_scale=0.3, dropouts=True)
     assert any(np.isnan(d).any() for d in s.demonstrations)
@@ -269,7 +269,7 @@ def test_parameter_errors_name_the_argument():
 def test_angles_are_unwrapped_before_irregular_resampling():
     # yaw crosses +-pi between irregular samples: interpolating the wrapped values
     # would put ~0 between 3.13 and -3.13
-    from keytraj.learner import as_demonstration_arrays, preprocess_demonstrations
+    from keytraj.preprocessing import as_demonstration_arrays, preprocess_demonstrations
 
     rng = np.random.default_rng(0)
     raws, ts = [], []
@@ -287,7 +287,7 @@ def test_angles_are_unwrapped_before_irregular_resampling():
 
 
 def test_long_dropout_is_filled_with_a_warning():
-    from keytraj.learner import as_demonstration_arrays, preprocess_demonstrations
+    from keytraj.preprocessing import as_demonstration_arrays, preprocess_demonstrations
 
     t = np.arange(500) / 100.0
     a = np.column_stack([np.sin(t), np.cos(t)])

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from keytraj import KeytrajWarning, TrajectoryLearner
-from keytraj.learner import PAPER_STATE_DURATION, effective_smoothing, retimed_key_times
+from keytraj.keypoints import retimed_key_times
+from keytraj.spline import PAPER_STATE_DURATION, effective_smoothing
 
 from conftest import assert_reference_is_most_likely
 
@@ -125,7 +126,7 @@ def test_fit_uses_the_state_duration_of_its_own_data(small_model):
 def there_and_back():
     """Short painting demonstrations followed by their own reversal: both the start and
     the end lie in the scattered approach, so eq. (7) gives both end clusters 0."""
-    from keytraj.synthetic import painting_panel
+    from keytraj.datasets import painting_panel
 
     s = painting_panel(random_state=1, duration_scale=0.15)
     demos = [np.vstack([d, d[::-1][1:]]) for d in s.demonstrations]
@@ -249,7 +250,7 @@ def test_coarse_alignment_uses_the_smallest_stride_within_alignment_frames(small
 
 # ------------------------------------------------------------------ input handling
 def test_plain_arrays_default_to_100_hz_time_stamps():
-    from keytraj.learner import as_demonstration_arrays
+    from keytraj.preprocessing import as_demonstration_arrays
 
     raw = as_demonstration_arrays([np.zeros((5, 2)), np.ones((4, 2))])
     np.testing.assert_allclose(raw[0].time, np.arange(5) / 100.0)
@@ -272,7 +273,7 @@ def test_codebook_sizes_below_two_are_rejected():
 
 
 def test_preprocess_resamples_at_the_rate_given_or_the_recordings_median():
-    from keytraj.learner import as_demonstration_arrays, preprocess_demonstrations
+    from keytraj.preprocessing import as_demonstration_arrays, preprocess_demonstrations
 
     t = np.arange(201) / 100.0
     raw = as_demonstration_arrays([np.column_stack([t, -t])] * 2, times=[t, t])
@@ -284,7 +285,7 @@ def test_preprocess_resamples_at_the_rate_given_or_the_recordings_median():
 
 
 def test_times_shape_error_names_the_expected_length():
-    from keytraj.learner import as_demonstration_arrays
+    from keytraj.preprocessing import as_demonstration_arrays
 
     with pytest.raises(ValueError, match=r"times of demonstrations\[1\] should have shape "
                                          r"\(6,\), got \(5,\)"):
@@ -293,7 +294,7 @@ def test_times_shape_error_names_the_expected_length():
 
 
 def test_preprocess_default_window_is_the_papers_10():
-    from keytraj.learner import as_demonstration_arrays, preprocess_demonstrations
+    from keytraj.preprocessing import as_demonstration_arrays, preprocess_demonstrations
 
     rng = np.random.default_rng(0)
     t = np.arange(300) / 100.0
@@ -379,7 +380,7 @@ def test_documented_defaults_are_the_defaults():
 def test_time_stamps_spanning_too_long_are_refused_at_the_threshold():
     # a span of more than 100 frames per sample plus 1000 frames is a glitch
     from keytraj import InputError
-    from keytraj.learner import as_demonstration_arrays, preprocess_demonstrations
+    from keytraj.preprocessing import as_demonstration_arrays, preprocess_demonstrations
 
     x = np.array([[0.0], [1.0]])
     ok = as_demonstration_arrays([x, x], times=[[0.0, 11.995], [0.0, 11.995]])
@@ -445,7 +446,7 @@ def test_key_frames_stay_half_a_frame_apart_even_without_a_separation(small_set)
 
 # ------------------------------------------- survivors of a fresh sample (seed 3)
 def test_bounded_key_points_keeps_as_many_as_the_bound_allows():
-    from keytraj.learner import bounded_key_points
+    from keytraj.keypoints import bounded_key_points
 
     # 99 candidates 10 frames apart (10..990); N_s <= 50 allows 49 key points. The
     # smallest separation that leaves at most 49 is 11 (it keeps 20, 40, ..., 980:
@@ -510,7 +511,7 @@ def test_state_key_times_are_seconds_on_the_reference(small_model):
 
 
 def test_bounded_key_points_finds_the_smallest_separation_by_hand_and_by_scan():
-    from keytraj.learner import bounded_key_points, prune_key_points
+    from keytraj.keypoints import bounded_key_points, prune_key_points
 
     kp = np.arange(10, 200, 10)
     # separation 30 keeps 30, 60, ..., 180 (6); 31 keeps 40, 80, 120, 160 (4 <= 5)

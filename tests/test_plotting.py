@@ -8,7 +8,7 @@ import pytest
 from keytraj import KeytrajWarning, plotting
 from keytraj.learner import TrajectoryLearner
 from keytraj.screening import screen
-from keytraj.synthetic import painting_panel
+from keytraj.datasets import painting_panel
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

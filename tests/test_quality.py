@@ -13,7 +13,7 @@ import pytest
 
 from keytraj import TrajectoryLearner
 from keytraj.compare import compare_all
-from keytraj.synthetic import serpentine_fill
+from keytraj.datasets import serpentine_fill
 
 SPACING = 40.0
 

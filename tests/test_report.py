@@ -28,7 +28,7 @@ def _run(args):
 @pytest.fixture(scope="session")
 def report_case(tmp_path_factory):
     """CSV files of the short built-in panel, their report, and the --json outputs."""
-    from keytraj.synthetic import painting_panel, save_csv_set
+    from keytraj.datasets import painting_panel, save_csv_set
 
     folder = tmp_path_factory.mktemp("report")
     s = painting_panel(random_state=1, duration_scale=0.3)

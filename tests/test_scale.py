@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from keytraj import _numba_cache
-from keytraj.learner import TrajectoryLearner, bounded_key_points, prune_key_points
+from keytraj._runtime import numba_cache as _numba_cache
+from keytraj.keypoints import bounded_key_points, prune_key_points
+from keytraj.learner import TrajectoryLearner
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "keytraj"
 
@@ -30,7 +31,7 @@ def test_bounded_key_points_by_hand():
 
 
 def test_learner_bounds_the_state_count():
-    from keytraj.synthetic import painting_panel
+    from keytraj.datasets import painting_panel
 
     s = painting_panel(n_subjects=1, demos_per_subject=3, duration_scale=0.3, random_state=2)
     free = TrajectoryLearner(max_states=None, n_symbols=8).fit(s.demonstrations, times=s.times,
@@ -101,7 +102,7 @@ def test_import_and_help_load_nothing_heavy():
 def _small_csv_set(folder, random_state):
     """4 short painting demonstrations (2 subjects) as CSV files in ``folder``; their paths."""
     from keytraj.io import write_trajectory
-    from keytraj.synthetic import painting_panel
+    from keytraj.datasets import painting_panel
 
     s = painting_panel(random_state=random_state, duration_scale=0.05, n_subjects=2,
                        demos_per_subject=2)
@@ -133,7 +134,7 @@ def test_learn_imports_no_interpolation_learning_or_plotting_library(tmp_path):
 
 
 def test_first_run_compiles_the_hmm_kernels_in_a_second_process(tmp_path):
-    """With an empty numba cache, `keytraj learn` starts keytraj._warmup's child, which
+    """With an empty numba cache, `keytraj learn` starts keytraj._runtime.warmup's child, which
     compiles the Baum-Welch kernels while the command compiles DTW and LBG; the learner
     waits for it and *loads* those kernels from the cache (a cache hit is only possible
     from the child: the cache was empty).  The trajectory is the one of an ordinary fit."""
@@ -142,7 +143,7 @@ def test_first_run_compiles_the_hmm_kernels_in_a_second_process(tmp_path):
     files = _small_csv_set(tmp_path, random_state=1)
     out = tmp_path / "out.csv"
     code = ("import sys, warnings; warnings.simplefilter('ignore')\n"
-            "import keytraj._warmup as w, keytraj.cli, keytraj.hmm as h\n"
+            "import keytraj._runtime.warmup as w, keytraj.cli, keytraj.hmm as h\n"
             "assert not w.hmm_kernels_cached()\n"
             "try:\n    keytraj.cli.main(['learn', '-q', *sys.argv[1:]])\n"
             "except SystemExit as e:\n    assert not e.code, e.code\n"

@@ -15,7 +15,7 @@ from keytraj.screening import (
     robust_outliers,
     screen,
 )
-from keytraj.synthetic import painting_panel
+from keytraj.datasets import painting_panel
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +79,8 @@ def test_derivative_magnitudes_rejects_bad_input():
 
 def test_motion_statistics_use_the_learners_preprocessing(jerky_set):
     """The samples are the derivatives of exactly what TrajectoryLearner learns from."""
-    from keytraj.learner import TrajectoryLearner, as_demonstration_arrays
+    from keytraj.learner import TrajectoryLearner
+    from keytraj.preprocessing import as_demonstration_arrays
 
     s = jerky_set
     demos, times = s.demonstrations[:3], s.times[:3]

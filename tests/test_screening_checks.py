@@ -20,7 +20,7 @@ from keytraj.screening import (
     upper_outliers,
     warn_if_paths_differ,
 )
-from keytraj.synthetic import FAULT_KINDS, faulty_panel
+from keytraj.datasets import FAULT_KINDS, faulty_panel
 
 PEG = Path(__file__).resolve().parents[2] / "shared" / "data" / "tool-demos" / "peg"
 

@@ -34,7 +34,7 @@ X_gen
 """
 from ._version import __version__  # noqa: E402
 
-from . import _numba_cache  # noqa: F401,E402  (NUMBA_CACHE_DIR before numba is imported)
+from ._runtime import numba_cache as _numba_cache  # noqa: F401,E402  (NUMBA_CACHE_DIR before numba is imported)
 
 #: Public names and the submodule that defines each; imported on first use
 #: (PEP 562), so ``import keytraj`` and ``keytraj --help`` do not pay for NumPy,

@@ -53,7 +53,8 @@ from . import spline as _spline
 from ._estimator import TrajectoryEstimator
 from ._validation import KeytrajWarning, check_array, check_float, check_int
 from .compare import warp_onto_reference
-from .learner import TrajectoryLearner, as_demonstration_arrays
+from .learner import TrajectoryLearner
+from .preprocessing import as_demonstration_arrays
 
 __all__ = [
     "CalinonBaseline",
@@ -722,7 +723,7 @@ class GMRBaseline(TrajectoryEstimator):
         if not cands:
             raise ValueError(f"candidate_components={tuple(self.candidate_components)} should "
                              f"hold a value <= the {sub.shape[0]} samples available.")
-        from ._progress import track
+        from ._runtime.progress import track
 
         bic = {}
         for c in track(cands, desc="GMM/GMR: BIC over components", unit="GMM"):
@@ -747,7 +748,7 @@ def _check_random_state(random_state):
 
 def _preprocess(raw, rate, smoothing_window):
     """Step 1 of :class:`TrajectoryLearner`, so :meth:`GMRBaseline.fit` sees the same X_m."""
-    from .learner import preprocess_demonstrations
+    from .preprocessing import preprocess_demonstrations
 
     demos, rate = preprocess_demonstrations(raw, rate=rate, smoothing_window=smoothing_window)
     return demos, 1.0 / rate
@@ -985,7 +986,7 @@ class DBABaseline(TrajectoryEstimator):
         -------
         self
         """
-        from .learner import median_rate
+        from .preprocessing import median_rate
 
         self._validate_params()
         self.timings_ = {}

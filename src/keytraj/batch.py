@@ -158,7 +158,7 @@ def _previous(out: Path, digest: str):
 
 
 def _write_json(path: Path, obj):
-    from ._files import atomic_write
+    from ._runtime.files import atomic_write
 
     data = (json.dumps(obj, indent=2, default=str) + "\n").encode()
     atomic_write(path, lambda fh: fh.write(data))

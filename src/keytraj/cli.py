@@ -54,7 +54,7 @@ _SHOWN = contextvars.ContextVar("keytraj_shown_warnings", default=None)
 
 
 def _os_message(exc):
-    from ._files import os_error_message
+    from ._runtime.files import os_error_message
 
     if exc.filename is not None:
         return f"{exc.filename}: {os_error_message(exc)}"
@@ -119,7 +119,7 @@ def with_progress(func):
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        from ._progress import enabled
+        from ._runtime.progress import enabled
         from .report import record_warnings
 
         with enabled(progress_wanted(kwargs.get("quiet", False))), record_warnings() as seen:
@@ -145,10 +145,10 @@ def check_targets(targets, inputs=()):
     ``targets``: ``(path, what, kind)`` tuples, kind ``"file"``, ``"folder"`` or
     ``"bag"`` (None paths are skipped); ``inputs``: the input FILES, which no target
     may be.  Raises :class:`DataError` naming the target; see
-    :func:`keytraj._files.check_output_targets`.  Write the outputs afterwards
-    inside ``keytraj._files.staged_outputs()`` so that all are replaced or none.
+    :func:`keytraj._runtime.files.check_output_targets`.  Write the outputs afterwards
+    inside ``keytraj._runtime.files.staged_outputs()`` so that all are replaced or none.
     """
-    from ._files import check_output_targets
+    from ._runtime.files import check_output_targets
     from ._validation import InputError
 
     try:
@@ -365,7 +365,7 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
                                "(or run 'keytraj screen --group')")
     check_retime(retime, max_speed, max_acc)
     if method in ("keytraj", "calinon", "asfour"):
-        from . import _warmup
+        from ._runtime import warmup as _warmup
 
         _warmup.start()     # first run only: the HMM kernels compile in a second process
     demos = load_inputs(files, rate=rate, fmt=fmt, markers=markers, topic=topic, frame=frame,
@@ -404,7 +404,7 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
     meta = {"keytraj_version": __version__, "method": method,
             "params": model.get_params(), "sources": sources,
             "units": getattr(demos[0], "units", None)}
-    from ._files import staged_outputs
+    from ._runtime.files import staged_outputs
 
     with staged_outputs(new_folders=[plot_dir]):  # every output, or none
         write_trajectory(output, time_, traj, est.columns_, format=output_format,
@@ -485,8 +485,8 @@ def fit_method(method, demos, *, rate=None, gmr_components=None, **params):
 
 
 def format_timings(timings):
-    """Table II as text; see :func:`keytraj._timings.format_timings`."""
-    from ._timings import format_timings as _format_timings
+    """Table II as text; see :func:`keytraj._runtime.timings.format_timings`."""
+    from ._runtime.timings import format_timings as _format_timings
 
     return _format_timings(timings)
 
@@ -603,7 +603,7 @@ def emit_comparison(report, *, as_json=False, plot_dir=None, timings=False, echo
     else:
         echo(format_comparison(report, timings=timings))
     if plot_dir is not None:
-        from ._files import staged_outputs
+        from ._runtime.files import staged_outputs
         from .plotting import plot_comparison
 
         plot_dir = Path(plot_dir)
@@ -635,7 +635,7 @@ def plot(files, model_path, out, group_regex, columns, rate, fmt, markers, topic
     from .learner import TrajectoryLearner
     from .plotting import plot_all
 
-    from ._files import staged_outputs
+    from ._runtime.files import staged_outputs
 
     if (model_path is None) == (not files):
         raise click.UsageError("give either demonstration FILES or --model, not both")
@@ -691,7 +691,7 @@ def demo(out, seed, quick, plot_dir, preset):
     Example:
       keytraj demo --quick --out keytraj-demo
     """
-    from . import _warmup
+    from ._runtime import warmup as _warmup
     from .demo import run_demo
 
     _warmup.start()         # first run only: the HMM kernels compile in a second process

@@ -64,11 +64,11 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
     dict
         ``{name: fitted TrajectoryLearner}``.
     """
-    from ._timings import format_timings
+    from ._runtime.timings import format_timings
     from ._version import __version__
     from .io import load_demonstrations, write_trajectory
     from .methods import format_comparison, run_comparison
-    from .synthetic import nonplanar_panel, painting_panel, save_csv_set
+    from .datasets import nonplanar_panel, painting_panel, save_csv_set
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -81,7 +81,7 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
     }
     methods = ["keytraj", "calinon", "asfour"] + (["gmr"] if with_gmr else [])
     models = {}
-    from ._progress import track
+    from ._runtime.progress import track
 
     for name, s in track(sets.items(), desc="keytraj demo", total=len(sets),
                          unit="experiment"):

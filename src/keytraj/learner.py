@@ -26,25 +26,21 @@ from __future__ import annotations
 import os
 import warnings
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 
 import numpy as np
 
 from . import correspondence as _corr
 from . import dtw as _dtw
 from . import hmm as _hmm
+from . import keypoints as _kp
 from . import lbg as _lbg
 from . import preprocessing as _prep
 from . import spline as _spline
 from . import weighting as _weighting
 from ._estimator import TrajectoryEstimator
-from ._validation import InputError, KeytrajWarning, check_float, check_int, name_the_file
+from ._validation import KeytrajWarning, check_float, check_int, name_the_file
 
-__all__ = ["TrajectoryLearner", "as_demonstration_arrays", "preprocess_demonstrations",
-           "bounded_key_points",
-           "median_rate",
-           "effective_smoothing", "PAPER_STATE_DURATION", "retimed_key_times", "PRESETS",
-           "TIMING_STEPS"]
+__all__ = ["TrajectoryLearner", "PRESETS", "TIMING_STEPS"]
 
 #: The rows of the paper's Table II, in order; ``timings_`` uses these keys.
 TIMING_STEPS = (
@@ -75,80 +71,6 @@ PRESETS = {
               "angle_weight": 1.0, "alignment_band": 0.1, "alignment_frames": 0,
               "center": "mean"},
 }
-
-
-@dataclass
-class _Raw:
-    time: np.ndarray
-    data: np.ndarray
-    columns: tuple
-    source: str | None
-
-
-def as_demonstration_arrays(demonstrations, *, times=None, columns=None, rate=100.0):
-    """Normalise the accepted input forms to a list of (time, data, columns, source).
-
-    Parameters
-    ----------
-    demonstrations : list
-        Either :class:`keytraj.io.Demonstration` objects (anything with ``time``,
-        ``data`` and ``columns`` attributes) or array-likes of shape (N_m, D).
-    times : list of array-like, optional
-        Time stamps (seconds) for plain arrays; default ``k / rate``.
-    columns : sequence of str, optional
-        Column names for plain arrays; default ``x0, x1, ...``.
-    rate : float
-        Sampling rate (Hz) assumed for plain arrays without ``times``.
-
-    Returns
-    -------
-    list of _Raw
-    """
-    if isinstance(demonstrations, np.ndarray) and demonstrations.ndim == 2:
-        raise ValueError("demonstrations should be a list of (N_m, D) arrays, got a single "
-                         f"array with shape {demonstrations.shape}.")
-    demos = list(demonstrations)
-    if len(demos) < 2:
-        raise ValueError(f"demonstrations should hold at least 2 demonstrations, got {len(demos)}.")
-    if times is not None and len(times) != len(demos):
-        raise ValueError(f"times should have one entry per demonstration ({len(demos)}), "
-                         f"got {len(times)}.")
-    out = []
-    for m, d in enumerate(demos):
-        if hasattr(d, "data") and hasattr(d, "time"):
-            data = np.asarray(d.data, dtype=float)
-            t = np.asarray(d.time, dtype=float)
-            cols = tuple(d.columns)
-            source = getattr(d, "source", None)
-        else:
-            data = np.asarray(d, dtype=float)
-            if data.ndim == 1:
-                data = data[:, None]
-            cols = None
-            source = None
-            t = (np.asarray(times[m], dtype=float) if times is not None
-                 else np.arange(data.shape[0]) / rate)
-        if data.ndim != 2:
-            raise ValueError(f"demonstrations[{m}] should be a 2-D array (N_m, D), got shape "
-                             f"{data.shape}.")
-        if cols is None:
-            cols = (tuple(columns) if columns is not None
-                    else tuple(f"x{i}" for i in range(data.shape[1])))
-        if len(cols) != data.shape[1]:
-            raise ValueError(f"demonstrations[{m}] has {data.shape[1]} columns but {len(cols)} "
-                             "column names were given.")
-        if t.shape != (data.shape[0],):
-            raise ValueError(f"times of demonstrations[{m}] should have shape ({data.shape[0]},), "
-                             f"got {t.shape}.")
-        if np.isinf(data).any():
-            raise ValueError(f"demonstrations[{m}] contains inf values.")
-        out.append(_Raw(t, data, cols, source))
-    first = out[0].columns
-    for m, r in enumerate(out[1:], start=1):
-        if r.columns != first:
-            raise ValueError(f"demonstrations[{m}] has columns {list(r.columns)}, expected the "
-                             f"columns of demonstrations[0], {list(first)}.")
-    return out
 
 
 class TrajectoryLearner(TrajectoryEstimator):
@@ -241,7 +163,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         best demonstration's, floor 0.1 3 % below it; corners are unchanged.
     smooth : float, default 0.975
         The smoothing parameter p of MATLAB's ``csaps`` (Section V-A: lambda =
-        0.975), read at the paper's time scale; see :func:`effective_smoothing`.
+        0.975), read at the paper's time scale; see :func:`keytraj.spline.effective_smoothing`.
     endpoint_weight : float, default 1.0
         Lower bound on the weights of the start and end key-point clusters, so that
         the trajectory starts and ends where the demonstrations do on average even
@@ -368,7 +290,7 @@ class TrajectoryLearner(TrajectoryEstimator):
     trajectory_ : ndarray (L, D)
         X_gen.
     smoothing_p_ : float
-        The csaps p (time in seconds) the spline used; see :func:`effective_smoothing`.
+        The csaps p (time in seconds) the spline used; see :func:`keytraj.spline.effective_smoothing`.
     timings_ : dict
         CPU and wall seconds of each step of Table II (keys ``TIMING_STEPS``).
     adaptations_ : list of str
@@ -509,7 +431,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         self._validate_params()
         self.adaptations_ = []
         self.timings_ = {}
-        raw = as_demonstration_arrays(demonstrations, times=times, columns=columns,
+        raw = _prep.as_demonstration_arrays(demonstrations, times=times, columns=columns,
                                       rate=100.0 if self.rate is None else self.rate)
         with self._timed("preprocessing"):
             try:
@@ -543,10 +465,10 @@ class TrajectoryLearner(TrajectoryEstimator):
         names = [c.lower() for c in self.columns_]
         self.angle_columns_ = np.array([i for i, c in enumerate(names)
                                         if c in _prep.ANGLE_COLUMNS], dtype=int)
-        self.rate_ = float(self.rate) if self.rate is not None else median_rate(raw)
+        self.rate_ = float(self.rate) if self.rate is not None else _prep.median_rate(raw)
         self.learning_rate_ = (float(self.learning_rate) if self.learning_rate is not None
                                else self.rate_)
-        demos, _ = preprocess_demonstrations(raw, rate=self.learning_rate_,
+        demos, _ = _prep.preprocess_demonstrations(raw, rate=self.learning_rate_,
                                              smoothing_window=self.smoothing_window)
         self.dt_ = 1.0 / self.learning_rate_
         shortest = min(d.shape[0] for d in demos)
@@ -626,7 +548,7 @@ class TrajectoryLearner(TrajectoryEstimator):
             float(np.mean(np.sum((a - self.candidate_centroids_[lab]) ** 2, axis=1)))
             for a, lab in zip(self.features_, self.candidate_labels_)])
         self.delta_ = int(np.argmin(self.distortions_))
-        kp, sep = bounded_key_points(self.candidate_key_points_[self.delta_],
+        kp, sep = _kp.bounded_key_points(self.candidate_key_points_[self.delta_],
                                      self.min_key_point_separation,
                                      int(self.lengths_[self.delta_]), self.max_states)
         self.key_point_separation_ = sep
@@ -655,9 +577,9 @@ class TrajectoryLearner(TrajectoryEstimator):
 
     # Step 4 -----------------------------------------------------------------
     def _train_hmm(self, init):
-        from . import _warmup
+        from ._runtime import warmup as _warmup
 
-        _warmup.wait()      # a first run's compiling child (keytraj._warmup), if any
+        _warmup.wait()      # a first run's compiling child (keytraj._runtime.warmup), if any
         startprob, transmat, emissionprob = init
         self.hmm_ = _hmm.BakisHMM(self.n_states_, self.n_symbols_, n_iter=self.n_iter,
                                   tol=self.tol)
@@ -676,7 +598,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         frames = np.full((m_count, ns + 1), -1, dtype=np.int64)
         durations = np.zeros((m_count, ns), dtype=np.int64)
         for m, path in enumerate(self.state_paths_):
-            frames[m] = key_point_frames(path, ns)
+            frames[m] = _kp.key_point_frames(path, ns)
             durations[m] = np.bincount(path, minlength=ns)[:ns]
         self.state_key_frames_ = frames
         self.state_null_mask_ = frames < 0
@@ -701,7 +623,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         # against 5519). Averaging only over the demonstrations that visit a state
         # inflates the length by the skipped states' durations (30 % on short demos).
         self.mean_durations_ = self.state_durations_.mean(axis=0)
-        key_times, L = retimed_key_times(self.mean_durations_)
+        key_times, L = _kp.retimed_key_times(self.mean_durations_)
         self.reference_key_times_ = key_times
         self.reference_length_ = L
         y = self.reference_
@@ -896,7 +818,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         duration = (self.reference_length_ - 1) * self.dt_
         n_out = int(round(duration * self.rate_)) + 1
         self.time_ = np.arange(n_out) / self.rate_
-        self.smoothing_p_ = effective_smoothing(self.smooth, duration / self.n_states_)
+        self.smoothing_p_ = _spline.effective_smoothing(self.smooth, duration / self.n_states_)
         self.trajectory_ = np.asarray(
             _spline.fit_evaluate(x, Y, w, self.time_, smooth=self.smoothing_p_), dtype=float)
         return self
@@ -941,261 +863,3 @@ class TrajectoryLearner(TrajectoryEstimator):
         return load_model(path, cls)
 
 
-#: The paper's mean state duration (s): 5522 frames over N_s = 83 states at 100 Hz
-#: (Section V-A), the time scale at which its lambda = 0.975 was chosen.
-PAPER_STATE_DURATION = 5522 / 83 / 100.0
-
-
-def effective_smoothing(smooth, state_duration):
-    """csaps' p, with time in seconds, equivalent to the paper's p at our time scale.
-
-    MATLAB's ``csaps(x, y, p)`` minimises ``p sum w (y - f)^2 + (1 - p) int f''^2 dx``,
-    so its p depends on the unit of x: stretching time by a factor a divides the
-    roughness term by a^3. The paper's lambda = 0.975 was tuned with time in seconds
-    on demonstrations whose HMM states lasted 0.665 s on average. We keep the same
-    smoothing *relative to the state duration*: time is measured in units of
-    ``state_duration / PAPER_STATE_DURATION``, so
-
-        lam_seconds = (1 - p) / p * (state_duration / 0.665) ** 3.
-
-    On data like the paper's this is the paper's setting; on a task three times
-    faster it smooths 27 times less in seconds, instead of cutting its corners (the
-    synthetic panel at 30 % of its length: corner errors of 40 mm with the plain
-    seconds reading, under 10 mm with this one).
-
-    Parameters
-    ----------
-    smooth : float in (0, 1]
-        The paper's p.
-    state_duration : float
-        Mean state duration (s) of this fit: the generalized duration over N_s.
-
-    Returns
-    -------
-    float
-        p for :func:`keytraj.spline.fit_evaluate` (time in seconds).
-    """
-    lam = (1.0 - smooth) / smooth * (state_duration / PAPER_STATE_DURATION) ** 3
-    return 1.0 / (1.0 + lam)
-
-
-#: Dropouts longer than this (s) are still interpolated, but with a warning.
-LONG_DROPOUT = 0.25
-
-
-def median_rate(raw):
-    """The recordings' rate (Hz): 1 / the median time step of all of them together.
-
-    Rounded to an integer when within 0.01 % of one (a tracker's 100 Hz comes out
-    as 100.0000000002 from its float time stamps); 100 Hz without usable steps.
-    """
-    steps = np.concatenate([np.diff(np.unique(r.time)) for r in raw])
-    steps = steps[steps > 0]
-    rate = 1.0 / float(np.median(steps)) if steps.size else 100.0
-    if abs(rate - round(rate)) < 1e-4 * rate:
-        rate = float(round(rate))
-    return rate
-
-
-def preprocess_demonstrations(raw, *, rate=None, smoothing_window=10):
-    """Step 1 of Fig. 1: unwrapping, uniform resampling, dropout filling, smoothing.
-
-    Parameters
-    ----------
-    raw : list
-        Output of :func:`as_demonstration_arrays` (objects with ``time``, ``data``,
-        ``columns`` and ``source``).
-    rate : float, optional
-        Target rate (Hz); ``None``: the median rate of all recordings together,
-        rounded to an integer when within 0.01 % of one.
-    smoothing_window : int
-        Gaussian window in samples (:func:`keytraj.preprocessing.gaussian_smooth`).
-
-    Returns
-    -------
-    demos : list of ndarray (N_m, D)
-    rate : float
-        The rate used.
-
-    Raises
-    ------
-    InputError
-        Naming the demonstration's file, when its time stamps cannot be resampled
-        (all equal, or a glitch that would make the uniform grid absurdly long).
-
-    Notes
-    -----
-    Angle columns (roll, pitch, yaw) are unwrapped on the raw samples, *before*
-    resampling, so that interpolating or averaging across a +-pi wrap cannot make 0
-    out of 3.13 and -3.13; each demonstration is then shifted by whole turns to
-    start within pi of the first one, so the mean over demonstrations of 3.13 and
-    -3.13 is pi. Dropouts (NaN rows) are interpolated linearly; one longer than
-    :data:`LONG_DROPOUT` seconds is reported with a :class:`KeytrajWarning`.
-    """
-    rate = median_rate(raw) if rate is None else float(rate)
-    columns = raw[0].columns
-    angle_idx = [i for i, c in enumerate(columns) if c.lower() in _prep.ANGLE_COLUMNS]
-    demos, reference = [], None
-    for m, r in enumerate(raw):
-        name = r.source if r.source is not None else f"demonstrations[{m}]"
-        t = np.asarray(r.time, dtype=float)
-        finite_t = t[np.isfinite(t)]
-        span = float(finite_t.max() - finite_t.min()) if finite_t.size else 0.0
-        if span * rate > 100 * max(len(t), 1) + 1000:
-            raise InputError(f"time stamps span {span:g} s for {len(t)} samples (median step "
-                             f"{np.median(np.diff(finite_t)):g} s): a time stamp is probably "
-                             "wrong", path=name)
-        x = np.array(r.data, dtype=float)
-        if angle_idx:
-            x = _prep.unwrap_angles(x, columns)
-        try:
-            _, x = _prep.resample_uniform(t, x, rate=rate)
-            gaps = _longest_gap(x)
-            if gaps > LONG_DROPOUT * rate:
-                warnings.warn(f"{name}: a dropout of {gaps} frames ({gaps / rate:.2f} s) was "
-                              "interpolated linearly", KeytrajWarning, stacklevel=3)
-            x = _prep.fill_gaps(x)
-        except InputError:
-            raise
-        except ValueError as exc:
-            raise InputError(str(exc), path=name) from None
-        if angle_idx:
-            x = _prep.unwrap_angles(x, columns, reference=reference)
-            if reference is None:
-                reference = x[0, angle_idx].copy()
-        x = _prep.gaussian_smooth(x, smoothing_window)
-        demos.append(np.ascontiguousarray(x))
-    return demos, rate
-
-
-def _longest_gap(x):
-    """Length of the longest run of rows with a NaN, (N, D) -> int."""
-    bad = np.isnan(x).any(axis=1)
-    if not bad.any():
-        return 0
-    edges = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
-    return int((np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).max())
-
-
-def retimed_key_times(mean_durations):
-    """eq. (5): key-point times (0-based frames) from the mean state durations.
-
-    t_kappa_1 = 0 and t_kappa_j = sum_{i<j} tau_bar_i (the paper's 1-based
-    ``1 + sum`` shifted to 0-based frames); the generalized length is
-    L = round(sum_i tau_bar_i) frames (at least 2), and the last key point is its
-    last frame, L - 1.
-
-    Parameters
-    ----------
-    mean_durations : ndarray (N_s,)
-        tau_bar_i, mean frames spent in state i.
-
-    Returns
-    -------
-    key_times : ndarray (N_s + 1,)
-        Non-decreasing key-point frames in [0, L - 1]: a cumulative sum that passes
-        L - 1 (the rounding of L, or short final states) is clipped to L - 1.
-    L : int
-        The generalized length in frames.
-    """
-    mean_durations = np.asarray(mean_durations, dtype=float)
-    cum = np.concatenate([[0.0], np.cumsum(mean_durations)])
-    L = max(int(round(cum[-1])), 2)
-    # the end key point is the last frame of X_gen; clipping keeps the times
-    # non-decreasing when the last states are short on average (most paths end
-    # before reaching them)
-    key_times = np.minimum(cum, L - 1)
-    key_times[-1] = L - 1
-    return key_times, L
-
-
-def prune_key_points(key_points, min_separation, n_frames):
-    """Drop key points closer than ``min_separation`` frames to the previous kept one.
-
-    Key points closer than ``min_separation`` to the start or the end of the
-    demonstration are dropped too: they would make a state of fewer frames than the
-    separation asks for (Section V-A: "key points which were closer than 20 time
-    frames were eliminated").
-
-    Parameters
-    ----------
-    key_points : ndarray (K,) int
-        Increasing frame indices.
-    min_separation : int
-    n_frames : int
-
-    Returns
-    -------
-    ndarray (K',) int
-    """
-    kept = []
-    last = 0
-    for k in np.asarray(key_points, dtype=np.int64):
-        if k - last >= min_separation and n_frames - k >= min_separation and k > 0:
-            kept.append(int(k))
-            last = int(k)
-    return np.asarray(kept, dtype=np.int64)
-
-
-def bounded_key_points(key_points, min_separation, n_frames, max_states):
-    """:func:`prune_key_points` with N_s = K' + 1 at most ``max_states``.
-
-    The separation is raised from ``min_separation`` to the smallest value (found by
-    bisection) at which at most ``max_states - 1`` key points remain.
-
-    Parameters
-    ----------
-    key_points : ndarray (K,) int
-        Increasing candidate frame indices.
-    min_separation : int
-    n_frames : int
-    max_states : int or None
-        ``None``: no bound (plain :func:`prune_key_points`).
-
-    Returns
-    -------
-    kept : ndarray (K',) int
-    separation : int
-        The separation used (``min_separation`` unless the bound was active).
-    """
-    sep = int(min_separation)
-    kept = prune_key_points(key_points, sep, n_frames)
-    if max_states is None or kept.size <= max_states - 1:
-        return kept, sep
-    lo, hi = sep, max(sep + 1, int(n_frames))      # prune(hi) keeps nothing
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if prune_key_points(key_points, mid, n_frames).size <= max_states - 1:
-            hi = mid
-        else:
-            lo = mid
-    return prune_key_points(key_points, hi, n_frames), hi
-
-
-def key_point_frames(path, n_states):
-    """Key points of one Viterbi path, with null key points (Section III-B).
-
-    Key point 0 is the first frame, key point j (1 <= j < N_s) the first frame of
-    state j, key point N_s the last frame. A state the path never enters gives a
-    null key point, marked -1, so every demonstration has N_s + 1 indexed key points.
-
-    Parameters
-    ----------
-    path : ndarray (N,) int
-        Viterbi states, non-decreasing for a left-right model.
-    n_states : int
-
-    Returns
-    -------
-    ndarray (N_s + 1,) int
-    """
-    path = np.asarray(path)
-    frames = np.full(n_states + 1, -1, dtype=np.int64)
-    frames[0] = 0
-    frames[n_states] = path.size - 1
-    change = np.flatnonzero(np.diff(path) != 0) + 1
-    for n in change:
-        s = int(path[n])
-        if 0 < s < n_states and frames[s] < 0:
-            frames[s] = n
-    return frames

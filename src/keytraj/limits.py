@@ -40,6 +40,8 @@ __all__ = [
     "format_violations",
     "required_time_scale",
     "retime",
+    "LimitResult",
+    "apply_limits",
 ]
 
 
@@ -315,3 +317,67 @@ def retime(time, trajectory, *, max_speed=None, max_acc=None, columns=None,
     raise RuntimeError(f"retime did not meet the limits after max_iter={max_iter} rounds "
                        f"(time scale reached {scale:.4g}); the finite differences may be "
                        "dominated by noise: smooth the trajectory first.")
+
+
+_retime_path = retime      # apply_limits' flag of the same name shadows it there
+
+
+@dataclass(frozen=True)
+class LimitResult:
+    """A trajectory checked against the robot limits, and retimed if asked.
+
+    Attributes
+    ----------
+    time : ndarray (n,)
+        The time stamps of the trajectory to write (retimed when ``retimed``).
+    trajectory : ndarray (n, D)
+    violations : list of Violation
+        Where the trajectory as learned (before any retiming) exceeds a limit.
+    retimed : bool
+        Whether ``time`` and ``trajectory`` were slowed down to meet the limits.
+    max_speed, max_acc : float or None
+        The limits, in ``unit``/s and ``unit``/s^2.
+    unit : str
+        The position unit of the trajectory.
+    """
+
+    time: np.ndarray
+    trajectory: np.ndarray
+    violations: list
+    retimed: bool
+    max_speed: float | None = None
+    max_acc: float | None = None
+    unit: str = "units"
+
+
+def apply_limits(time, trajectory, columns=None, *, max_speed=None, max_acc=None,
+                 retime=False, unit="units") -> LimitResult:
+    """Check ``trajectory`` against the limits; slow it down along its path if asked.
+
+    Parameters
+    ----------
+    time : array_like (n,)
+    trajectory : array_like (n, D)
+    columns : sequence of str, optional
+        The column names (which columns are positions: see the module notes).
+    max_speed, max_acc : float, optional
+        The robot limits; without either the trajectory is returned as it is.
+    retime : bool
+        Retime (:func:`retime`) when a limit is exceeded.
+    unit : str
+        The position unit, for the messages.
+
+    Returns
+    -------
+    LimitResult
+    """
+    if max_speed is None and max_acc is None:
+        return LimitResult(time, trajectory, [], False, unit=unit)
+    violations = check_limits(time, trajectory, columns, max_speed=max_speed,
+                              max_acc=max_acc, unit=unit)
+    new_time, new_traj = time, trajectory
+    if violations and retime:
+        new_time, new_traj = _retime_path(time, trajectory, max_speed=max_speed,
+                                          max_acc=max_acc, columns=columns)
+    return LimitResult(new_time, new_traj, violations, bool(violations and retime),
+                       max_speed=max_speed, max_acc=max_acc, unit=unit)

@@ -8,8 +8,8 @@ module holds that sequence so that none of them repeats it.
 """
 from __future__ import annotations
 
-from ._progress import bar
-from ._timings import format_timings, timings_to_dict
+from ._runtime.progress import bar
+from ._runtime.timings import format_timings, timings_to_dict
 
 __all__ = ["METHODS", "fit_methods", "fit_method", "run_comparison", "comparison_to_dict",
            "format_comparison"]

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._files import atomic_write
+from ._runtime.files import atomic_write
 from ._validation import InputError
 
 __all__ = ["save_model", "load_model", "FORMAT_NAME", "FORMAT_VERSION"]
@@ -157,7 +157,7 @@ def load_model(path, cls):
         format version, declares arrays larger than it holds or than memory allows,
         or holds arrays whose types and shapes disagree (see ``_check_arrays``).
     """
-    from ._files import check_input_path
+    from ._runtime.files import check_input_path
     from .io._npzsafe import read_npz_arrays
 
     path = Path(path)

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._files import atomic_write
+from ._runtime.files import atomic_write
 from ._validation import check_int
 
 __all__ = [

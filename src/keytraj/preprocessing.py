@@ -36,7 +36,7 @@ from typing import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import KeytrajWarning, check_array, check_float, check_int
+from ._validation import InputError, KeytrajWarning, check_array, check_float, check_int
 
 __all__ = [
     "ANGLE_COLUMNS",
@@ -700,3 +700,178 @@ def repair_spikes(t: ArrayLike, X: ArrayLike, position: Sequence[int], *,
 
 
 __all__ += ["spike_mask", "repair_spikes", "SPIKE_HALF_WINDOW", "SPIKE_THRESHOLD"]
+
+
+@dataclasses.dataclass
+class _Raw:
+    time: np.ndarray
+    data: np.ndarray
+    columns: tuple
+    source: str | None
+
+
+def as_demonstration_arrays(demonstrations, *, times=None, columns=None, rate=100.0):
+    """Normalise the accepted input forms to a list of (time, data, columns, source).
+
+    Parameters
+    ----------
+    demonstrations : list
+        Either :class:`keytraj.io.Demonstration` objects (anything with ``time``,
+        ``data`` and ``columns`` attributes) or array-likes of shape (N_m, D).
+    times : list of array-like, optional
+        Time stamps (seconds) for plain arrays; default ``k / rate``.
+    columns : sequence of str, optional
+        Column names for plain arrays; default ``x0, x1, ...``.
+    rate : float
+        Sampling rate (Hz) assumed for plain arrays without ``times``.
+
+    Returns
+    -------
+    list of _Raw
+    """
+    if isinstance(demonstrations, np.ndarray) and demonstrations.ndim == 2:
+        raise ValueError("demonstrations should be a list of (N_m, D) arrays, got a single "
+                         f"array with shape {demonstrations.shape}.")
+    demos = list(demonstrations)
+    if len(demos) < 2:
+        raise ValueError(f"demonstrations should hold at least 2 demonstrations, got {len(demos)}.")
+    if times is not None and len(times) != len(demos):
+        raise ValueError(f"times should have one entry per demonstration ({len(demos)}), "
+                         f"got {len(times)}.")
+    out = []
+    for m, d in enumerate(demos):
+        if hasattr(d, "data") and hasattr(d, "time"):
+            data = np.asarray(d.data, dtype=float)
+            t = np.asarray(d.time, dtype=float)
+            cols = tuple(d.columns)
+            source = getattr(d, "source", None)
+        else:
+            data = np.asarray(d, dtype=float)
+            if data.ndim == 1:
+                data = data[:, None]
+            cols = None
+            source = None
+            t = (np.asarray(times[m], dtype=float) if times is not None
+                 else np.arange(data.shape[0]) / rate)
+        if data.ndim != 2:
+            raise ValueError(f"demonstrations[{m}] should be a 2-D array (N_m, D), got shape "
+                             f"{data.shape}.")
+        if cols is None:
+            cols = (tuple(columns) if columns is not None
+                    else tuple(f"x{i}" for i in range(data.shape[1])))
+        if len(cols) != data.shape[1]:
+            raise ValueError(f"demonstrations[{m}] has {data.shape[1]} columns but {len(cols)} "
+                             "column names were given.")
+        if t.shape != (data.shape[0],):
+            raise ValueError(f"times of demonstrations[{m}] should have shape ({data.shape[0]},), "
+                             f"got {t.shape}.")
+        if np.isinf(data).any():
+            raise ValueError(f"demonstrations[{m}] contains inf values.")
+        out.append(_Raw(t, data, cols, source))
+    first = out[0].columns
+    for m, r in enumerate(out[1:], start=1):
+        if r.columns != first:
+            raise ValueError(f"demonstrations[{m}] has columns {list(r.columns)}, expected the "
+                             f"columns of demonstrations[0], {list(first)}.")
+    return out
+
+
+#: Dropouts longer than this (s) are still interpolated, but with a warning.
+LONG_DROPOUT = 0.25
+
+
+def median_rate(raw):
+    """The recordings' rate (Hz): 1 / the median time step of all of them together.
+
+    Rounded to an integer when within 0.01 % of one (a tracker's 100 Hz comes out
+    as 100.0000000002 from its float time stamps); 100 Hz without usable steps.
+    """
+    steps = np.concatenate([np.diff(np.unique(r.time)) for r in raw])
+    steps = steps[steps > 0]
+    rate = 1.0 / float(np.median(steps)) if steps.size else 100.0
+    if abs(rate - round(rate)) < 1e-4 * rate:
+        rate = float(round(rate))
+    return rate
+
+
+def preprocess_demonstrations(raw, *, rate=None, smoothing_window=10):
+    """Step 1 of Fig. 1: unwrapping, uniform resampling, dropout filling, smoothing.
+
+    Parameters
+    ----------
+    raw : list
+        Output of :func:`as_demonstration_arrays` (objects with ``time``, ``data``,
+        ``columns`` and ``source``).
+    rate : float, optional
+        Target rate (Hz); ``None``: the median rate of all recordings together,
+        rounded to an integer when within 0.01 % of one.
+    smoothing_window : int
+        Gaussian window in samples (:func:`keytraj.preprocessing.gaussian_smooth`).
+
+    Returns
+    -------
+    demos : list of ndarray (N_m, D)
+    rate : float
+        The rate used.
+
+    Raises
+    ------
+    InputError
+        Naming the demonstration's file, when its time stamps cannot be resampled
+        (all equal, or a glitch that would make the uniform grid absurdly long).
+
+    Notes
+    -----
+    Angle columns (roll, pitch, yaw) are unwrapped on the raw samples, *before*
+    resampling, so that interpolating or averaging across a +-pi wrap cannot make 0
+    out of 3.13 and -3.13; each demonstration is then shifted by whole turns to
+    start within pi of the first one, so the mean over demonstrations of 3.13 and
+    -3.13 is pi. Dropouts (NaN rows) are interpolated linearly; one longer than
+    :data:`LONG_DROPOUT` seconds is reported with a :class:`KeytrajWarning`.
+    """
+    rate = median_rate(raw) if rate is None else float(rate)
+    columns = raw[0].columns
+    angle_idx = [i for i, c in enumerate(columns) if c.lower() in ANGLE_COLUMNS]
+    demos, reference = [], None
+    for m, r in enumerate(raw):
+        name = r.source if r.source is not None else f"demonstrations[{m}]"
+        t = np.asarray(r.time, dtype=float)
+        finite_t = t[np.isfinite(t)]
+        span = float(finite_t.max() - finite_t.min()) if finite_t.size else 0.0
+        if span * rate > 100 * max(len(t), 1) + 1000:
+            raise InputError(f"time stamps span {span:g} s for {len(t)} samples (median step "
+                             f"{np.median(np.diff(finite_t)):g} s): a time stamp is probably "
+                             "wrong", path=name)
+        x = np.array(r.data, dtype=float)
+        if angle_idx:
+            x = unwrap_angles(x, columns)
+        try:
+            _, x = resample_uniform(t, x, rate=rate)
+            gaps = _longest_gap(x)
+            if gaps > LONG_DROPOUT * rate:
+                warnings.warn(f"{name}: a dropout of {gaps} frames ({gaps / rate:.2f} s) was "
+                              "interpolated linearly", KeytrajWarning, stacklevel=3)
+            x = fill_gaps(x)
+        except InputError:
+            raise
+        except ValueError as exc:
+            raise InputError(str(exc), path=name) from None
+        if angle_idx:
+            x = unwrap_angles(x, columns, reference=reference)
+            if reference is None:
+                reference = x[0, angle_idx].copy()
+        x = gaussian_smooth(x, smoothing_window)
+        demos.append(np.ascontiguousarray(x))
+    return demos, rate
+
+
+def _longest_gap(x):
+    """Length of the longest run of rows with a NaN, (N, D) -> int."""
+    bad = np.isnan(x).any(axis=1)
+    if not bad.any():
+        return 0
+    edges = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
+    return int((np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).max())
+
+__all__ += ["as_demonstration_arrays", "preprocess_demonstrations", "median_rate",
+            "LONG_DROPOUT"]

@@ -42,8 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._files import atomic_write
-from ._timings import format_timings
+from ._runtime.files import atomic_write
+from ._runtime.timings import format_timings
 from ._validation import KeytrajWarning
 from ._version import __version__
 

@@ -151,7 +151,7 @@ def derivative_magnitudes(X, dt: float) -> dict:
 
 def _preprocess(raw, rate, smoothing_window):
     """The learner's step 1: uniform, filled, unwrapped, smoothed; returns (demos, dt)."""
-    from .learner import preprocess_demonstrations
+    from .preprocessing import preprocess_demonstrations
 
     if rate is not None:
         rate = check_float(rate, "rate", min_value=0.0, min_inclusive=False)
@@ -160,7 +160,7 @@ def _preprocess(raw, rate, smoothing_window):
 
 
 def _as_raw(demos, times, columns, rate):
-    from .learner import as_demonstration_arrays
+    from .preprocessing import as_demonstration_arrays
 
     return as_demonstration_arrays(demos, times=times, columns=columns,
                                    rate=100.0 if rate is None else rate)

@@ -486,7 +486,7 @@ def test_late_write_failure_leaves_every_output_untouched(corpus, tmp_path, monk
 
 def test_disk_full_names_the_output(corpus, tmp_path, monkeypatch):
     """Was: ``[Errno 28] No space left on device`` naming nothing."""
-    from keytraj import _files
+    from keytraj._runtime import files as _files
 
     def full(fd):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
@@ -512,7 +512,7 @@ def test_output_that_is_an_input_is_refused(corpus, tmp_path):
 
 
 def test_check_output_targets_refuses_duplicates_and_non_regular(tmp_path):
-    from keytraj._files import check_output_targets
+    from keytraj._runtime.files import check_output_targets
     from keytraj._validation import InputError
 
     with pytest.raises(InputError, match="given as both the output and the report"):

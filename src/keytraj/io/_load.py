@@ -6,7 +6,7 @@ import stat
 from dataclasses import replace
 from pathlib import Path
 
-from .._files import check_input_path
+from .._runtime.files import check_input_path
 from .._validation import InputError, check_frames, resolve_max_frames
 from ._columns import check_orientation
 from ._demonstration import Demonstration, check_units, convert_units
@@ -146,7 +146,7 @@ def load_demonstrations(paths, **kwargs) -> list[Demonstration]:
     if len(paths) < 2:
         raise InputError(f"need at least 2 demonstrations to learn from, got {len(paths)}",
                          path=os.fspath(paths[0]) if paths else None)
-    from .._progress import track
+    from .._runtime.progress import track
 
     max_frames = resolve_max_frames(kwargs.pop("max_frames", None))
     demos, total = [], 0

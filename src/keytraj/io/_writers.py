@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import atomic_write, stage_commit
+from .._runtime.files import atomic_write, stage_commit
 from .._validation import check_array
 from ._demonstration import ANGLE_COLUMNS, QUATERNION_COLUMNS
 

@@ -1,4 +1,4 @@
-"""Tests for keytraj.synthetic: the synthetic painting demonstrations and their truth."""
+"""Tests for keytraj.datasets: the synthetic painting demonstrations and their truth."""
 from __future__ import annotations
 
 import re
@@ -9,17 +9,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import signal
 
-from keytraj.synthetic import (
+from keytraj.datasets import (
     COLUMNS,
     STANDOFF,
     SyntheticSet,
-    _band_limited_noise,
-    _min_jerk_path,
-    _wrap_angle,
     nonplanar_panel,
     painting_panel,
     save_csv_set,
 )
+from keytraj.datasets._common import _band_limited_noise, _min_jerk_path, _wrap_angle
 
 
 # ---------------------------------------------------------------------------
@@ -403,7 +401,7 @@ def test_other_rates_and_generators():
 # ---------------------------------------------------------------------------
 # Task families with known waypoints (issue 7).
 # ---------------------------------------------------------------------------
-from keytraj.synthetic import COLUMNS_2D, TASK_FAMILIES, serpentine_fill, yaw_task  # noqa: E402
+from keytraj.datasets import COLUMNS_2D, TASK_FAMILIES, serpentine_fill, yaw_task  # noqa: E402
 
 
 @pytest.fixture(scope="module", params=sorted(TASK_FAMILIES))
@@ -495,3 +493,16 @@ def test_family_arguments_are_checked():
         serpentine_fill(speeds=())
     with pytest.raises(ValueError, match="speeds"):
         TASK_FAMILIES["zigzag"](speeds=(100.0, -1.0))
+
+
+def test_the_old_module_name_is_a_deprecated_alias_of_datasets():
+    import importlib
+    import sys
+
+    import keytraj.datasets as datasets
+
+    sys.modules.pop("keytraj.synthetic", None)
+    with pytest.warns(DeprecationWarning, match="use keytraj.datasets"):
+        old = importlib.import_module("keytraj.synthetic")
+    assert old.painting_panel is datasets.painting_panel
+    assert set(old.__all__) == set(datasets.__all__)

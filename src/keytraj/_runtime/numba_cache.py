@@ -64,7 +64,7 @@ def configure(package_dir=None) -> str | None:
     """
     if os.environ.get("NUMBA_CACHE_DIR"):
         return None
-    package_dir = Path(__file__).resolve().parent if package_dir is None else package_dir
+    package_dir = Path(__file__).resolve().parents[1] if package_dir is None else package_dir
     if package_cache_writable(package_dir):
         return None
     target = user_cache_dir()

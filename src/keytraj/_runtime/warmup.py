@@ -1,7 +1,7 @@
 """Compile the Baum-Welch kernels in a second process on a first run.
 
 On the first ``keytraj learn`` after installing, numba compiles every kernel before
-using it and caches the machine code (see :mod:`keytraj._numba_cache`): about 10 s
+using it and caches the machine code (see :mod:`keytraj._runtime.numba_cache`): about 10 s
 at the paper's size, all of it in one process on one core, while the machine has
 more.  The HMM kernels are more than half of it (about 6 s), and the pipeline
 needs them only after the screening check's DTW and LBG, which take the first 4 s
@@ -33,7 +33,7 @@ _pending: subprocess.Popen | None = None
 
 
 def _hmm_dispatchers():
-    from . import hmm
+    from .. import hmm
 
     return (hmm._accumulate_one, hmm._forward_scaled, hmm._scaled_loss_bound,
             hmm._forward_ext_kernel, hmm._backward_ext_kernel, hmm._viterbi_log)
@@ -60,7 +60,7 @@ def compile_hmm_kernels():
     """
     import numpy as np
 
-    from .hmm import BakisHMM
+    from ..hmm import BakisHMM
 
     pi = np.array([1.0, 0.0, 0.0])
     a = np.array([[0.9, 0.09, 0.01], [0.0, 0.9, 0.1], [0.0, 0.0, 1.0]])
@@ -86,7 +86,7 @@ def start() -> bool:
     try:
         _pending = subprocess.Popen(
             [sys.executable, "-c",
-             "import keytraj._warmup as w; w.compile_hmm_kernels()"],
+             "import keytraj._runtime.warmup as w; w.compile_hmm_kernels()"],
             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL)
     except OSError:

@@ -33,7 +33,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ._validation import InputError
+from .._validation import InputError
 
 __all__ = ["atomic_write", "staged_outputs", "stage_commit", "OutputTarget",
            "check_output_targets", "check_input_path", "os_error_message"]

@@ -1,0 +1,34 @@
+"""Synthetic demonstrations whose truth is known.
+
+Three families, one module each:
+
+- :mod:`~keytraj.datasets.painting`: the paper's two painting experiments (Section V,
+  Figs. 4 and 11), :func:`painting_panel` and :func:`nonplanar_panel`;
+- :mod:`~keytraj.datasets.tasks`: task families with known waypoints for the quality
+  benchmark (:data:`TASK_FAMILIES`);
+- :mod:`~keytraj.datasets.faults`: sets with known bad demonstrations for screening
+  (:func:`faulty_panel`).
+
+Units are millimetres, radians and seconds; every set is a :class:`SyntheticSet`.
+"""
+from ._common import COLUMNS, STANDOFF, SyntheticSet, save_csv_set
+from .faults import FAULT_FREE_KINDS, FAULT_KINDS, SEVERITIES, FaultySet, faulty_panel
+from .painting import nonplanar_panel, painting_panel
+from .tasks import (
+                    COLUMNS_2D,
+                    TASK_FAMILIES,
+                    dwell_task,
+                    late_start_task,
+                    serpentine_fill,
+                    tempo_task,
+                    yaw_task,
+                    zigzag,
+)
+
+__all__ = [
+    "SyntheticSet", "save_csv_set", "COLUMNS", "STANDOFF",
+    "painting_panel", "nonplanar_panel",
+    "serpentine_fill", "zigzag", "tempo_task", "dwell_task", "late_start_task", "yaw_task",
+    "TASK_FAMILIES", "COLUMNS_2D",
+    "FaultySet", "faulty_panel", "FAULT_KINDS", "FAULT_FREE_KINDS", "SEVERITIES",
+]
