@@ -68,8 +68,7 @@ def bench_pipeline():
     raw = as_demonstration_arrays(s.demonstrations, times=s.times, columns=s.columns)
     m._preprocess(raw)
     m._cluster()
-    m._select_delta()
-    sp, a, b = m._init_hmm()
+    sp, a, b = m._select_delta()
     seqs = m.observations_
     print(f"pipeline: N_s={m.n_states_} Q={m.n_symbols_} M={len(seqs)} sequences of "
           f"{min(map(len, seqs))}-{max(map(len, seqs))} frames")

@@ -345,8 +345,9 @@ def test_limits_are_reported_and_retime_meets_them_on_the_same_path(small, learn
     out = tmp_path / "slow.csv"
     res = ok(invoke(["learn", *small[1], "-o", out, "--max-speed", v_max, "--max-acc", a_max,
                      "--retime", "-q"]))
-    reported = re.findall(r"^(speed|acceleration) (\d+) \S+ > (\d+) \S+ from ([\d.]+) s to "
-                          r"([\d.]+) s$", res.stdout, flags=re.M)
+    # every violation is a warning line on stderr, standard output stays the summary
+    reported = re.findall(r"^keytraj: warning: (speed|acceleration) ([\d.]+) \S+ > ([\d.]+) "
+                          r"\S+ from ([\d.]+) s to ([\d.]+) s$", res.stderr, flags=re.M)
     assert {r[0] for r in reported} == {"speed", "acceleration"}
     for quantity, peak, limit, start, end in reported:
         values, lim = (speed, v_max) if quantity == "speed" else (acc, a_max)
@@ -358,7 +359,7 @@ def test_limits_are_reported_and_retime_meets_them_on_the_same_path(small, learn
         spans = [(float(a), float(b)) for k, _, _, a, b in reported if k == q]
         for tk in t[values > lim * (1 + 1e-9)]:
             assert any(a - 0.006 <= tk <= b + 0.006 for a, b in spans), tk
-    assert "retimed:" in res.stdout
+    assert "retimed:" in res.stderr
     _, slow = read_csv(out)
     ts, slow_xyz = slow[:, 0], slow[:, 1:4]
     s2, a2 = speed_acc(ts, slow_xyz)
@@ -380,8 +381,9 @@ def test_limits_without_retime_only_report(small, learned, tmp_path):
     speed, _ = speed_acc(table[:, 0], table[:, 1:4])
     out = tmp_path / "same.csv"
     res = ok(invoke(["learn", *small[1], "-o", out, "--max-speed", 0.8 * speed.max(), "-q"]))
-    assert re.search(r"^speed \d+ \S+ > \d+ \S+ from [\d.]+ s to [\d.]+ s$", res.stdout, re.M)
-    assert "retimed" not in res.stdout
+    assert re.search(r"^keytraj: warning: speed [\d.]+ \S+ > [\d.]+ \S+ from [\d.]+ s to "
+                     r"[\d.]+ s$", res.stderr, re.M)
+    assert "retimed" not in res.stderr
     np.testing.assert_allclose(read_csv(out)[1], table, atol=1e-12)
     res = invoke(["learn", *small[1], "-o", out, "--retime"])
     assert res.exit_code == 2 and "--max-speed" in res.stderr
@@ -634,9 +636,9 @@ def test_missing_rosbags_says_how_to_install(formats, small, monkeypatch, tmp_pa
     monkeypatch.setitem(sys.modules, "rosbags.highlevel", None)
     monkeypatch.setitem(sys.modules, "rosbags.rosbag2", None)
     res = invoke(["learn", *formats[1]["bag"], "-o", tmp_path / "g.csv"])
-    assert res.exit_code == 2 and "pip install keytraj[ros]" in res.stderr
+    assert res.exit_code == 2 and re.search(r"pip install '?keytraj\[ros\]'?", res.stderr)
     res = invoke(["learn", *small[1], "-o", tmp_path / "b", "--output-format", "rosbag2"])
-    assert res.exit_code == 2 and "pip install keytraj[ros]" in res.stderr
+    assert res.exit_code == 2 and "pip install 'keytraj[ros]'" in res.stderr
     assert res.stdout == ""  # said before fitting
 
 

@@ -7,7 +7,7 @@ from sklearn.cluster import KMeans
 from sklearn.datasets import make_blobs
 
 from keytraj._validation import InputError, KeytrajWarning
-from keytraj.lbg import (LBG, _reference_lbg, _reference_quantize, distortion,
+from keytraj.lbg import (_reference_lbg, _reference_quantize, distortion,
                          label_transitions, lbg, quantize)
 
 
@@ -206,16 +206,6 @@ def test_close_to_sklearn_kmeans_on_blobs():
     res = lbg(X, 16)
     km = KMeans(16, n_init=10, random_state=0).fit(X)
     assert km.inertia_ / len(X) * 0.999 <= res.distortion <= 1.05 * km.inertia_ / len(X)
-
-
-def test_estimator():
-    X, _ = make_blobs(n_samples=300, centers=4, random_state=1)
-    est = LBG(4)
-    assert est.fit(X) is est
-    np.testing.assert_array_equal(est.predict(X), est.labels_)
-    assert est.n_clusters_ == 4 and est.cluster_centers_.shape == (4, 2)
-    with pytest.raises(RuntimeError, match="not fitted"):
-        LBG(4).predict(X)
 
 
 # ------------------------------------------------------------------ quantize & co

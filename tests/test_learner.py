@@ -146,9 +146,15 @@ def test_handwriting_like_2d_demos():
         s = np.linspace(0, 1, n) ** (1 + 0.2 * rng.standard_normal())
         x = np.column_stack([np.sin(4 * np.pi * s) * 20 + s * 50, np.cos(2 * np.pi * s) * 30])
         demos.append(x + rng.normal(0, 0.2, x.shape))
-    # 7,000 frames support fewer than the paper's 256 symbols: adapted, with a warning
-    with pytest.warns(KeytrajWarning, match="n_symbols Q=256"):
+    # 7,000 frames support fewer than the paper's 256 symbols: the default adapts Q
+    # silently (recorded), an explicit Q = 256 is adapted the same way with a warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", KeytrajWarning)
         m = TrajectoryLearner().fit(demos, columns=("x", "y"))
+    with pytest.warns(KeytrajWarning, match="n_symbols Q=256"):
+        explicit = TrajectoryLearner(n_symbols=256).fit(demos, columns=("x", "y"))
+    np.testing.assert_array_equal(explicit.trajectory_, m.trajectory_)
+    assert explicit.adaptations_ == m.adaptations_
     assert m.n_symbols_ == 7000 // 250
     assert any("n_symbols" in a for a in m.adaptations_)
     assert any("is more than 7000 frames support" in a for a in m.adaptations_)

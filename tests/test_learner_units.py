@@ -408,7 +408,8 @@ def test_fitted_weights_are_eqs_6_and_7_on_z_scored_key_points(which, request):
             c = np.mean(members, axis=0)
             rmse[j] = np.sqrt(np.mean([np.sum((p - c) ** 2) for p in members]))
     np.testing.assert_allclose(m.cluster_rmse_, rmse, rtol=1e-6, equal_nan=True)
-    w = weights_from_rmse(rmse, *epsilon_thresholds(rmse, low=m.eps_low, high=m.eps_high))
+    w = weights_from_rmse(rmse, *epsilon_thresholds(rmse, epsilon_low=m.epsilon_low,
+                                                  epsilon_high=m.epsilon_high))
     w = np.maximum(w, m.min_weight)
     w[[0, -1]] = np.maximum(w[[0, -1]], m.endpoint_weight)
     np.testing.assert_allclose(m.weights_, w, rtol=1e-6, atol=1e-9)
@@ -477,9 +478,12 @@ def test_delay_is_shortened_to_fit_the_shortest_demonstration():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", KeytrajWarning)
         m = TrajectoryLearner().fit(demos, times=[t] * 3)
-    assert m.delay_ == 19
-    assert any("delay p=20 is too long" in str(w.message) and "using p=19" in str(w.message)
-               for w in caught)
+        explicit = TrajectoryLearner(delay=20).fit(demos, times=[t] * 3)
+    assert m.delay_ == explicit.delay_ == 19
+    # the default ("auto") adapts silently and records it; an explicit delay is warned
+    told = [str(w.message) for w in caught if "delay p=20 is too long" in str(w.message)]
+    assert len(told) == 1 and "using p=19" in told[0]
+    assert any("delay p=20 is too long" in a for a in m.adaptations_)
 
 
 def test_no_codebook_reduction_is_reported_when_none_happened(small_model):
@@ -490,15 +494,15 @@ def test_hmm_initialisation_counts_each_segment_of_x_delta_by_hand():
     # X_delta: 10 frames, key points at frames 2 and 5 -> states of 2, 3 and 5 frames
     from keytraj import hmm as _hmm
 
-    m = TrajectoryLearner()
-    m.lengths_ = np.array([10])
-    m.delta_ = 0
-    m.delta_key_points_ = np.array([2, 5])
-    m.n_states_, m.n_symbols_ = 3, 3
-    m.observations_ = [np.array([0, 0, 1, 1, 1, 2, 2, 2, 2, 2])]
+    from keytraj.keypoints import segment_counts
+
+    obs = np.array([0, 0, 1, 1, 1, 2, 2, 2, 2, 2])
+    durations, got_counts = segment_counts(obs, np.array([2, 5]), 3)
     counts = np.array([[2.0, 0, 0], [0, 3.0, 0], [0, 0, 5.0]])
+    np.testing.assert_array_equal(durations, [2, 3, 5])
+    np.testing.assert_array_equal(got_counts, counts)
     expected = _hmm.bakis_init_from_durations(np.array([2, 3, 5]), counts)
-    for got, want in zip(m._init_hmm(), expected):
+    for got, want in zip(_hmm.bakis_init_from_durations(durations, got_counts), expected):
         np.testing.assert_array_equal(got, want)
 
 
@@ -577,7 +581,9 @@ def test_alignment_scale_shares_one_position_scale_and_weights_angles(small_mode
     # standard deviation divided by angle_weight (0.25)
     X = np.concatenate(small_model.demonstrations_, axis=0)
     std = X.std(axis=0)
-    mean, scale = small_model._alignment_scale()
+    from keytraj.correspondence import alignment_scale
+
+    mean, scale = alignment_scale(small_model.demonstrations_, np.arange(3), 0.25)
     np.testing.assert_allclose(mean, X.mean(axis=0))
     np.testing.assert_allclose(scale[:3], np.sqrt(np.mean(std[:3] ** 2)))
     np.testing.assert_allclose(scale[3:], std[3:] / 0.25)

@@ -149,9 +149,12 @@ def test_stays_within_a_few_cm_of_every_demonstration(model):
 
 def test_defaults_stay_central_on_the_native_rate_recordings(positions):
     # no tuning: the recordings' own ~417 Hz in, learning at 100 Hz, Q adapted to the
-    # 4,950 learning frames (warned); the result is sampled at the recordings' rate
-    with pytest.warns(KeytrajWarning, match="n_symbols Q=256"):
+    # 4,950 learning frames without a warning (the default); the result is sampled at
+    # the recordings' rate
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", KeytrajWarning)
         m = TrajectoryLearner().fit(positions)
+    assert any("n_symbols Q=256" in a for a in m.adaptations_)
     assert m.learning_rate_ == 100.0 and 400 < m.rate_ < 430
     assert np.allclose(np.diff(m.time_), 1 / m.rate_)
     dtw_mm = np.array([1000 * np.linalg.norm(scale_dtw(m.trajectory_, X) - X, axis=1).mean()

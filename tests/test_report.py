@@ -166,12 +166,13 @@ def test_summary_without_javascript(browser, report_case):
 def test_learn_report_records_every_warning(report_case, tmp_path):
     out = tmp_path / "run.html"
     result = CliRunner().invoke(cli, ["learn", *report_case["files"], "-o",
-                                      str(tmp_path / "gen.csv"), "--report", str(out)])
+                                      str(tmp_path / "gen.csv"), "--report", str(out),
+                                      "--q", "256"])
     assert result.exit_code == 0, result.output
     assert f"wrote {out}" in result.stdout
     shown = [ln.removeprefix("keytraj: warning: ") for ln in result.stderr.splitlines()
              if ln.startswith("keytraj: warning: ")]
-    assert shown, "the short panel should make the learner adapt Q (a warning)"
+    assert shown, "an explicit Q = 256 on the short panel is adapted with a warning"
     import html as _html
 
     text = out.read_text(encoding="utf-8")

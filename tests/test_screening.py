@@ -86,6 +86,7 @@ def test_motion_statistics_use_the_learners_preprocessing(jerky_set):
     demos, times = s.demonstrations[:3], s.times[:3]
     stats = motion_statistics(demos, times=times, columns=s.columns)
     model = TrajectoryLearner()
+    model._validate_params()
     model.adaptations_ = []
     model._preprocess(as_demonstration_arrays(demos, times=times, columns=s.columns))
     for st, X in zip(stats, model.demonstrations_):

@@ -38,6 +38,38 @@ def test_matches_csaps_with_weights(n, p):
     np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-8 * np.abs(ref).max())
 
 
+def _reinsch_condition(x, w, lam):
+    """2-norm condition number of the Reinsch system ``R + lam Q^T W^-1 Q`` that both
+    routes solve (Green & Silverman 1994, 2.3.3), merged knots ``x`` (n >= 3)."""
+    n = x.shape[0]
+    h = np.diff(x)
+    Q = np.zeros((n, n - 2))
+    R = np.zeros((n - 2, n - 2))
+    for j in range(n - 2):
+        Q[j, j], Q[j + 1, j], Q[j + 2, j] = 1 / h[j], -1 / h[j] - 1 / h[j + 1], 1 / h[j + 1]
+        R[j, j] = (h[j] + h[j + 1]) / 3
+        if j + 1 < n - 2:
+            R[j, j + 1] = R[j + 1, j] = h[j + 1] / 6
+    eig = np.linalg.eigvalsh(R + lam * Q.T @ (Q / w[:, None]))    # symmetric positive definite
+    return float(eig[-1] / eig[0])
+
+
+def _solver_tolerance(x, w, p, scale):
+    """How far two backward-stable solutions of the same spline may differ.
+
+    A backward-stable solve of a system of condition number kappa is off by about
+    kappa * eps (relative) in the worst case; two of them (LAPACK's banded Cholesky and
+    scipy's B-spline route, or the dense solve) by twice that.  A factor of 10 covers
+    the few steps around the solve (merging, the end conditions, the piece evaluation).
+    The last digits depend on the CPU (OpenBLAS's kernel, numba's target); the bound
+    does not.  Measured on one machine: differences of 0.001-3 kappa eps.
+    """
+    eps = np.finfo(float).eps
+    kappa = 1.0 if x.shape[0] < 3 or p in (0.0, 1.0) else \
+        _reinsch_condition(x, w, smooth_to_lam(p))
+    return max(10.0 * kappa * eps, 1e-14) * scale
+
+
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 12, 60, 2000])
 @pytest.mark.parametrize("p", [0.0, 0.2, 0.975, 1.0])
 def test_fit_evaluate_equals_the_scipy_route(n, p):
@@ -48,15 +80,16 @@ def test_fit_evaluate_equals_the_scipy_route(n, p):
     grid = np.concatenate([np.linspace(x[0] - 1.0, x[-1] + 1.0, 301), x])
     ref = smoothing_spline(x, Y, w, smooth=p)(grid)
     ours = fit_evaluate(x, Y, w, grid, smooth=p)
-    # 2000 knots 2.5 ms apart are ill-conditioned: both routes are then ~1e-9 off the
-    # dense solution (ours 1.1e-9, scipy's 4.1e-9 at p = 0.2)
+    # the extrapolated ends reach 1 time unit beyond the knots: the values there are
+    # the end pieces' and carry the same relative error as the data's range
     scale = max(1.0, np.abs(ref).max())
-    np.testing.assert_allclose(ours, ref, rtol=0, atol=(1e-8 if n >= 1000 else 1e-11) * scale)
+    tol = _solver_tolerance(x, w, p, scale)
+    np.testing.assert_allclose(ours, ref, rtol=0, atol=tol)
     if n >= 3 and 0 < p:
         dense = _reference_smoothing_values(x, Y, w, smooth_to_lam(p))
-        np.testing.assert_allclose(ours[-n:], dense, rtol=0, atol=3e-9 * scale)
+        np.testing.assert_allclose(ours[-n:], dense, rtol=0, atol=tol)
     one_d = fit_evaluate(x, Y[:, 0], w, grid, smooth=p)
-    np.testing.assert_allclose(one_d, ours[:, 0], rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(one_d, ours[:, 0], rtol=0, atol=tol)
 
 
 def test_clustered_times_like_aligned_key_points():

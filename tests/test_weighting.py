@@ -89,7 +89,7 @@ def test_epsilon_thresholds_hand_example():
     lo, hi = epsilon_thresholds(rmse)
     assert lo == pytest.approx(3.0 + 0.5 * 1.4826)
     assert hi == pytest.approx(3.0 + 2.0 * 1.4826)
-    lo, hi = epsilon_thresholds(rmse, low=-1.0, high=1.0)
+    lo, hi = epsilon_thresholds(rmse, epsilon_low=-1.0, epsilon_high=1.0)
     assert (lo, hi) == pytest.approx((3.0 - 1.4826, 3.0 + 1.4826))
 
 
@@ -113,8 +113,8 @@ def test_epsilon_thresholds_do_not_zero_every_weight():
 def test_epsilon_thresholds_errors():
     with pytest.raises(ValueError, match="at least one finite value, got all 2 NaN"):
         epsilon_thresholds([np.nan, np.nan])
-    with pytest.raises(ValueError, match=r"low=3.0 should be <= high=2.0"):
-        epsilon_thresholds([1.0, 2.0], low=3.0)
+    with pytest.raises(ValueError, match=r"epsilon_low=3.0 should be <= epsilon_high=2.0"):
+        epsilon_thresholds([1.0, 2.0], epsilon_low=3.0)
 
 
 # ----------------------------------------------------------------------------- eq. (7)
@@ -131,7 +131,7 @@ def test_weights_step_when_thresholds_equal():
 
 
 def test_weights_errors():
-    with pytest.raises(ValueError, match=r"eps_min=2.0 should be <= eps_max=1.0"):
+    with pytest.raises(ValueError, match=r"epsilon_min=2.0 should be <= epsilon_max=1.0"):
         weights_from_rmse([1.0], 2.0, 1.0)
     with pytest.raises(ValueError, match=r"rmse should be >= 0, got rmse\[1\]=-0.5"):
         weights_from_rmse([1.0, -0.5], 0.0, 1.0)
@@ -144,7 +144,7 @@ def test_weights_errors():
 def test_weights_in_unit_interval_and_non_increasing(rmse, low, extra):
     if np.isnan(rmse).all():
         return
-    lo, hi = epsilon_thresholds(rmse, low=low, high=low + extra)
+    lo, hi = epsilon_thresholds(rmse, epsilon_low=low, epsilon_high=low + extra)
     w = weights_from_rmse(rmse, lo, hi)
     assert ((w >= 0.0) & (w <= 1.0)).all()
     assert (w[np.isnan(rmse)] == 0.0).all()

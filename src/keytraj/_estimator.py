@@ -7,6 +7,7 @@
 """
 from __future__ import annotations
 
+import inspect
 import time as _time
 from contextlib import contextmanager
 
@@ -14,7 +15,33 @@ __all__ = ["TrajectoryEstimator"]
 
 
 class TrajectoryEstimator:
-    """Mixin: ``_timed(step)``, ``_check_fitted()`` and ``to_frame_dict()``."""
+    """Base: parameters from ``__init__``, ``_timed(step)``, ``_check_fitted()``.
+
+    As scikit-learn's ``BaseEstimator``: ``__init__`` only stores its keyword arguments
+    under their own names, and :meth:`get_params` reads the names from its signature,
+    so no hand-written list can drift from it.
+    """
+
+    @classmethod
+    def _get_param_names(cls):
+        """The keyword parameters of ``__init__``, in the order of its signature."""
+        sig = inspect.signature(cls.__init__)
+        return [p.name for p in sig.parameters.values()
+                if p.name != "self" and p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)]
+
+    def get_params(self) -> dict:
+        """Return the constructor parameters as a dict (scikit-learn style)."""
+        return {name: getattr(self, name) for name in self._get_param_names()}
+
+    def set_params(self, **params):
+        """Set constructor parameters by name; return ``self``."""
+        valid = self._get_param_names()
+        for name, value in params.items():
+            if name not in valid:
+                raise ValueError(f"{name!r} is not a parameter of {type(self).__name__}; "
+                                 f"the parameters are {', '.join(valid)}.")
+            setattr(self, name, value)
+        return self
 
     @contextmanager
     def _timed(self, step):

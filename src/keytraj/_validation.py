@@ -17,6 +17,9 @@ __all__ = [
     "check_int",
     "check_float",
     "check_array",
+    "Interval",
+    "Options",
+    "validate_params",
 ]
 
 
@@ -96,6 +99,103 @@ def check_array(x, name: str, *, ndim: int | None = None, dtype=np.float64,
             raise ValueError(f"{name} should not contain {what} values "
                              f"({int(bad.sum())} found).")
     return arr
+
+
+class Interval:
+    """A parameter constraint: an integer or a real number in a range.
+
+    ``Interval(int, 2, None)`` is an integer >= 2; ``Interval(float, 0, 1, low_open=True)``
+    a finite real in (0, 1].  :func:`validate_params` checks it with :func:`check_int` or
+    :func:`check_float`, so the messages are theirs (``n_clusters=1 should be >= 2.``).
+    """
+
+    def __init__(self, kind, low=None, high=None, *, low_open=False, high_open=False):
+        if kind not in (int, float):
+            raise ValueError(f"kind should be int or float, got {kind!r}.")
+        self.kind, self.low, self.high = kind, low, high
+        self.low_open, self.high_open = low_open, high_open
+
+    def check(self, value, name):
+        """Return ``value`` checked and converted, or raise naming ``name``."""
+        if self.kind is int:
+            return check_int(value, name, min_value=self.low, max_value=self.high)
+        return check_float(value, name, min_value=self.low, max_value=self.high,
+                           min_inclusive=not self.low_open, max_inclusive=not self.high_open)
+
+    def __repr__(self):
+        lo = "(" if self.low_open else "["
+        hi = ")" if self.high_open else "]"
+        return (f"{self.kind.__name__} in {lo}{'-inf' if self.low is None else self.low}, "
+                f"{'inf' if self.high is None else self.high}{hi}")
+
+
+class Options:
+    """A parameter constraint: one of a fixed set of values (strings, usually)."""
+
+    def __init__(self, *values):
+        self.values = values
+
+    def check(self, value, name):
+        """Return ``value`` if it is one of the options, or raise naming ``name``."""
+        if isinstance(value, str) and value in self.values:
+            return value
+        shown = ", ".join(repr(v) for v in self.values)
+        raise ValueError(f"{name} should be one of {shown}, got {value!r}.")
+
+    def __repr__(self):
+        return "one of " + ", ".join(repr(v) for v in self.values)
+
+
+def validate_params(params: dict, constraints: dict) -> dict:
+    """Check every parameter against its declared constraints; return the checked values.
+
+    Parameters
+    ----------
+    params : dict
+        ``{name: value}``.
+    constraints : dict
+        ``{name: [constraint, ...]}``: the value must satisfy one of them.  A constraint is
+        ``None`` (the value may be None), an :class:`Interval` or an :class:`Options`.
+        A name without constraints is passed through.
+
+    Returns
+    -------
+    dict
+        The values, ints and floats converted (``np.int64(3)`` -> ``3``).
+
+    Raises
+    ------
+    TypeError, ValueError
+        From the last constraint tried, when none is satisfied; for a value that fits
+        neither an :class:`Options` nor an :class:`Interval` of the list, the message
+        names both (``band should be 'auto' or a real number in [0, inf], got 'x'.``).
+    """
+    out = dict(params)
+    for name, allowed in constraints.items():
+        value = params.get(name)
+        if value is None:
+            if None in allowed:
+                continue
+            raise TypeError(f"{name} should not be None.")
+        checks = [c for c in allowed if c is not None]
+        if len(checks) == 1:
+            out[name] = checks[0].check(value, name)
+            continue
+        errors = []
+        for c in checks:
+            try:
+                out[name] = c.check(value, name)
+                break
+            except (TypeError, ValueError) as exc:
+                errors.append(exc)
+        else:
+            # a value of the right kind for an Interval gets the Interval's message
+            kinds = [c for c in checks if isinstance(c, Interval)]
+            if kinds and not isinstance(value, str):
+                raise errors[checks.index(kinds[0])]
+            raise ValueError(f"{name} should be " + " or ".join(repr(c) for c in checks)
+                             + f", got {value!r}.")
+    return out
 
 
 # ------------------------------------------------------------------ resource bounds

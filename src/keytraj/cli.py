@@ -1,8 +1,9 @@
-"""The ``keytraj`` command line: a thin layer that parses, calls the library and prints.
+"""The ``keytraj`` command line: it parses, makes one library call, and prints.
 
 Every data problem is reported as one line, ``keytraj: error: <file>: <problem>``,
-with exit status 2 and no traceback; usage errors exit with 2 too (click's rule).
-Warnings about adapted defaults are printed as ``keytraj: warning: ...``.
+with exit status 2 and no traceback; usage errors exit with 2 too (click's rule), an
+interrupted command (Ctrl-C) with 130.  Warnings are printed as one line each,
+``keytraj: warning: ...``.
 """
 from __future__ import annotations
 
@@ -15,6 +16,11 @@ from pathlib import Path
 import click
 
 from ._version import __version__
+from .methods import METHODS
+
+#: The methods that fit the keytraj learner (Calinon's and Asfour's reuse its key points).
+LEARNER_METHODS = ("keytraj", "calinon", "asfour")
+
 # NumPy (via keytraj._validation) and every other heavy module are imported inside
 # the commands, so that `keytraj --help` starts in a fraction of a second.
 
@@ -28,6 +34,11 @@ class DataError(click.ClickException):
 
     def show(self, file=None):
         click.echo(f"keytraj: error: {self.format_message()}", err=True)
+
+
+def warn(message):
+    """Print one ``keytraj: warning:`` line on stderr."""
+    click.echo(f"keytraj: warning: {' '.join(str(message).split())}", err=True)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
@@ -46,19 +57,11 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
             if text in seen:
                 return
             seen.add(text)
-    click.echo(f"keytraj: warning: {text}", err=True)
+    warn(text)
 
 
 #: The foreign warnings already shown by the running command.
 _SHOWN = contextvars.ContextVar("keytraj_shown_warnings", default=None)
-
-
-def _os_message(exc):
-    from ._runtime.files import os_error_message
-
-    if exc.filename is not None:
-        return f"{exc.filename}: {os_error_message(exc)}"
-    return os_error_message(exc)
 
 
 def _inputs_named(kwargs):
@@ -71,15 +74,16 @@ def _inputs_named(kwargs):
 
 
 def handle_errors(func):
-    """Turn library input errors into :class:`DataError` (exit status 2).
+    """Library input errors become :class:`DataError` (exit 2); warnings one line each.
 
     Also: ``MemoryError`` becomes a one-line error saying what to do, ``EOFError``
-    (a truncated file deep in a reader) a data error, and warnings are one line each.
+    (a truncated file deep in a reader) a data error.
     """
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        from ._validation import InputError, KeytrajWarning
+        from ._runtime.files import os_error_message
+        from ._validation import InputError, KeytrajWarning, out_of_memory_message
 
         with warnings.catch_warnings():
             warnings.simplefilter("always", KeytrajWarning)
@@ -89,15 +93,13 @@ def handle_errors(func):
             token = _SHOWN.set(set())
             try:
                 return func(*args, **kwargs)
-            except InputError as exc:
-                raise DataError(str(exc)) from None
-            except ValueError as exc:  # the library's argument and data checks
+            except (InputError, ValueError) as exc:  # the library's data and argument checks
                 raise DataError(str(exc)) from None
             except OSError as exc:  # writing: missing folder, not a bag folder, disk full...
-                raise DataError(_os_message(exc)) from None
+                text = os_error_message(exc)
+                raise DataError(f"{exc.filename}: {text}" if exc.filename is not None
+                                else text) from None
             except MemoryError:
-                from ._validation import out_of_memory_message
-
                 raise DataError(f"{_inputs_named(kwargs)}: {out_of_memory_message()}") from None
             except (EOFError, FloatingPointError) as exc:
                 text = " ".join(str(exc).split()) or type(exc).__name__
@@ -114,8 +116,8 @@ def progress_wanted(quiet=False):
 
 
 def with_progress(func):
-    """Progress bars on stderr (tqdm) when stderr is a terminal and ``-q`` is not given;
-    also records every warning of the run for ``--report``."""
+    """Progress bars on stderr (:func:`progress_wanted`); also records every warning of
+    the run for ``--report``."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
@@ -128,25 +130,13 @@ def with_progress(func):
     return wrapper
 
 
-def _remember_max_frames(ctx, param, value):
-    ctx.meta["keytraj.max_frames"] = value
-    return value
-
-
-def current_max_frames():
-    """The ``--max-frames`` of the running command (None: the machine's default)."""
-    ctx = click.get_current_context(silent=True)
-    return None if ctx is None else ctx.meta.get("keytraj.max_frames")
-
-
 def check_targets(targets, inputs=()):
     """Check every output target (``-o``, ``--model``, ``--plot``, ``--report``...) at once.
 
     ``targets``: ``(path, what, kind)`` tuples, kind ``"file"``, ``"folder"`` or
     ``"bag"`` (None paths are skipped); ``inputs``: the input FILES, which no target
-    may be.  Raises :class:`DataError` naming the target; see
-    :func:`keytraj._runtime.files.check_output_targets`.  Write the outputs afterwards
-    inside ``keytraj._runtime.files.staged_outputs()`` so that all are replaced or none.
+    may be.  See :func:`keytraj._runtime.files.check_output_targets`; write the outputs
+    afterwards inside ``staged_outputs()`` so that all are replaced or none.
     """
     from ._runtime.files import check_output_targets
     from ._validation import InputError
@@ -157,42 +147,56 @@ def check_targets(targets, inputs=()):
         raise DataError(str(exc)) from None
 
 
-_LEARNER_OPTIONS = (
-    ("--preset", "preset", click.Choice(["keytraj", "paper"]), "keytraj",
-     "keytraj: key points grouped through the DTW alignment to a DBA-refined reference, "
-     "with key points at sharp turns (docs/quality.md); paper: the paper's pipeline, key "
-     "points grouped by HMM state index."),
-    ("--learning-rate", "learning_rate", float, 100.0,
-     "Rate (Hz) the pipeline learns at; the paper's frame-based defaults are at 100 Hz. "
-     "The result is sampled at --rate (default: the recordings' rate)."),
-    ("--k", "n_clusters", int, 64, "LBG clusters for candidate key points (paper: 64)."),
-    ("--q", "n_symbols", int, 256, "Vector-quantisation symbols Q (paper: 256)."),
-    ("--delay", "delay", int, 20, "Velocity delay p in frames (paper: 20)."),
-    ("--smoothing-window", "smoothing_window", int, 10,
-     "Gaussian smoothing window in samples (paper: 10)."),
-    ("--band", "band", float, 0.1, "DTW band half-width as a fraction of the length, for the "
-     "paper's alignment to X_y,warped (--preset paper; the default preset's correspondence "
-     "DTW uses 0.25)."),
-    ("--smooth", "smooth", float, 0.975, "Spline smoothing p, MATLAB csaps sense (paper: 0.975)."),
-    ("--min-separation", "min_key_point_separation", int, 20,
-     "Prune key points of X_delta closer than this many frames (paper: 20)."),
-    ("--n-iter", "n_iter", int, 100, "Maximum Baum-Welch iterations."),
-)
+def check_output(output, output_format, *, inputs=(), extra=()):
+    """Check before fitting that every output can be written; return the output format.
+
+    Fitting takes seconds to minutes, so an unknown extension, a missing or read-only
+    folder, a folder in the way of a file, an output that is one of the ``inputs``
+    or a missing ``rosbags`` is reported first.  ``extra``: more ``(path, what,
+    kind)`` targets (see :func:`check_targets`).
+    """
+    from .io import WRITE_FORMATS
+
+    output = Path(output)
+    if output_format is None:
+        output_format = {".csv": "csv", ".json": "json", ".npz": "npz"}.get(
+            output.suffix.lower())
+        if output_format is None:
+            raise click.BadParameter(
+                f"cannot tell the format from the extension {output.suffix or '(none)'!r} of "
+                f"{output}; use .csv, .json or .npz, or --output-format one of "
+                f"{', '.join(WRITE_FORMATS)}", param_hint="'-o' / '--output'")
+    check_targets([(output, "output", "bag" if output_format == "rosbag2" else "file"),
+                   *extra], inputs=inputs)
+    if output_format == "rosbag2":
+        try:
+            import rosbags.rosbag2  # noqa: F401
+        except ImportError:
+            raise DataError(f"{output}: writing ROS 2 bags needs the rosbags package: "
+                            "pip install 'keytraj[ros]'") from None
+    return output_format
 
 
-def learner_options(func):
-    for flag, dest, typ, default, help_ in reversed(_LEARNER_OPTIONS):
-        func = click.option(flag, dest, type=typ, default=default, show_default=True,
-                            help=help_)(func)
-    return func
+# ------------------------------------------------------------------------------ options
+def _remember_max_frames(ctx, param, value):
+    ctx.meta["keytraj.max_frames"] = value
+    return value
+
+
+_INPUT_NAMES = ("rate", "fmt", "markers", "topic", "frame", "orientation", "units",
+                "input_units", "columns")
 
 
 def input_options(func):
+    """The options that say how to read the demonstration files; the command gets them
+    as one :class:`keytraj.inputs.InputOptions`, ``inputs``."""
     opts = [
+        click.option("--columns", default=None,
+                     help="Use only these columns, in any order, e.g. x,y,z."),
         click.option("--rate", type=float, default=None,
                      help="Sampling rate (Hz) for files without a time column (default 100); "
                           "also the rate of the generalized trajectory (default: the "
-                          "recordings' median rate)."),
+                          "recordings' own rate, samples over duration)."),
         click.option("--format", "fmt", default=None,
                      type=click.Choice(["csv", "text", "npz", "c3d", "rosbag"]),
                      help="Input format (default: from the extension)."),
@@ -214,34 +218,61 @@ def input_options(func):
                           "before reading them (default: sized to this machine's memory, "
                           "see docs/reliability.md)."),
     ]
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        from .inputs import InputOptions
+
+        ctx = click.get_current_context()
+        values = {name: kwargs.pop(name) for name in _INPUT_NAMES}
+        return func(*args, inputs=InputOptions(**values,
+                                               max_frames=ctx.meta.get("keytraj.max_frames")),
+                    **kwargs)
+
     for o in reversed(opts):
-        func = o(func)
-    return func
+        wrapper = o(wrapper)
+    return wrapper
 
 
-def load_inputs(files, **options):
-    """Read the demonstration FILES (:func:`keytraj.inputs.load_inputs`) with the
-    running command's ``--max-frames``."""
-    from .inputs import load_inputs as _load_inputs
+_LEARNER_OPTIONS = (
+    ("--preset", "preset", click.Choice(["keytraj", "paper"]), "keytraj",
+     "keytraj: key points grouped through the DTW alignment to a DBA-refined reference, "
+     "with key points at sharp turns (docs/quality.md); paper: the paper's pipeline, key "
+     "points grouped by HMM state index."),
+    ("--learning-rate", "learning_rate", float, 100.0,
+     "Rate (Hz) the pipeline learns at; the paper's frame-based defaults are at 100 Hz. "
+     "The result is sampled at --rate (default: the recordings' rate)."),
+    ("--k", "n_clusters", int, 64, "LBG clusters for candidate key points (paper: 64)."),
+    ("--q", "n_symbols", int, None, "Vector-quantisation symbols Q (default: the paper's 256, "
+     "fewer when the data support fewer)."),
+    ("--delay", "delay", int, None, "Velocity delay p in frames (default: the paper's 20, "
+     "shorter for very short demonstrations)."),
+    ("--smoothing-window", "smoothing_window", int, 10,
+     "Gaussian smoothing window in samples (paper: 10)."),
+    ("--band", "band", float, None, "DTW band half-width as a fraction of the length, for "
+     "the paper's alignment to X_y,warped with --preset paper (default: 0.1, widened where "
+     "it admits no path)."),
+    ("--smooth", "smooth", float, 0.975, "Spline smoothing p, MATLAB csaps sense (paper: 0.975)."),
+    ("--min-separation", "min_key_point_separation", int, 20,
+     "Prune key points of X_delta closer than this many frames (paper: 20)."),
+    ("--n-iter", "n_iter", int, 100, "Maximum Baum-Welch iterations."),
+)
 
-    return _load_inputs(files, max_frames=current_max_frames(), **options)
 
+def learner_options(func):
+    """The learner's parameters; the command gets the ones given as ``params``."""
+    names = [dest for _, dest, *_ in _LEARNER_OPTIONS]
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(__version__, prog_name="keytraj")
-def cli():
-    """Learn one generalized robot trajectory from a few human demonstrations.
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        params = {n: kwargs.pop(n) for n in names}
+        return func(*args, params={k: v for k, v in params.items() if v is not None},
+                    **kwargs)
 
-    The method is Vakanski et al. (2012): LBG key points, a Bakis HMM, DTW alignment
-    and a weighted smoothing spline.
-    """
-
-
-def select_columns(demos, columns):
-    """Keep only the named columns (``--columns x,y,z``); see :mod:`keytraj.inputs`."""
-    from .inputs import select_columns as _select_columns
-
-    return _select_columns(demos, columns)
+    for flag, dest, typ, default, help_ in reversed(_LEARNER_OPTIONS):
+        wrapper = click.option(flag, dest, type=typ, default=default,
+                               show_default=default is not None, help=help_)(wrapper)
+    return wrapper
 
 
 def limit_options(func):
@@ -261,46 +292,16 @@ def limit_options(func):
     return func
 
 
-def check_retime(retime, max_speed, max_acc):
-    """``--retime`` needs ``--max-speed`` or ``--max-acc`` (a usage error otherwise)."""
+def _check_retime(retime, max_speed, max_acc):
     if retime and max_speed is None and max_acc is None:
         raise click.UsageError("--retime needs a limit: --max-speed and/or --max-acc")
 
 
-def limited_result(est, *, max_speed, max_acc, retime, unit="units", echo=None):
-    """The estimator's ``(time, trajectory)`` checked against the robot limits.
-
-    Retimed along the same path (:func:`keytraj.limits.retime`) when ``retime`` is
-    set and a limit is exceeded; ``echo``, if given, prints the violations and the
-    retiming.  Without limits the result is returned as it is.
-    """
-    time_, traj = est.time_, est.trajectory_
-    if max_speed is None and max_acc is None:
-        return time_, traj
-    from .limits import check_limits, format_violations, retime as _retime
-
-    violations = check_limits(time_, traj, est.columns_, max_speed=max_speed,
-                              max_acc=max_acc, unit=unit)
-    if echo is not None:
-        echo(format_violations(violations))
-    if violations and retime:
-        time_, traj = _retime(time_, traj, max_speed=max_speed, max_acc=max_acc,
-                              columns=est.columns_)
-        if echo is not None:
-            echo(f"retimed: {time_[-1] - time_[0]:.2f} s instead of "
-                 f"{est.time_[-1] - est.time_[0]:.2f} s, same path")
-    return time_, traj
-
-
-def screen_options(func):
-    opts = [
-        click.option("--group", "group_regex", default=None,
-                     help=r"Regex on the file name whose first group names the subject, "
-                          r"e.g. '_s(\d+)_'; screens subjects instead of demonstrations."),
-    ]
-    for o in reversed(opts):
-        func = o(func)
-    return func
+def group_option(func):
+    return click.option(
+        "--group", "group_regex", default=None,
+        help=r"Regex on the file name whose first group names the subject, e.g. "
+             r"'_s(\d+)_'; screens subjects instead of demonstrations.")(func)
 
 
 def _groups(files, regex):
@@ -309,399 +310,14 @@ def _groups(files, regex):
     return None if regex is None else group_labels([str(f) for f in files], regex)
 
 
-@cli.command()
-@click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
-              help="Output trajectory: .csv, .json, .npz, or a ROS 2 bag folder "
-                   "(--output-format rosbag2).")
-@click.option("--output-format", default=None,
-              type=click.Choice(["csv", "json", "npz", "rosbag2"]),
-              help="Output format (default: from the extension).")
-@click.option("--method", default="keytraj", show_default=True,
-              type=click.Choice(["keytraj", "calinon", "asfour", "gmr", "dba"]),
-              help="The paper's method, a baseline of Section VI, or DBA (DTW barycenter "
-                   "averaging).")
-@click.option("--gmr-components", type=int, default=None,
-              help="GMM components for --method gmr (default: BIC over 5..40).")
-@click.option("--columns", default=None, help="Learn only these columns, e.g. x,y,z.")
-@click.option("--model", "model_path", type=click.Path(dir_okay=False, path_type=Path),
-              default=None, help="Also save the fitted model (keytraj-model .npz).")
-@click.option("--drop-outliers", is_flag=True,
-              help="Screen the demonstrations first (keytraj screen) and learn from the rest.")
-@click.option("--repair-spikes", is_flag=True,
-              help="Interpolate over tracking glitches (a few frames off the path and back) "
-                   "before learning, with a warning naming the files.")
-@screen_options
-@limit_options
-@click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=None, help="Write the paper's figures (PNG) into this folder.")
-@click.option("--timings", is_flag=True, help="Print the CPU time of each step (Table II).")
-@click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=Path),
-              default=None, help="Also write the HTML report of this run (keytraj report).")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors and warnings.")
-@input_options
-@learner_options
-@handle_errors
-@with_progress
-def learn(files, output, output_format, method, gmr_components, columns, model_path,
-          drop_outliers, repair_spikes, group_regex, max_speed, max_acc, retime, plot_dir,
-          timings, quiet, rate, fmt, markers, topic, frame, orientation, units, input_units,
-          **params):
-    """Learn a generalized trajectory from demonstration FILES (one per demonstration).
-
-    \b
-    Example:
-      keytraj learn demos/*.csv -o generalized.csv --max-speed 250 --report run.html
-    """
-    from . import __version__
-    from .io import write_trajectory
-
-    report_path = params.pop("report_path")
-    output_format = check_output(output, output_format, model_path, plot_dir=plot_dir,
-                                 inputs=files)
-    check_report_path(report_path)
-    if group_regex is not None and not drop_outliers:
-        raise click.UsageError("--group is used by --drop-outliers; add --drop-outliers "
-                               "(or run 'keytraj screen --group')")
-    check_retime(retime, max_speed, max_acc)
-    if method in ("keytraj", "calinon", "asfour"):
-        from ._runtime import warmup as _warmup
-
-        _warmup.start()     # first run only: the HMM kernels compile in a second process
-    demos = load_inputs(files, rate=rate, fmt=fmt, markers=markers, topic=topic, frame=frame,
-                        orientation=orientation, units=units,
-                        input_units=input_units)
-    demos = select_columns(demos, columns)
-    loaded = demos
-    sources = [str(f) for f in files]
-    if repair_spikes:
-        from .screening import repair_demonstrations
-
-        demos = repair_demonstrations(demos)
-    if drop_outliers:
-        from .screening import screen
-
-        result = screen(demos, groups=_groups(files, group_regex), rate=rate,
-                        smoothing_window=params["smoothing_window"])
-        if result.outliers:
-            kept = [i for i in result.kept()]
-            click.echo("dropped as inconsistent (keytraj screen): "
-                       + ", ".join(result.outliers), err=True)
-            for src in result.outliers:
-                click.echo(f"  {src}: " + "; ".join(result.reasons.get(src, [])), err=True)
-            demos = [demos[i] for i in kept]
-            sources = [sources[i] for i in kept]
-        elif not quiet:
-            click.echo("screening: no inconsistent demonstration", err=True)
-    else:
-        from .screening import warn_if_paths_differ
-
-        warn_if_paths_differ(demos)
-    model, est = fit_method(method, demos, rate=rate, gmr_components=gmr_components, **params)
-    time_, traj = limited_result(est, max_speed=max_speed, max_acc=max_acc, retime=retime,
-                                 unit=getattr(demos[0], "units", None) or "units",
-                                 echo=click.echo)
-    meta = {"keytraj_version": __version__, "method": method,
-            "params": model.get_params(), "sources": sources,
-            "units": getattr(demos[0], "units", None)}
-    from ._runtime.files import staged_outputs
-
-    with staged_outputs(new_folders=[plot_dir]):  # every output, or none
-        write_trajectory(output, time_, traj, est.columns_, format=output_format,
-                         metadata=meta)
-        if model_path is not None:
-            model.save(model_path)
-        if plot_dir is not None:
-            from .plotting import plot_all
-
-            plot_all(model, plot_dir, screening=result if drop_outliers else None)
-    if not quiet:
-        click.echo(model.summary())
-        click.echo(f"wrote {output}")
-    if timings:
-        click.echo("CPU times, keytraj (Table II):")
-        click.echo(format_timings(model.timings_))
-        if est is not model:
-            table = " (Table III)" if method == "gmr" else ""
-            click.echo(f"CPU times, {method}{table}:")
-            click.echo(format_timings(est.timings_))
-    if report_path is not None:
-        write_run_report(report_path, demos=loaded, model=model, estimator=est, method=method,
-                         screening=result if drop_outliers else None,
-                         kept=result.kept() if drop_outliers else None, files=files,
-                         group_regex=group_regex, rate=rate, max_speed=max_speed,
-                         max_acc=max_acc, result=(time_, traj), retimed=time_ is not est.time_,
-                         smoothing_window=params["smoothing_window"])
-        if not quiet:
-            click.echo(f"wrote {report_path}")
+def _method_names(text, option="--methods"):
+    names = [m.strip().lower() for m in text.split(",") if m.strip()]
+    if not names or any(m not in METHODS for m in names):
+        raise click.UsageError(f"{option} should name {', '.join(METHODS)}, got {text!r}")
+    return names
 
 
-def check_output(output, output_format, model_path=None, *, plot_dir=None, inputs=(),
-                 extra=()):
-    """Check before fitting that every output can be written; return the output format.
-
-    Fitting takes seconds to minutes, so an unknown extension, a missing or read-only
-    folder, a folder in the way of a file, an output that is one of the ``inputs``
-    or a missing ``rosbags`` is reported first.  ``extra``: more ``(path, what,
-    kind)`` targets (see :func:`check_targets`).
-    """
-    from .io import WRITE_FORMATS
-
-    output = Path(output)
-    if output_format is None:
-        output_format = {".csv": "csv", ".json": "json", ".npz": "npz"}.get(
-            output.suffix.lower())
-        if output_format is None:
-            raise click.BadParameter(
-                f"cannot tell the format from the extension {output.suffix or '(none)'!r} of "
-                f"{output}; use .csv, .json or .npz, or --output-format one of "
-                f"{', '.join(WRITE_FORMATS)}", param_hint="'-o' / '--output'")
-    check_targets([(output, "output", "bag" if output_format == "rosbag2" else "file"),
-                   (model_path, "model", "file"), (plot_dir, "plot folder", "folder"),
-                   *extra], inputs=inputs)
-    if output_format == "rosbag2":
-        try:
-            import rosbags.rosbag2  # noqa: F401
-        except ImportError:
-            raise DataError(f"{output}: writing ROS 2 bags needs the rosbags package: "
-                            "pip install keytraj[ros]") from None
-    return output_format
-
-
-def fit_methods(demos, names, *, rate=None, gmr_components=None, random_state=0,
-                params=None):
-    """See :func:`keytraj.methods.fit_methods`."""
-    from .methods import fit_methods as _fit_methods
-
-    return _fit_methods(demos, names, rate=rate, gmr_components=gmr_components,
-                        random_state=random_state, params=params)
-
-
-def fit_method(method, demos, *, rate=None, gmr_components=None, **params):
-    """Fit the learner, then the baseline ``method`` from it; return (learner, estimator)."""
-    model, fitted = fit_methods(demos, [method], rate=rate, gmr_components=gmr_components,
-                                params=params)
-    return model, fitted[method]
-
-
-def format_timings(timings):
-    """Table II as text; see :func:`keytraj._runtime.timings.format_timings`."""
-    from ._runtime.timings import format_timings as _format_timings
-
-    return _format_timings(timings)
-
-
-@cli.command()
-@click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
-@screen_options
-@click.option("--json", "as_json", is_flag=True, help="Print a JSON object instead of a table.")
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
-              default=None, help="Write the box plots (Figs. 5 and 10) to this PNG file.")
-@click.option("--columns", default=None, help="Screen only these columns, e.g. x,y,z.")
-@click.option("--smoothing-window", type=int, default=10, show_default=True,
-              help="Gaussian smoothing window in samples, as in learn.")
-@input_options
-@handle_errors
-@with_progress
-def screen(files, group_regex, as_json, plot_path, columns, smoothing_window, rate, fmt,
-           markers, topic, frame, orientation, units, input_units):
-    """Screen demonstrators by speed, acceleration and jerk (Section V-A, Fig. 5).
-
-    \b
-    Example:
-      keytraj screen demos/*.csv --group '_s(\\d+)_' --plot screening.png
-    """
-    import json
-
-    from .screening import screen as _screen
-
-    check_targets([(plot_path, "plot", "file")], inputs=files)
-    demos = load_inputs(files, rate=rate, fmt=fmt, markers=markers, topic=topic, frame=frame,
-                        orientation=orientation, units=units,
-                        input_units=input_units)
-    demos = select_columns(demos, columns)
-    result = _screen(demos, groups=_groups(files, group_regex), rate=rate,
-                     smoothing_window=smoothing_window)
-    if as_json:
-        click.echo(json.dumps(result.to_dict(), indent=2))
-    else:
-        click.echo(result.format_table())
-    if plot_path is not None:
-        from .plotting import plot_screening
-
-        plot_screening(result, plot_path)
-
-
-@cli.command()
-@click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--methods", default="keytraj,calinon,asfour,gmr", show_default=True,
-              help="Comma-separated generalized trajectories to compare.")
-@click.option("--ref", "refs", multiple=True, type=click.Path(path_type=Path),
-              help="A demonstration (one of FILES) to DTW-scale against; repeatable. "
-                   "Default: three demonstrations at the 25/50/75 %% ranks of their "
-                   "eq. (8) sums.")
-@click.option("--gmr-components", type=int, default=None,
-              help="GMM components for gmr (default: BIC over 5..40).")
-@click.option("--columns", default=None, help="Learn only these columns, e.g. x,y,z.")
-@click.option("--json", "as_json", is_flag=True, help="Print a JSON object instead of tables.")
-@click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=None, help="Write the heat map (Fig. 14) and bars (Fig. 15) here.")
-@click.option("--timings", is_flag=True,
-              help="Print the CPU time of each step (Tables II and III).")
-@input_options
-@learner_options
-@handle_errors
-@with_progress
-def compare(files, methods, refs, gmr_components, columns, as_json, plot_dir, timings, rate,
-            fmt, markers, topic, frame, orientation, units, input_units, **params):
-    """Compare keytraj with the baselines and the demonstrations by eq. (8) (Figs. 14-15).
-
-    \b
-    Example:
-      keytraj compare demos/*.csv --methods keytraj,calinon,asfour --json
-    """
-    names = [m.strip().lower() for m in methods.split(",") if m.strip()]
-    unknown = [m for m in names if m not in ("keytraj", "calinon", "asfour", "gmr", "dba")]
-    if unknown or not names:
-        raise click.UsageError(f"--methods should name keytraj, calinon, asfour, gmr or dba, "
-                               f"got {methods!r}")
-    references = None
-    if refs:
-        resolved = [Path(f).resolve() for f in files]
-        references = []
-        for r in refs:
-            if Path(r).resolve() not in resolved:
-                raise click.BadParameter(f"{r} is not one of the FILES", param_hint="'--ref'")
-            references.append(resolved.index(Path(r).resolve()))
-    check_targets([(plot_dir, "plot folder", "folder")], inputs=files)
-    demos = load_inputs(files, rate=rate, fmt=fmt, markers=markers, topic=topic, frame=frame,
-                        orientation=orientation, units=units, input_units=input_units)
-    demos = select_columns(demos, columns)
-    report = run_comparison(demos, names, references=references, rate=rate,
-                            gmr_components=gmr_components, params=params)
-    emit_comparison(report, as_json=as_json, plot_dir=plot_dir, timings=timings)
-
-
-def run_comparison(demos, names, *, references=None, rate=None, gmr_components=None,
-                   params=None, random_state=0):
-    """See :func:`keytraj.methods.run_comparison`."""
-    from .methods import run_comparison as _run_comparison
-
-    return _run_comparison(demos, names, references=references, rate=rate,
-                           gmr_components=gmr_components, params=params,
-                           random_state=random_state)
-
-
-def emit_comparison(report, *, as_json=False, plot_dir=None, timings=False, echo=click.echo):
-    """Print (or write) the outcome of :func:`run_comparison`."""
-    import json
-
-    from .methods import comparison_to_dict, format_comparison
-
-    if as_json:
-        echo(json.dumps(comparison_to_dict(report, timings=timings), indent=2))
-    else:
-        echo(format_comparison(report, timings=timings))
-    if plot_dir is not None:
-        from ._runtime.files import staged_outputs
-        from .plotting import plot_comparison
-
-        plot_dir = Path(plot_dir)
-        with staged_outputs(new_folders=[plot_dir]):
-            plot_dir.mkdir(parents=True, exist_ok=True)
-            plot_comparison(report["results"], plot_dir)
-
-
-@cli.command()
-@click.argument("files", nargs=-1, type=click.Path(path_type=Path))
-@click.option("--model", "model_path", type=click.Path(dir_okay=False, path_type=Path),
-              default=None, help="A model saved by 'keytraj learn --model' (instead of FILES).")
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("keytraj-plots"), show_default=True, help="Folder for the PNGs.")
-@screen_options
-@click.option("--columns", default=None, help="Learn only these columns, e.g. x,y,z.")
-@input_options
-@learner_options
-@handle_errors
-@with_progress
-def plot(files, model_path, out, group_regex, columns, rate, fmt, markers, topic, frame,
-         orientation, units, input_units, **params):
-    """Write the paper's figures (Figs. 2, 5-10) as PNG files, from FILES or a saved model.
-
-    \b
-    Example:
-      keytraj plot --model model.npz --out figures
-    """
-    from .learner import TrajectoryLearner
-    from .plotting import plot_all
-
-    from ._runtime.files import staged_outputs
-
-    if (model_path is None) == (not files):
-        raise click.UsageError("give either demonstration FILES or --model, not both")
-    check_targets([(out, "plot folder", "folder")],
-                  inputs=list(files) + ([model_path] if model_path is not None else []))
-    screening = None
-    if model_path is not None:
-        model = TrajectoryLearner.load(model_path)
-    else:
-        from .screening import screen as _screen
-
-        demos = load_inputs(files, rate=rate, fmt=fmt, markers=markers, topic=topic,
-                            frame=frame, orientation=orientation, units=units,
-                        input_units=input_units)
-        demos = select_columns(demos, columns)
-        model = TrajectoryLearner(rate=rate, **params).fit(demos)
-        screening = _screen(demos, groups=_groups(files, group_regex), rate=rate,
-                            smoothing_window=params["smoothing_window"])
-    try:
-        with staged_outputs(new_folders=[out]):  # every figure, or none
-            written = plot_all(model, out, screening=screening)
-    except (ValueError, IndexError, TypeError, KeyError, AttributeError) as exc:
-        if model_path is None:
-            raise
-        from ._validation import InputError
-
-        text = " ".join(str(exc).split())[:200]
-        raise InputError(f"the model's arrays do not fit together ({type(exc).__name__}: "
-                         f"{text})", path=str(model_path)) from None
-    for name, path in written.items():
-        click.echo(f"{name}: {path}")
-
-
-@cli.command()
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("keytraj-demo"), show_default=True,
-              help="Folder for the demonstrations and generalized trajectories (CSV).")
-@click.option("--seed", type=int, default=0, show_default=True, help="Random seed of the data.")
-@click.option("--quick", is_flag=True,
-              help="Shorter demonstrations (30%% of the length), no GMM/GMR baseline.")
-@click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=None, help="Also write the paper's figures for both experiments here.")
-@click.option("--preset", type=click.Choice(["keytraj", "paper"]), default="keytraj",
-              show_default=True,
-              help="The learner's preset; 'paper' reproduces the paper's pipeline exactly "
-                   "(docs/experiments.md).")
-@handle_errors
-@with_progress
-def demo(out, seed, quick, plot_dir, preset):
-    """Generate the paper's two painting experiments, learn each, compare, and write CSVs.
-
-    \b
-    Example:
-      keytraj demo --quick --out keytraj-demo
-    """
-    from ._runtime import warmup as _warmup
-    from .demo import run_demo
-
-    _warmup.start()         # first run only: the HMM kernels compile in a second process
-    run_demo(out, seed=seed, duration_scale=0.3 if quick else 1.0, echo=click.echo,
-             preset=preset,
-             with_gmr=not quick, plot_dir=plot_dir)
-
-
-def check_report_path(path):
-    """Before fitting: the report's folder exists and the name is not a folder."""
+def _check_report_path(path):
     if path is None:
         return
     path = Path(path)
@@ -734,51 +350,337 @@ def command_line(ctx=None):
     return shlex.join(words + args)
 
 
-def write_run_report(path, *, demos, model, files, estimator=None, method="keytraj",
-                     screening=None, kept=None, group_regex=None, rate=None, max_speed=None, max_acc=None,
-                     result=None, retimed=False, comparison=None, smoothing_window=10):
-    """Write the HTML report (:mod:`keytraj.report`) of the run of this command."""
+def _write_report(path, run):
+    """The HTML report (:mod:`keytraj.report`) of the running command's ``run``."""
     from .report import RunRecord, write_report
 
     ctx = click.get_current_context()
-    if screening is None:
-        from .screening import screen as _screen
-
-        screening = _screen(demos, groups=_groups(files, group_regex), rate=rate,
-                            smoothing_window=smoothing_window)
-    est = estimator if estimator is not None else model
-    unit = getattr(demos[0], "units", None) or "units"
-    limits = {"max_speed": max_speed, "max_acc": max_acc, "unit": unit, "violations": [],
-              "retimed": bool(retimed)}
-    if max_speed is not None or max_acc is not None:
-        from .limits import check_limits
-
-        limits["violations"] = check_limits(est.time_, est.trajectory_, est.columns_,
-                                            max_speed=max_speed, max_acc=max_acc, unit=unit)
-    t, X = result if result is not None else (est.time_, est.trajectory_)
     options = {k: (str(v) if isinstance(v, Path) else
                    [str(x) for x in v] if isinstance(v, tuple) else v)
                for k, v in ctx.params.items() if k != "files"}
-    rec = RunRecord(model=model, demos=demos, command=command_line(ctx), kept=kept,
-                    screening=screening, method=method, estimator=est, result_time=t,
-                    result_trajectory=X, limits=limits, comparison=comparison,
+    lim = run.limits
+    limits = {"max_speed": lim.max_speed, "max_acc": lim.max_acc, "unit": lim.unit,
+              "violations": lim.violations, "retimed": lim.retimed}
+    rec = RunRecord(model=run.model, demos=run.demonstrations, command=command_line(ctx),
+                    kept=run.kept, screening=run.screening, method=run.method,
+                    estimator=run.estimator, result_time=run.time,
+                    result_trajectory=run.trajectory, limits=limits,
+                    comparison=run.comparison,
                     warnings=list(ctx.meta.get("keytraj.warnings", [])), options=options)
     write_report(path, rec)
 
 
-@cli.command()
+def _echo_run(run, quiet):
+    """What ``learn`` says about the screening and the limits of its run."""
+    if run.dropped:
+        names = [run.sources[i] for i in run.dropped]
+        click.echo("dropped as inconsistent (keytraj screen): " + ", ".join(names), err=True)
+        for src in names:
+            click.echo(f"  {src}: " + "; ".join(run.screening.reasons.get(src, [])), err=True)
+    elif run.screening is not None and not quiet:
+        click.echo("screening: no inconsistent demonstration", err=True)
+    from .limits import format_violations
+
+    if run.limits.violations:
+        for line in format_violations(run.limits.violations).splitlines():
+            warn(line)
+    if run.limits.retimed:
+        est = run.estimator
+        click.echo(f"retimed: {run.time[-1] - run.time[0]:.2f} s instead of "
+                   f"{est.time_[-1] - est.time_[0]:.2f} s, same path", err=True)
+
+
+def _echo_timings(run):
+    from ._runtime.timings import format_timings
+
+    if run.model is not None:
+        click.echo("CPU times, keytraj (Table II):")
+        click.echo(format_timings(run.model.timings_))
+    if run.estimator is not run.model:
+        table = " (Table III)" if run.method == "gmr" else ""
+        click.echo(f"CPU times, {run.method}{table}:")
+        click.echo(format_timings(run.estimator.timings_))
+
+
+# ------------------------------------------------------------------------------ commands
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="keytraj")
+def cli():
+    """Learn one generalized robot trajectory from a few human demonstrations.
+
+    The method is Vakanski et al. (2012): LBG key points, a Bakis HMM, DTW alignment
+    and a weighted smoothing spline.
+    """
+
+
+@cli.command(short_help="Learn a generalized trajectory from demonstration files.")
+@click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="Output trajectory: .csv, .json, .npz, or a ROS 2 bag folder "
+                   "(--output-format rosbag2).")
+@click.option("--output-format", default=None,
+              type=click.Choice(["csv", "json", "npz", "rosbag2"]),
+              help="Output format (default: from the extension).")
+@click.option("--method", default="keytraj", show_default=True, type=click.Choice(METHODS),
+              help="The paper's method, a baseline of Section VI, or DBA (DTW barycenter "
+                   "averaging).")
+@click.option("--gmr-components", type=int, default=None,
+              help="GMM components for --method gmr (default: BIC over 5..40).")
+@click.option("--model", "model_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Also save the fitted keytraj model (keytraj-model .npz).")
+@click.option("--drop-outliers", is_flag=True,
+              help="Screen the demonstrations first (keytraj screen) and learn from the rest.")
+@click.option("--repair-spikes", is_flag=True,
+              help="Interpolate over tracking glitches (a few frames off the path and back) "
+                   "before learning, with a warning naming the files.")
+@group_option
+@limit_options
+@click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=None, help="Write the paper's figures (PNG) into this folder.")
+@click.option("--timings", is_flag=True, help="Print the CPU time of each step (Table II).")
+@click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Also write the HTML report of this run (keytraj report).")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors and warnings.")
+@input_options
+@learner_options
+@handle_errors
+@with_progress
+def learn(files, output, output_format, method, gmr_components, model_path, drop_outliers,
+          repair_spikes, group_regex, max_speed, max_acc, retime, plot_dir, timings,
+          report_path, quiet, inputs, params):
+    """Learn a generalized trajectory from demonstration FILES (one per demonstration).
+
+    \b
+    Example:
+      keytraj learn demos/*.csv -o generalized.csv --max-speed 250 --report run.html
+    """
+    from ._runtime import warmup
+    from ._runtime.files import staged_outputs
+    from .io import write_trajectory
+    from .run import output_metadata
+
+    output_format = check_output(output, output_format, inputs=files,
+                                 extra=[(model_path, "model", "file"),
+                                        (plot_dir, "plot folder", "folder")])
+    _check_report_path(report_path)
+    if group_regex is not None and not drop_outliers:
+        raise click.UsageError("--group is used by --drop-outliers; add --drop-outliers "
+                               "(or run 'keytraj screen --group')")
+    _check_retime(retime, max_speed, max_acc)
+    if method not in LEARNER_METHODS:
+        for given, flag in ((model_path, "--model"), (plot_dir, "--plot")):
+            if given is not None:
+                raise click.UsageError(f"{flag} needs the keytraj learner, which --method "
+                                       f"{method} does not fit")
+    if method in LEARNER_METHODS:
+        warmup.start()      # first run only: the HMM kernels compile in a second process
+    run = learn_run_for(files, inputs, group_regex=group_regex, screen=report_path is not None,
+                        method=method, params=params, gmr_components=gmr_components,
+                        repair_spikes=repair_spikes, drop_outliers=drop_outliers,
+                        max_speed=max_speed, max_acc=max_acc, retime=retime)
+    _echo_run(run, quiet)
+    est = run.estimator
+    meta = output_metadata(method=method, params=(run.model or est).get_params(),
+                           sources=[run.sources[i] for i in run.kept], units=run.units)
+    with staged_outputs(new_folders=[plot_dir]):  # every output, or none
+        write_trajectory(output, run.time, run.trajectory, est.columns_, format=output_format,
+                         metadata=meta)
+        if model_path is not None:
+            run.model.save(model_path)
+        if plot_dir is not None:
+            from .plotting import plot_all
+
+            plot_all(run.model, plot_dir, screening=run.screening if drop_outliers else None)
+    if not quiet:
+        if run.model is not None:
+            click.echo(run.model.summary())
+        click.echo(f"wrote {output}")
+    if timings:
+        _echo_timings(run)
+    if report_path is not None:
+        _write_report(report_path, run)
+        if not quiet:
+            click.echo(f"wrote {report_path}")
+
+
+@cli.command(short_help="Screen demonstrators by speed, acceleration and jerk.")
+@click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
+@group_option
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON object instead of a table.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Write the box plots (Figs. 5 and 10) to this PNG file.")
+@click.option("--smoothing-window", type=int, default=10, show_default=True,
+              help="Gaussian smoothing window in samples, as in learn.")
+@input_options
+@handle_errors
+@with_progress
+def screen(files, group_regex, as_json, plot_path, smoothing_window, inputs):
+    """Screen demonstrators by speed, acceleration and jerk (Section V-A, Fig. 5).
+
+    \b
+    Example:
+      keytraj screen demos/*.csv --group '_s(\\d+)_' --plot screening.png
+    """
+    import json
+
+    from .screening import screen as _screen
+
+    check_targets([(plot_path, "plot", "file")], inputs=files)
+    result = _screen(inputs.read(files), groups=_groups(files, group_regex), rate=inputs.rate,
+                     smoothing_window=smoothing_window)
+    if as_json:
+        click.echo(json.dumps(result.to_dict(), indent=2))
+    else:
+        click.echo(result.format_table())
+    if plot_path is not None:
+        from .plotting import plot_screening
+
+        plot_screening(result, plot_path)
+
+
+@cli.command(short_help="Compare keytraj with the baselines and the demonstrations.")
+@click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--methods", default="keytraj,calinon,asfour,gmr", show_default=True,
+              help="Comma-separated generalized trajectories to compare.")
+@click.option("--ref", "refs", multiple=True, type=click.Path(path_type=Path),
+              help="A demonstration (one of FILES) to DTW-scale against; repeatable. "
+                   "Default: three demonstrations at the 25/50/75 %% ranks of their "
+                   "eq. (8) sums.")
+@click.option("--gmr-components", type=int, default=None,
+              help="GMM components for gmr (default: BIC over 5..40).")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON object instead of tables.")
+@click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=None, help="Write the heat map (Fig. 14) and bars (Fig. 15) here.")
+@click.option("--timings", is_flag=True,
+              help="Print the CPU time of each step (Tables II and III).")
+@input_options
+@learner_options
+@handle_errors
+@with_progress
+def compare(files, methods, refs, gmr_components, as_json, plot_dir, timings, inputs,
+            params):
+    """Compare keytraj with the baselines and the demonstrations by eq. (8) (Figs. 14-15).
+
+    \b
+    Example:
+      keytraj compare demos/*.csv --methods keytraj,calinon,asfour --json
+    """
+    import json
+
+    from ._runtime.files import staged_outputs
+    from .methods import comparison_to_dict, format_comparison, run_comparison
+
+    names = _method_names(methods)
+    references = None
+    if refs:
+        resolved = [Path(f).resolve() for f in files]
+        references = []
+        for r in refs:
+            if Path(r).resolve() not in resolved:
+                raise click.BadParameter(f"{r} is not one of the FILES", param_hint="'--ref'")
+            references.append(resolved.index(Path(r).resolve()))
+    check_targets([(plot_dir, "plot folder", "folder")], inputs=files)
+    report = run_comparison(inputs.read(files), names, references=references, rate=inputs.rate,
+                            gmr_components=gmr_components, params=params)
+    if as_json:
+        click.echo(json.dumps(comparison_to_dict(report, timings=timings), indent=2))
+    else:
+        click.echo(format_comparison(report, timings=timings))
+    if plot_dir is not None:
+        from .plotting import plot_comparison
+
+        with staged_outputs(new_folders=[plot_dir]):
+            Path(plot_dir).mkdir(parents=True, exist_ok=True)
+            plot_comparison(report["results"], plot_dir)
+
+
+@cli.command(short_help="Write the paper's figures from files or a saved model.")
+@click.argument("files", nargs=-1, type=click.Path(path_type=Path))
+@click.option("--model", "model_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="A model saved by 'keytraj learn --model' (instead of FILES).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("keytraj-plots"), show_default=True, help="Folder for the PNGs.")
+@group_option
+@input_options
+@learner_options
+@handle_errors
+@with_progress
+def plot(files, model_path, out, group_regex, inputs, params):
+    """Write the paper's figures (Figs. 2, 5-10) as PNG files, from FILES or a saved model.
+
+    \b
+    Example:
+      keytraj plot --model model.npz --out figures
+    """
+    from ._runtime.files import staged_outputs
+    from .learner import TrajectoryLearner
+    from .model_io import model_file_errors
+    from .plotting import plot_all
+
+    if (model_path is None) == (not files):
+        raise click.UsageError("give either demonstration FILES or --model, not both")
+    check_targets([(out, "plot folder", "folder")],
+                  inputs=list(files) + ([model_path] if model_path is not None else []))
+    screening = None
+    if model_path is not None:
+        model = TrajectoryLearner.load(model_path)
+    else:
+        from .screening import screen as _screen
+
+        demos = inputs.read(files)
+        model = TrajectoryLearner(rate=inputs.rate, **params).fit(demos)
+        screening = _screen(demos, groups=_groups(files, group_regex), rate=inputs.rate,
+                            smoothing_window=model.smoothing_window)
+    with model_file_errors(model_path), staged_outputs(new_folders=[out]):
+        written = plot_all(model, out, screening=screening)  # every figure, or none
+    for name, path in written.items():
+        click.echo(f"{name}: {path}")
+
+
+@cli.command(short_help="Run the paper's two painting experiments on synthetic data.")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("keytraj-demo"), show_default=True,
+              help="Folder for the demonstrations and generalized trajectories (CSV).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Random seed of the data.")
+@click.option("--quick", is_flag=True,
+              help="Shorter demonstrations (30%% of the length), no GMM/GMR baseline.")
+@click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=None, help="Also write the paper's figures for both experiments here.")
+@click.option("--preset", type=click.Choice(["keytraj", "paper"]), default="keytraj",
+              show_default=True,
+              help="The learner's preset; 'paper' reproduces the paper's pipeline exactly "
+                   "(docs/experiments.md).")
+@handle_errors
+@with_progress
+def demo(out, seed, quick, plot_dir, preset):
+    """Generate the paper's two painting experiments, learn each, compare, and write CSVs.
+
+    The demonstrations go to OUT/panel/*.csv and OUT/nonplanar/*.csv (a set to try
+    ``keytraj learn`` on), the generalized trajectories to OUT/<set>_generalized.csv.
+
+    \b
+    Example:
+      keytraj demo --quick --out keytraj-demo
+    """
+    from ._runtime import warmup
+    from .demo import run_demo
+
+    warmup.start()          # first run only: the HMM kernels compile in a second process
+    run_demo(out, seed=seed, duration_scale=0.3 if quick else 1.0, echo=click.echo,
+             preset=preset, with_gmr=not quick, plot_dir=plot_dir)
+
+
+@cli.command(short_help="Learn from files and write one self-contained HTML report.")
 @click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="The HTML report to write (one self-contained file).")
-@click.option("--method", default="keytraj", show_default=True,
-              type=click.Choice(["keytraj", "calinon", "asfour", "gmr"]),
+@click.option("--method", default="keytraj", show_default=True, type=click.Choice(METHODS),
               help="The generalized trajectory the report is about, as in learn.")
 @click.option("--gmr-components", type=int, default=None,
               help="GMM components for gmr (default: BIC over 5..40).")
-@click.option("--columns", default=None, help="Learn only these columns, e.g. x,y,z.")
 @click.option("--drop-outliers", is_flag=True,
               help="Learn only from the demonstrations the screening keeps.")
-@screen_options
+@group_option
 @limit_options
 @click.option("--compare", "with_compare", is_flag=True,
               help="Add the eq. (8) comparison with the baselines (slow with gmr).")
@@ -789,9 +691,8 @@ def write_run_report(path, *, demos, model, files, estimator=None, method="keytr
 @learner_options
 @handle_errors
 @with_progress
-def report(files, output, method, gmr_components, columns, drop_outliers, group_regex,
-           max_speed, max_acc, retime, with_compare, methods, quiet, rate, fmt, markers, topic,
-           frame, orientation, units, input_units, **params):
+def report(files, output, method, gmr_components, drop_outliers, group_regex, max_speed,
+           max_acc, retime, with_compare, methods, quiet, inputs, params):
     """Learn from FILES and write one self-contained HTML report of the run.
 
     The report shows the inputs and warnings, the trajectory in 3-D with the
@@ -803,45 +704,29 @@ def report(files, output, method, gmr_components, columns, drop_outliers, group_
     Example:
       keytraj report demos/*.csv -o report.html --max-speed 250 --retime
     """
-    from .screening import screen as _screen
-
-    check_report_path(output)
+    _check_report_path(output)
     if group_regex is not None and not drop_outliers:
         raise click.UsageError("--group is used by --drop-outliers; add --drop-outliers")
-    check_retime(retime, max_speed, max_acc)
-    names = [m.strip().lower() for m in methods.split(",") if m.strip()]
-    if with_compare and (not names or any(m not in ("keytraj", "calinon", "asfour", "gmr")
-                                          for m in names)):
-        raise click.UsageError(f"--methods should name keytraj, calinon, asfour or gmr, "
-                               f"got {methods!r}")
-    demos = load_inputs(files, rate=rate, fmt=fmt, markers=markers, topic=topic, frame=frame,
-                        orientation=orientation, units=units, input_units=input_units)
-    demos = select_columns(demos, columns)
-    screening = _screen(demos, groups=_groups(files, group_regex), rate=rate,
-                        smoothing_window=params["smoothing_window"])
-    kept = screening.kept() if drop_outliers else list(range(len(demos)))
-    learn_from = [demos[i] for i in kept]
-    comparison = None
-    if with_compare:
-        wanted = list(dict.fromkeys(["keytraj"] + names + [method]))
-        comparison = run_comparison(learn_from, wanted, rate=rate,
-                                    gmr_components=gmr_components, params=params)
-        model = comparison["model"]
-        est = model if method == "keytraj" else comparison["estimators"][method]
-    else:
-        model, est = fit_method(method, learn_from, rate=rate, gmr_components=gmr_components,
-                                **params)
-    time_, traj = limited_result(est, max_speed=max_speed, max_acc=max_acc, retime=retime)
-    write_run_report(output, demos=demos, model=model, estimator=est, method=method,
-                     screening=screening, kept=kept, files=files,
-                     group_regex=group_regex, rate=rate, max_speed=max_speed, max_acc=max_acc,
-                     result=(time_, traj), retimed=time_ is not est.time_,
-                     comparison=comparison, smoothing_window=params["smoothing_window"])
+    _check_retime(retime, max_speed, max_acc)
+    names = _method_names(methods) if with_compare else None
+    run = learn_run_for(files, inputs, group_regex=group_regex, screen=True, method=method,
+                        params=params, gmr_components=gmr_components,
+                        drop_outliers=drop_outliers, max_speed=max_speed, max_acc=max_acc,
+                        retime=retime, compare=names)
+    _write_report(output, run)
     if not quiet:
         click.echo(f"wrote {output}")
 
 
-@cli.command()
+def learn_run_for(files, inputs, *, group_regex=None, **kwargs):
+    """:func:`keytraj.run.learn_run` on FILES read with ``inputs``."""
+    from .run import learn_run
+
+    return learn_run(inputs.read(files), rate=inputs.rate, groups=_groups(files, group_regex),
+                     **kwargs)
+
+
+@cli.command(short_help="Learn one task per folder, many at once on Dask.")
 @click.argument("task_dirs", nargs=-1, required=True,
                 type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.option("-o", "--output", "out_dir", required=True,
@@ -851,17 +736,15 @@ def report(files, output, method, gmr_components, columns, drop_outliers, group_
 @click.option("--scheduler", default=None,
               help="Address of a running Dask scheduler (tcp://HOST:PORT); default: a "
                    "local cluster.")
-@click.option("--workers", type=int, default=None,
+@click.option("--workers", type=click.IntRange(min=1), default=None,
               help="Worker processes of the local cluster (default: one per core).")
 @click.option("--serial", is_flag=True, help="Learn the tasks one after another, without Dask.")
 @click.option("--force", is_flag=True, help="Re-learn tasks whose inputs have not changed.")
-@click.option("--columns", default=None, help="Learn only these columns, e.g. x,y,z.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar and no table.")
 @input_options
 @learner_options
 @handle_errors
-def batch(task_dirs, out_dir, scheduler, workers, serial, force, columns, quiet, rate, fmt,
-          markers, topic, frame, orientation, units, input_units, **params):
+def batch(task_dirs, out_dir, scheduler, workers, serial, force, quiet, inputs, params):
     """Learn one task per TASK_DIR (its demonstration files), many at once on Dask.
 
     Each task gets OUT_DIR/<task>/trajectory.csv, model.npz and summary.json;
@@ -874,24 +757,21 @@ def batch(task_dirs, out_dir, scheduler, workers, serial, force, columns, quiet,
     """
     from .batch import format_table, learn_many
 
-    if workers is not None and workers < 1:
-        raise click.BadParameter(f"should be >= 1, got {workers}", param_hint="'--workers'")
     if serial and scheduler is not None:
         raise click.UsageError("--serial and --scheduler exclude each other")
     if not out_dir.parent.is_dir():
         raise DataError(f"{out_dir}: the folder {out_dir.parent} does not exist")
-    load = {"fmt": fmt, "markers": markers, "topic": topic, "frame": frame,
-            "orientation": orientation, "units": units, "input_units": input_units,
-            "columns": columns}
+    load = {"fmt": inputs.fmt, "markers": inputs.markers, "topic": inputs.topic,
+            "frame": inputs.frame, "orientation": inputs.orientation, "units": inputs.units,
+            "input_units": inputs.input_units, "columns": inputs.columns}
     show = not quiet and sys.stderr.isatty()
     bar = click.progressbar(length=len(task_dirs), label="learning", file=sys.stderr) \
         if show else None
-    client = False if serial else scheduler
     if bar is not None:
         bar.__enter__()
     try:
-        rows = learn_many(list(task_dirs), client, out_dir=out_dir, rate=rate,
-                          load_options=load, force=force, n_workers=workers,
+        rows = learn_many(list(task_dirs), False if serial else scheduler, out_dir=out_dir,
+                          rate=inputs.rate, load_options=load, force=force, n_workers=workers,
                           on_result=(lambda row: bar.update(1)) if bar else None, **params)
     finally:
         if bar is not None:
@@ -902,12 +782,18 @@ def batch(task_dirs, out_dir, scheduler, workers, serial, force, columns, quiet,
 
 
 def main(argv=None):
-    """Console-script entry point."""
+    """Console-script entry point: exit 0, 1 (failures), 2 (bad input) or 130 (Ctrl-C)."""
     try:
-        cli.main(args=argv, prog_name="keytraj", standalone_mode=True)
-    except SystemExit as exc:
-        code = exc.code
-        sys.exit(code)
+        rv = cli.main(args=argv, prog_name="keytraj", standalone_mode=False)
+    except click.exceptions.Abort:
+        click.echo("keytraj: interrupted", err=True)
+        sys.exit(130)
+    except click.ClickException as exc:
+        exc.show()
+        sys.exit(exc.exit_code)
+    except click.exceptions.Exit as exc:
+        sys.exit(exc.exit_code)
+    sys.exit(rv if isinstance(rv, int) else 0)
 
 
 if __name__ == "__main__":  # pragma: no cover

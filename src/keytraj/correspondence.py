@@ -27,10 +27,16 @@ takes the correspondences from the alignment that the paper already computes:
    the frame G_m matches to key frame j; no demonstration can contribute a point of
    another stroke, and no key point is null.
 
+6. :func:`correspond` runs 1-5 for the learner; :func:`align_by_state` is the
+   paper's own alignment (``preset="paper"``), which keeps the HMM-state key points
+   and only re-times them through the DTW paths (Section IV-A).
+
 Notation: R is the reference length (frames), M the number of demonstrations,
 K the number of key-point clusters.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -38,7 +44,9 @@ from . import dtw as _dtw
 
 __all__ = ["coarse_indices", "upsample_map", "map_to_path", "dba_update", "refine_reference", "matched_frames", "average_progress",
            "median_progress", "snap_to_turns", "geometric_median",
-           "turning_frames", "select_key_frames", "cluster_members"]
+           "turning_frames", "select_key_frames", "cluster_members", "alignment_scale",
+           "Correspondence", "correspond", "align_by_state", "state_key_times",
+           "cluster_centers"]
 
 
 def matched_frames(path, n_reference: int) -> np.ndarray:
@@ -469,3 +477,225 @@ def cluster_members(series, v_of_u, key_frames) -> tuple[np.ndarray, np.ndarray]
         frames[m] = f
         points[m] = x[f]
     return frames, points
+
+
+def alignment_scale(demonstrations, position_columns, angle_weight: float):
+    """Offset and scale (D,) of the coordinates the correspondence DTW runs on.
+
+    The paper z-scores every dimension (eq. 4 on x_hat).  That lets a dimension that
+    barely varies weigh like one that carries the task: a tool's yaw swinging by a few
+    degrees, z-scored, outweighs a 30 mm step between two strokes of a fill, and DTW
+    then matches a stroke end to its neighbour.  Here the position columns share one
+    scale, the root-mean-square of their standard deviations, so the geometry is kept;
+    each angle column is scaled to its standard deviation divided by ``angle_weight``.
+    A column that does not vary gets scale 1.
+
+    Parameters
+    ----------
+    demonstrations : list of ndarray (N_m, D)
+    position_columns : ndarray (P,) int
+    angle_weight : float > 0
+
+    Returns
+    -------
+    mean, scale : ndarray (D,)
+    """
+    X = np.concatenate(demonstrations, axis=0)
+    mean = X.mean(axis=0)
+    std = X.std(axis=0)
+    pos = np.asarray(position_columns)
+    scale = np.empty_like(std)
+    scale[pos] = np.sqrt(np.mean(std[pos] ** 2))
+    ang = np.setdiff1d(np.arange(std.size), pos)
+    scale[ang] = std[ang] / angle_weight
+    scale[~(scale > 0)] = 1.0
+    return mean, scale
+
+
+def state_key_times(u_of_v, state_key_frames, null_mask, dt: float) -> np.ndarray:
+    """Times (s) of the HMM-state key points through the alignment (K_m^DTW), (M, N_s + 1).
+
+    ``u_of_v[m]`` is the reference frame of every frame of demonstration m
+    (:func:`keytraj.dtw.dtw_path_to_map`); NaN for null key points.
+    """
+    out = np.full(state_key_frames.shape, np.nan)
+    for m, u in enumerate(u_of_v):
+        ok = ~null_mask[m]
+        out[m, ok] = u[state_key_frames[m, ok]] * dt
+    return out
+
+
+def align_by_state(demonstrations, reference, state_key_frames, null_mask, *, dt: float,
+                   align):
+    """Section IV-A as in the paper: DTW against X_y,warped re-times the state key points.
+
+    Parameters
+    ----------
+    demonstrations : list of ndarray (N_m, D)
+        In the coordinates of the alignment (z-scored positions).
+    reference : ndarray (L, D)
+        X_y,warped in the same coordinates.
+    state_key_frames, null_mask : ndarray (M, N_s + 1)
+        The Viterbi key points (:func:`keytraj.keypoints.viterbi_key_points`).
+    dt : float
+        Seconds per frame.
+    align : callable
+        ``align(reference, series) -> list of (cost, path)``, the banded DTW of eqs.
+        (3)-(4).
+
+    Returns
+    -------
+    paths : list of ndarray (P_m, 2)
+    costs : ndarray (M,)
+    key_times : ndarray (M, N_s + 1)
+        The key-point times (s) through G_m; NaN for null key points.
+    """
+    from . import dtw as _dtw
+
+    results = align(reference, demonstrations)
+    paths = [path for _, path in results]
+    u_of_v = [_dtw.dtw_path_to_map(path, x.shape[0]) for x, path in zip(demonstrations, paths)]
+    return (paths, np.asarray([cost for cost, _ in results]),
+            state_key_times(u_of_v, state_key_frames, null_mask, dt))
+
+
+@dataclass(frozen=True)
+class Correspondence:
+    """The key-point clusters through the DTW alignment (:func:`correspond`).
+
+    Attributes
+    ----------
+    reference_refined : ndarray (L, D)
+        X_y,warped after the DBA updates (the average shape), in data units.
+    refine_updates : int
+    stride : int
+        The alignment ran on every ``stride``-th frame (then interpolated).
+    costs : ndarray (M,)
+    paths : list of ndarray (P_m, 2)
+        G_m as (u, v) = (reference frame, demonstration frame), at full resolution.
+    state_key_times : ndarray (M, N_s + 1)
+        The paper's key points timed through the same alignment (for the baselines).
+    key_frames : ndarray (K,)
+        The key frames on the reference (eq. 5 key times, turns, gaps).
+    turn_frames : ndarray
+        Every demonstration's sharp turns, mapped onto the reference.
+    frames : ndarray (M, K) int
+        The member of cluster j in demonstration m.
+    points : ndarray (M, K, D)
+    times : ndarray (M, K)
+        Every member at its cluster's time (s), non-decreasing along K.
+    """
+
+    reference_refined: np.ndarray
+    refine_updates: int
+    stride: int
+    costs: np.ndarray
+    paths: list
+    state_key_times: np.ndarray
+    key_frames: np.ndarray
+    turn_frames: np.ndarray
+    frames: np.ndarray
+    points: np.ndarray
+    times: np.ndarray
+
+
+def correspond(demonstrations, reference_warped, reference_key_times, state_key_frames,
+               state_null_mask, *, dt: float, position_columns, align, angle_weight: float,
+               alignment_frames: int, refine_iter: int, timing: str, turn_angle: float,
+               turn_radius: float, key_gap: float, min_separation: float) -> Correspondence:
+    """keytraj's default: key-point clusters through the DTW alignment.
+
+    X_y,warped is refined by DBA into the average shape, every demonstration is
+    aligned to it, and cluster j takes from each demonstration the frame its warping
+    path matches to key frame j of the reference (steps 1-5 of the module notes).  The
+    key frames are the eq. (5) key times of X_y,warped, every sharp turn of any
+    demonstration (mapped onto the reference), and evenly spaced frames where they
+    would be more than ``key_gap`` apart.  A cluster's time is the demonstrations'
+    median (``timing="median"``) or mean normalised time there times the generalized
+    duration, so key-point times never run backwards.
+
+    Parameters
+    ----------
+    demonstrations : list of ndarray (N_m, D)
+        The preprocessed demonstrations X_m.
+    reference_warped : ndarray (L, D)
+        X_y,warped (:func:`keytraj.keypoints.retime_reference`).
+    reference_key_times : ndarray (N_s + 1,)
+        Its eq. (5) key-point frames.
+    state_key_frames, state_null_mask : ndarray (M, N_s + 1)
+        The Viterbi key points.
+    dt : float
+        Seconds per frame.
+    position_columns : ndarray (P,) int
+        Which columns are positions (the turn test and the alignment scale use them).
+    align : callable
+        ``align(reference, series) -> list of (cost, path)``, the banded DTW of
+        eqs. (3)-(4) with the alignment band.
+    angle_weight, alignment_frames, refine_iter, timing, turn_angle, turn_radius, key_gap
+        The learner's parameters of the same names.
+    min_separation : float
+        Frames; turns closer than this are merged (:func:`select_key_frames`).
+
+    Returns
+    -------
+    Correspondence
+    """
+    from . import dtw as _dtw
+
+    lengths = np.array([x.shape[0] for x in demonstrations])
+    mean, scale = alignment_scale(demonstrations, position_columns, angle_weight)
+    L = reference_warped.shape[0]
+    frames_max = int(alignment_frames)
+    stride = (max(1, -(-int(lengths.max()) // frames_max)) if frames_max else 1)
+    ref_idx = coarse_indices(L, stride)
+    idx = [coarse_indices(n, stride) for n in lengths]
+    tests = [np.ascontiguousarray((x[i] - mean) / scale) for x, i in zip(demonstrations, idx)]
+    ref0 = np.ascontiguousarray((reference_warped[ref_idx] - mean) / scale)
+    refined, results, n_updates = refine_reference(ref0, tests, align, n_iter=refine_iter)
+    reference_refined = np.column_stack([
+        np.interp(np.arange(L, dtype=float), ref_idx, refined[:, d] * scale[d] + mean[d])
+        for d in range(refined.shape[1])])
+    costs = np.asarray([cost for cost, _ in results])
+    v_of_u = [upsample_map(matched_frames(path, ref_idx.size), ref_idx, i, L)
+              for (_, path), i in zip(results, idx)]
+    paths = [map_to_path(v, int(n)) for v, n in zip(v_of_u, lengths)]
+    u_of_v = [_dtw.dtw_path_to_map(path, int(n)) for path, n in zip(paths, lengths)]
+    if timing == "median":
+        progress = median_progress(paths, lengths, L)
+    else:
+        progress = average_progress(v_of_u, lengths)
+    st = state_key_times(u_of_v, state_key_frames, state_null_mask, dt)
+
+    demo_turns = [np.zeros(0, dtype=np.int64)] * len(tests)
+    if turn_angle > 0:
+        X = [x[:, position_columns] for x in demonstrations]
+        lo = np.min([x.min(axis=0) for x in X], axis=0)
+        hi = np.max([x.max(axis=0) for x in X], axis=0)
+        radius = turn_radius * float(np.linalg.norm(hi - lo))
+        demo_turns = [turning_frames(x, radius=radius, min_angle=np.deg2rad(turn_angle))
+                      for x in X]
+    turns = np.concatenate([u[t] for u, t in zip(u_of_v, demo_turns)])
+    gap = key_gap / dt
+    key_frames = select_key_frames(reference_key_times, turns, L,
+                                   min_separation=min_separation, max_gap=gap)
+    frames, _ = cluster_members(demonstrations, v_of_u, key_frames)
+    frames = snap_to_turns(frames, demo_turns, u_of_v, key_frames, window=min_separation)
+    points = np.stack([x[f] for x, f in zip(demonstrations, frames)])
+    duration = (L - 1) * dt
+    times = np.interp(key_frames, np.arange(L, dtype=float), progress) * duration
+    return Correspondence(reference_refined, int(n_updates), stride, costs, paths, st,
+                          key_frames, turns, frames, points,
+                          np.broadcast_to(times, frames.shape).copy())
+
+
+def cluster_centers(points, position_columns) -> np.ndarray:
+    """The point the spline fits for each cluster, (M, K, D) -> (K, D).
+
+    The geometric median of the members' positions (:func:`geometric_median`: one
+    member far from the others moves it little) and the mean of the other columns
+    (angles).
+    """
+    points = np.asarray(points, dtype=float)
+    centers = points.mean(axis=0)
+    centers[:, position_columns] = geometric_median(points[:, :, position_columns])
+    return centers

@@ -65,7 +65,7 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
         ``{name: fitted TrajectoryLearner}``.
     """
     from ._runtime.timings import format_timings
-    from ._version import __version__
+    from .run import output_metadata
     from .io import load_demonstrations, write_trajectory
     from .methods import format_comparison, run_comparison
     from .datasets import nonplanar_panel, painting_panel, save_csv_set
@@ -109,9 +109,10 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
         model = report["model"]
         target = out / f"{name}_generalized.csv"
         write_trajectory(target, model.time_, model.trajectory_, model.columns_,
-                         metadata={"keytraj_version": __version__, "seed": seed,
-                                   "params": model.get_params(),
-                                   "sources": [d.source for d in demos]})
+                         metadata=output_metadata(method="keytraj",
+                                                  params=model.get_params(),
+                                                  sources=[d.source for d in demos],
+                                                  units="mm", seed=seed))
         echo(model.summary())
         if name == "panel":
             errs = corner_errors(model.trajectory_, s.corners)

@@ -6,8 +6,61 @@ inputs exactly like ``keytraj learn`` without importing the command line.
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 
-__all__ = ["load_inputs", "select_columns"]
+__all__ = ["InputOptions", "load_inputs", "select_columns"]
+
+
+@dataclass(frozen=True)
+class InputOptions:
+    """How to read a task's demonstration files: the input options of every command.
+
+    Attributes
+    ----------
+    rate : float, optional
+        Hz, for tables without a time column.
+    fmt : str, optional
+        The reader (:data:`keytraj.io.FORMATS`); default from the extension.
+    markers : str, optional
+        C3D marker labels, comma-separated.
+    topic, frame : str, optional
+        ROS bags: the topic, and the child frame of a ``tf2_msgs/TFMessage``.
+    orientation : {"rpy", "quat"}
+        How quaternion orientation is learned and written.
+    units : {"mm", "m"}, optional
+        Convert positions to these units.
+    input_units : {"mm", "m"}, optional
+        The units of files that do not state theirs.
+    columns : str, optional
+        Learn only these columns (comma-separated, e.g. ``"x,y,z"``).
+    max_frames : int, optional
+        Refuse inputs of more samples than this, before reading them.
+    """
+
+    rate: float | None = None
+    fmt: str | None = None
+    markers: str | None = None
+    topic: str | None = None
+    frame: str | None = None
+    orientation: str = "rpy"
+    units: str | None = None
+    input_units: str | None = None
+    columns: str | None = None
+    max_frames: int | None = None
+
+    def read(self, files):
+        """Read ``files`` (:func:`load_inputs`), then keep ``columns``."""
+        demos = load_inputs(files, rate=self.rate, fmt=self.fmt, markers=self.markers,
+                            topic=self.topic, frame=self.frame,
+                            orientation=self.orientation, units=self.units,
+                            input_units=self.input_units, max_frames=self.max_frames)
+        return select_columns(demos, self.columns)
+
+    def to_dict(self) -> dict:
+        """The options as a plain dict (for a content hash or a summary)."""
+        from dataclasses import asdict
+
+        return asdict(self)
 
 
 def load_inputs(files, *, rate, fmt, markers, topic, frame, orientation, units,

@@ -9,12 +9,18 @@ The boxes of Fig. 1 between the HMM and the alignment:
    Viterbi state j, null (-1) when the state is skipped (Section III-B);
 3. :func:`retimed_key_times`: the key-point times of the generalized trajectory
    from the mean state durations tau_bar_i, eq. (5).
+4. :func:`retime_reference`: X_y re-timed by eq. (5) into X_y,warped, the reference
+   of the DTW alignment.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["prune_key_points", "bounded_key_points", "key_point_frames", "retimed_key_times"]
+__all__ = ["prune_key_points", "bounded_key_points", "key_point_frames", "retimed_key_times",
+           "distortions", "segment_counts", "viterbi_key_points", "RetimedReference",
+           "retime_reference"]
 
 
 def prune_key_points(key_points, min_separation, n_frames):
@@ -140,3 +146,125 @@ def retimed_key_times(mean_durations):
     key_times[-1] = L - 1
     return key_times, L
 
+
+def distortions(features, centroids, labels) -> np.ndarray:
+    """eq. (1): the time-normalised distortion of every demonstration, (M,).
+
+    ``D_m = (1 / N_m) sum_n || alpha_{n,m} - mu_{l_{n,m}} ||^2``, with ``features[m]``
+    (N_m, F), ``centroids`` (k, F) and ``labels[m]`` (N_m,) the LBG labels.  X_delta is
+    the demonstration of least distortion.
+    """
+    return np.array([float(np.mean(np.sum((a - centroids[lab]) ** 2, axis=1)))
+                     for a, lab in zip(features, labels)])
+
+
+def segment_counts(observations, key_points, n_symbols: int):
+    """Section III-A: the state durations and symbol counts of X_delta's segments.
+
+    Parameters
+    ----------
+    observations : ndarray (N,) int
+        X_delta's symbols.
+    key_points : ndarray (N_s - 1,) int
+        Its pruned key points, which cut it into N_s segments (states).
+    n_symbols : int
+        Q.
+
+    Returns
+    -------
+    durations : ndarray (N_s,) int
+        Frames in each segment.
+    counts : ndarray (N_s, Q)
+        How often each symbol occurs in each segment.
+    """
+    n = observations.shape[0]
+    bounds = np.concatenate([[0], key_points, [n]])
+    counts = np.zeros((bounds.size - 1, n_symbols))
+    for i in range(bounds.size - 1):
+        counts[i] = np.bincount(observations[bounds[i]:bounds[i + 1]], minlength=n_symbols)
+    return np.diff(bounds), counts
+
+
+def viterbi_key_points(state_paths, n_states: int, demonstrations):
+    """Section III-B: the key points of every demonstration from its Viterbi path.
+
+    Parameters
+    ----------
+    state_paths : list of ndarray (N_m,) int
+    n_states : int
+        N_s.
+    demonstrations : list of ndarray (N_m, D)
+
+    Returns
+    -------
+    frames : ndarray (M, N_s + 1) int
+        :func:`key_point_frames` of every path (-1: null key point).
+    durations : ndarray (M, N_s) int
+        tau_{i,m}, frames spent in each state (0 where skipped).
+    points : ndarray (M, N_s + 1, D)
+        The pose at each key point (NaN for null key points).
+    """
+    M, D = len(state_paths), demonstrations[0].shape[1]
+    frames = np.full((M, n_states + 1), -1, dtype=np.int64)
+    durations = np.zeros((M, n_states), dtype=np.int64)
+    points = np.full((M, n_states + 1, D), np.nan)
+    for m, path in enumerate(state_paths):
+        frames[m] = key_point_frames(path, n_states)
+        durations[m] = np.bincount(path, minlength=n_states)[:n_states]
+        ok = frames[m] >= 0
+        points[m, ok] = demonstrations[m][frames[m, ok]]
+    return frames, durations, points
+
+
+@dataclass(frozen=True)
+class RetimedReference:
+    """X_y re-timed by the mean state durations, eq. (5) (Section IV-A).
+
+    Attributes
+    ----------
+    mean_durations : ndarray (N_s,)
+        tau_bar_i over all demonstrations, a skipped state counting 0 frames.
+    key_times : ndarray (N_s + 1,)
+        The re-timed key-point frames (:func:`retimed_key_times`).
+    length : int
+        L, the generalized length in frames.
+    time_warped : ndarray (N_y,)
+        t_y,warped: the warped frame index of every frame of X_y.
+    warped : ndarray (L, D)
+        X_y,warped sampled at frames 0..L-1.
+    """
+
+    mean_durations: np.ndarray
+    key_times: np.ndarray
+    length: int
+    time_warped: np.ndarray
+    warped: np.ndarray
+
+
+def retime_reference(state_durations, reference_frames, x_y) -> RetimedReference:
+    """eq. (5): re-time X_y by the mean state durations into X_y,warped.
+
+    tau_bar_i is averaged over ALL demonstrations, a skipped state counting 0 frames, so
+    that sum_i tau_bar_i is exactly the mean demonstration length (the paper: 5522
+    against 5519); averaging only over the demonstrations that visit a state would
+    inflate the length by the skipped states' durations.  X_y's own key frames are
+    mapped to the re-timed key times and the frames between them linearly.
+
+    Parameters
+    ----------
+    state_durations : ndarray (M, N_s) int
+    reference_frames : ndarray (N_s + 1,) int
+        X_y's key-point frames (-1 for a null key point, which is skipped).
+    x_y : ndarray (N_y, D)
+        The reference demonstration X_y.
+    """
+    mean_durations = np.asarray(state_durations).mean(axis=0)
+    key_times, L = retimed_key_times(mean_durations)
+    ok = reference_frames >= 0
+    # np.interp needs increasing anchors; Viterbi key frames are strictly increasing
+    time_warped = np.interp(np.arange(x_y.shape[0]), reference_frames[ok], key_times[ok])
+    u = np.arange(L, dtype=float)
+    warped = np.empty((L, x_y.shape[1]))
+    for d in range(x_y.shape[1]):
+        warped[:, d] = np.interp(u, time_warped, x_y[:, d])
+    return RetimedReference(mean_durations, key_times, L, time_warped, warped)

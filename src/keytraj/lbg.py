@@ -75,7 +75,6 @@ from ._validation import InputError, KeytrajWarning, check_array, check_float, c
 
 __all__ = [
     "LBGResult",
-    "LBG",
     "lbg",
     "quantize",
     "label_transitions",
@@ -839,47 +838,58 @@ def distortion(X, centroids, labels) -> float:
     return float(((X - C[lab]) ** 2).sum() / X.shape[0])
 
 
-class LBG:
-    """Thin estimator around :func:`lbg`: ``fit`` learns a codebook, ``predict`` quantizes.
-
-    Parameters
-    ----------
-    n_clusters, epsilon, tol, max_iter, distortion_threshold, keep
-        As in :func:`lbg`.
+@dataclass(frozen=True)
+class Codebooks:
+    """The two codebooks of the pipeline (Sections II-B and III-A).
 
     Attributes
     ----------
-    cluster_centers_ : ndarray, shape (n_clusters_, F)
-    labels_ : ndarray of int64, shape (N,)
-    distortion_ : float
-    n_clusters_ : int
-    result_ : LBGResult
-        Everything :func:`lbg` returned, including the kept codebooks.
+    candidates : ndarray (k', F)
+        The k LBG clusters whose label transitions are the candidate key points.
+    symbols : ndarray (Q', F)
+        The vector-quantisation codebook of the HMM's Q symbols.
+    stride : int
+        The codebooks were trained on every ``stride``-th feature vector.
+    n_fitted : int
+        Centroids of the larger run; fewer than ``max(k, Q)`` when the data has too few
+        distinct feature vectors.
     """
 
-    def __init__(self, n_clusters=64, *, epsilon=0.01, tol=1e-3, max_iter=50,
-                 distortion_threshold=0.0, keep=()):
-        self.n_clusters = n_clusters
-        self.epsilon = epsilon
-        self.tol = tol
-        self.max_iter = max_iter
-        self.distortion_threshold = distortion_threshold
-        self.keep = keep
+    candidates: np.ndarray
+    symbols: np.ndarray
+    stride: int
+    n_fitted: int
 
-    def fit(self, X, y=None):
-        """Learn the codebook of ``X`` (N, F); returns ``self``."""
-        res = lbg(X, self.n_clusters, epsilon=self.epsilon, tol=self.tol,
-                  max_iter=self.max_iter, distortion_threshold=self.distortion_threshold,
-                  keep=self.keep)
-        self.result_ = res
-        self.cluster_centers_ = res.centroids
-        self.labels_ = res.labels
-        self.distortion_ = res.distortion
-        self.n_clusters_ = res.n_clusters
-        return self
 
-    def predict(self, X):
-        """Nearest-centroid labels (N,) of ``X`` (N, F)."""
-        if not hasattr(self, "cluster_centers_"):
-            raise RuntimeError("This LBG instance is not fitted yet; call fit(X) first.")
-        return quantize(X, self.cluster_centers_)
+def fit_codebooks(U, n_clusters: int, n_symbols: int, *, epsilon: float, tol: float,
+                  max_samples: int) -> Codebooks:
+    """LBG codebooks of k and Q centroids on the feature vectors ``U`` (N, F).
+
+    One LBG run to max(k, Q) serves both codebooks: LBG doubles 1, 2, 4, ..., so the
+    run to Q = 256 passes through the exact 64-centroid codebook (``keep``); a smaller
+    size that is not a power of two gets a run of its own.  The codebooks are trained
+    on every s-th vector, s = ceil(N / max_samples), and then quantise every frame: at
+    100 Hz after smoothing, neighbouring frames are nearly equal, and this keeps the
+    clustering cost bounded on long recordings.  Prior validation of the sizes is
+    assumed.
+    """
+    U = np.asarray(U)
+    k, q = int(n_clusters), int(n_symbols)
+    stride = max(1, -(-U.shape[0] // int(max_samples)))
+    big, small = max(k, q), min(k, q)
+    train = np.ascontiguousarray(U[::stride])
+    opts = dict(epsilon=epsilon, tol=tol)
+    if small & (small - 1) == 0 or small == big:
+        res = lbg(train, big, keep=(small,), **opts)
+        # the data may support fewer clusters than asked: then the whole codebook serves
+        cent_small = res.codebooks[small][0] if small in res.codebooks else res.centroids
+    else:  # a size that is not a power of two is never passed on the way
+        res = lbg(train, big, **opts)
+        cent_small = lbg(train, small, **opts).centroids
+    cent_large = res.centroids
+    if k <= q:
+        return Codebooks(cent_small, cent_large, stride, int(res.n_clusters))
+    return Codebooks(cent_large, cent_small, stride, int(res.n_clusters))
+
+
+__all__ += ["Codebooks", "fit_codebooks"]

@@ -18,14 +18,15 @@
 9. cluster RMSE and weights, eqs. (6)-(7);
 10. a weighted smoothing spline through all key points (Section IV-C).
 
-Every intermediate result is kept as an attribute ending in ``_`` so that plots,
-reports and baselines read them instead of recomputing.
+Each step is a function of its stage's module (``preprocessing``, ``lbg``,
+``keypoints``, ``hmm``, ``correspondence``, ``weighting``, ``spline``); the estimator
+only validates its parameters, calls them in order and keeps every intermediate
+result as an attribute ending in ``_``, so that plots, reports and baselines read
+them instead of recomputing.
 """
 from __future__ import annotations
 
-import os
 import warnings
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -38,7 +39,7 @@ from . import preprocessing as _prep
 from . import spline as _spline
 from . import weighting as _weighting
 from ._estimator import TrajectoryEstimator
-from ._validation import KeytrajWarning, check_float, check_int, name_the_file
+from ._validation import (Interval, KeytrajWarning, Options, name_the_file, validate_params)
 
 __all__ = ["TrajectoryLearner", "PRESETS", "TIMING_STEPS"]
 
@@ -72,6 +73,16 @@ PRESETS = {
               "center": "mean"},
 }
 
+#: The values ``"auto"`` stands for (see the parameters).
+AUTO = {"delay": 20, "n_symbols": 256, "band": 0.1}
+
+#: Parameter names of keytraj 0.2 and the names that replace them.
+DEPRECATED_NAMES = {"eps_low": "epsilon_low", "eps_high": "epsilon_high",
+                    "lbg_epsilon": "lbg_perturbation"}
+
+_POSITIVE = Interval(float, 0.0, None, low_open=True)
+_NON_NEGATIVE = Interval(float, 0.0, None)
+
 
 class TrajectoryLearner(TrajectoryEstimator):
     """Learn one generalized trajectory from several demonstrations (Vakanski et al. 2012).
@@ -90,6 +101,20 @@ class TrajectoryLearner(TrajectoryEstimator):
         ``"dtw"``: key point j of demonstration m is the frame G_m matches to key
         frame j of the (refined) reference; every cluster has M members, all at the
         average time of the demonstrations there.
+    timing : {"median", "mean"}, optional
+        ``"dtw"`` only: a cluster's time is the median or the mean over the
+        demonstrations of their normalised time there, times the generalized duration.
+    angle_weight : float, optional
+        ``"dtw"`` only: the weight of each angle column against the positions in the
+        correspondence DTW (:func:`keytraj.correspondence.alignment_scale`).
+    alignment_band : float, optional
+        ``"dtw"`` only: the DTW band of the correspondence alignment (as ``band``).
+    alignment_frames : int, optional
+        ``"dtw"`` only: the correspondence alignment runs on at most about this many
+        frames per demonstration (every s-th frame), then is interpolated; 0: all.
+    center : {"median", "mean"}, optional
+        ``"dtw"`` only: the spline fits each cluster's geometric median (one point
+        per cluster) or all its members (the paper).
     refine_iter : int, optional
         DBA updates of the reference X_y,warped before the final alignment
         (``"dtw"`` only); 0 aligns to X_y,warped itself.
@@ -103,38 +128,42 @@ class TrajectoryLearner(TrajectoryEstimator):
         Seconds; key points further apart in the reference get evenly spaced key
         points between them (``"dtw"`` only); 0 disables.
     rate : float, optional
-        Sampling rate (Hz) of the generalized trajectory. ``None``: the median rate of
-        the recordings (100 Hz for plain arrays without time stamps).
+        Sampling rate (Hz) of the generalized trajectory. ``None``: the recordings'
+        own rate, their number of samples over their duration, all recordings
+        together (100 Hz for plain arrays without time stamps); a warning says when
+        the recordings' rates differ by more than a factor of 2.
     learning_rate : float, optional, default 100
         The uniform rate (Hz) the demonstrations are resampled to for learning.
         Every frame-based default of the paper (the delay p = 20, the key-point
         separation of 20 frames, the Gaussian window of 10 and about 260 frames per
         symbol) was chosen at 100 Hz; learning at 100 Hz keeps their meaning in
         seconds whatever the tracker's rate, and the spline is then evaluated at
-        ``rate``. ``None``: learn at ``rate``. Measured on the real contour data
-        (417 Hz): learning at 417 Hz puts the trajectory on one demonstrator's path
-        (39 mm from another's), learning at 100 Hz keeps it central (30 mm worst,
-        against 31 mm for the demonstrations' own DTW mean).
+        ``rate``. ``None``: learn at ``rate`` (docs/real-data.md measures both on
+        real recordings).
     smoothing_window : int, default 10
         Length (samples) of the Gaussian smoothing window (Section V-A: "a Gaussian
         filter of length 10"); 0 or 1 disables smoothing.
-    delay : int, default 20
-        The velocity delay p (Section II-B; 20 frames = 200 ms at 100 Hz). Reduced,
-        with a :class:`KeytrajWarning`, for demonstrations shorter than 2p + 2.
+    delay : int or "auto", default "auto"
+        The velocity delay p (Section II-B). ``"auto"``: the paper's 20 frames
+        (200 ms at 100 Hz), reduced for demonstrations shorter than 2p + 2 (recorded
+        in ``adaptations_``). An int is used as given, reduced with a
+        :class:`KeytrajWarning` when the data are too short for it.
     n_clusters : int, default 64
         k, the LBG clusters for candidate key points (Section II-B).
-    n_symbols : int, default 256
+    n_symbols : int or "auto", default "auto"
         Q, the codebook size of the vector quantisation (Section III-A).
+        ``"auto"``: the paper's 256, fewer when the demonstrations have fewer than
+        ``min_frames_per_symbol`` frames per symbol in total (recorded in
+        ``adaptations_``). An int is reduced the same way, with a
+        :class:`KeytrajWarning`.
     min_frames_per_symbol : int, default 250
-        Q is reduced, with a warning, when the demonstrations have fewer than this
-        many frames per symbol in total. The paper had about
-        260 (66,000 frames, Q = 256); with many more symbols than the data support,
-        demonstrations a few cm apart fall into disjoint symbols and the HMM's
-        states describe one demonstration only (measured on the real contour data:
-        Q = 256 at 19 frames per symbol puts the trajectory on one demonstrator's
-        path, 45 mm from another's; Q = 16 keeps it central).
-    lbg_epsilon : float, default 0.01
-        LBG splitting perturbation, in standard deviations of each feature (Table I).
+        The frames per symbol Q must leave. The paper had about 260 (66,000 frames,
+        Q = 256); with many more symbols than the data support, demonstrations a few
+        cm apart fall into disjoint symbols and the HMM's states describe one
+        demonstration only (docs/real-data.md).
+    lbg_perturbation : float, default 0.01
+        LBG's splitting perturbation epsilon of Table I, in standard deviations of
+        each feature.
     lbg_tol : float, default 1e-3
         Relative distortion decrease that ends the Lloyd iterations of one LBG level.
     lbg_max_samples : int, default 20000
@@ -146,11 +175,14 @@ class TrajectoryLearner(TrajectoryEstimator):
         Maximum Baum-Welch iterations.
     tol : float, default 1e-4
         Baum-Welch convergence threshold on the relative log-likelihood change.
-    band : float, default 0.1
-        Half-width of the DTW band around the normalised diagonal, as a fraction of
-        the test length (Section IV-A's shape-preserving constraint). ``None`` or a
-        value >= 1: unconstrained. Too narrow a band is widened with a warning.
-    eps_low, eps_high : float, default 0.5 and 2.0
+    band : float, None or "auto", default "auto"
+        Half-width of the DTW band of the paper's alignment to X_y,warped
+        (``correspondence="state"``), around the normalised diagonal, as a fraction
+        of the test length (Section IV-A's shape-preserving constraint). ``"auto"``:
+        0.1, widened where it admits no warping path (recorded in
+        ``adaptations_``); a number is widened the same way with a warning; ``None``
+        or a value >= 1: unconstrained.
+    epsilon_low, epsilon_high : float, default 0.5 and 2.0
         epsilon_min and epsilon_max of eq. (7), in robust standard deviations of the
         clusters' RMSEs above their median (see
         :func:`keytraj.weighting.epsilon_thresholds`).
@@ -158,12 +190,12 @@ class TrajectoryLearner(TrajectoryEstimator):
         Floor on the weights. Eq. (7) gives exactly 0 to every cluster with
         RMSE >= epsilon_max; such a cluster then leaves the spline unconstrained
         (it bends freely from the neighbouring clusters), while the paper's intent
-        is a *loose* fit of scattered parts ("weights close to zero"). Measured on
-        the synthetic panel: floor 0 gives a DTW-scaled eq. (8) sum 1-3 % above the
-        best demonstration's, floor 0.1 3 % below it; corners are unchanged.
+        is a *loose* fit of scattered parts ("weights close to zero"; docs/quality.md
+        measures the floor).
     smooth : float, default 0.975
         The smoothing parameter p of MATLAB's ``csaps`` (Section V-A: lambda =
-        0.975), read at the paper's time scale; see :func:`keytraj.spline.effective_smoothing`.
+        0.975), read at the paper's time scale; see
+        :func:`keytraj.spline.effective_smoothing`.
     endpoint_weight : float, default 1.0
         Lower bound on the weights of the start and end key-point clusters, so that
         the trajectory starts and ends where the demonstrations do on average even
@@ -171,9 +203,7 @@ class TrajectoryLearner(TrajectoryEstimator):
     max_states : int or None, default 128
         Upper bound on N_s. X_delta's key points are pruned at
         ``min_key_point_separation`` frames; on a long or slowly demonstrated task
-        that leaves more and more of them (the synthetic panel slowed down 2x: 236
-        states, 4x: 633, against 97 at the paper's size; the paper had 83), and
-        Baum-Welch costs O(N_s) per frame. When more than ``max_states - 1`` key
+        that leaves more and more of them, and Baum-Welch costs O(N_s) per frame. When more than ``max_states - 1`` key
         points remain, the separation is raised to the smallest value that leaves at
         most that many (with a note in ``adaptations_``), so the cost per frame stays
         bounded. 128 leaves the paper-sized tasks untouched. ``None``: no bound.
@@ -290,25 +320,68 @@ class TrajectoryLearner(TrajectoryEstimator):
     trajectory_ : ndarray (L, D)
         X_gen.
     smoothing_p_ : float
-        The csaps p (time in seconds) the spline used; see :func:`keytraj.spline.effective_smoothing`.
+        The csaps p (time in seconds) the spline used; see
+        :func:`keytraj.spline.effective_smoothing`.
     timings_ : dict
         CPU and wall seconds of each step of Table II (keys ``TIMING_STEPS``).
     adaptations_ : list of str
-        Every default that was adapted to the data (each also warned).
+        Every default that was adapted to the data; a parameter the user set and the
+        data could not support is also warned about (:class:`KeytrajWarning`).
     sources_ : list
         The source paths of the demonstrations (None for arrays).
     """
 
+    _renamed_params = DEPRECATED_NAMES
+
+    #: Each parameter's type and range, checked by :func:`keytraj._validation.validate_params`.
+    _parameter_constraints = {
+        "preset": [Options(*PRESETS)],
+        "correspondence": [None, Options("dtw", "state")],
+        "refine_iter": [None, Interval(int, 0)],
+        "turn_angle": [None, Interval(float, 0.0, 180.0)],
+        "turn_radius": [None, _POSITIVE],
+        "key_gap": [None, _NON_NEGATIVE],
+        "timing": [None, Options("median", "mean")],
+        "angle_weight": [None, _POSITIVE],
+        "alignment_band": [None, _NON_NEGATIVE],
+        "alignment_frames": [None, Interval(int, 0)],
+        "center": [None, Options("median", "mean")],
+        "rate": [None, _POSITIVE],
+        "learning_rate": [None, _POSITIVE],
+        "smoothing_window": [Interval(int, 0)],
+        "delay": [Options("auto"), Interval(int, 1)],
+        "n_clusters": [Interval(int, 2)],
+        "n_symbols": [Options("auto"), Interval(int, 2)],
+        "min_frames_per_symbol": [Interval(int, 1)],
+        "lbg_perturbation": [_POSITIVE],
+        "lbg_tol": [_NON_NEGATIVE],
+        "lbg_max_samples": [Interval(int, 100)],
+        "min_key_point_separation": [Interval(int, 0)],
+        "n_iter": [Interval(int, 1)],
+        "tol": [_NON_NEGATIVE],
+        "band": [None, Options("auto"), _NON_NEGATIVE],
+        "epsilon_low": [Interval(float)],
+        "epsilon_high": [Interval(float)],
+        "min_weight": [Interval(float, 0.0, 1.0)],
+        "smooth": [Interval(float, 0.0, 1.0, low_open=True)],
+        "endpoint_weight": [_NON_NEGATIVE],
+        "max_states": [None, Interval(int, 2)],
+        "dtw_max_cells": [None, Interval(int, 1)],
+    }
+
     def __init__(self, *, preset="keytraj", correspondence=None, refine_iter=None,
                  turn_angle=None, turn_radius=None, key_gap=None, timing=None,
                  angle_weight=None, alignment_band=None, alignment_frames=None, center=None,
-                 rate=None,
-                 learning_rate=100.0, smoothing_window=10, delay=20, n_clusters=64,
-                 n_symbols=256, min_frames_per_symbol=250, lbg_epsilon=0.01, lbg_tol=1e-3,
-                 lbg_max_samples=20000,
-                 min_key_point_separation=20, n_iter=100, tol=1e-4, band=0.1,
-                 eps_low=0.5, eps_high=2.0, min_weight=0.1, smooth=0.975,
-                 endpoint_weight=1.0, max_states=128, dtw_max_cells=2 ** 24):
+                 rate=None, learning_rate=100.0, smoothing_window=10, delay="auto",
+                 n_clusters=64, n_symbols="auto", min_frames_per_symbol=250,
+                 lbg_perturbation=0.01, lbg_tol=1e-3, lbg_max_samples=20000,
+                 min_key_point_separation=20, n_iter=100, tol=1e-4, band="auto",
+                 epsilon_low=0.5, epsilon_high=2.0, min_weight=0.1, smooth=0.975,
+                 endpoint_weight=1.0, max_states=128, dtw_max_cells=2 ** 24, **deprecated):
+        for old in deprecated:
+            if old not in DEPRECATED_NAMES:
+                raise TypeError(f"TrajectoryLearner got an unexpected keyword argument "
+                                f"{old!r}.")
         self.preset = preset
         self.correspondence = correspondence
         self.refine_iter = refine_iter
@@ -327,92 +400,67 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.n_clusters = n_clusters
         self.n_symbols = n_symbols
         self.min_frames_per_symbol = min_frames_per_symbol
-        self.lbg_epsilon = lbg_epsilon
+        self.lbg_perturbation = lbg_perturbation
         self.lbg_tol = lbg_tol
         self.lbg_max_samples = lbg_max_samples
         self.min_key_point_separation = min_key_point_separation
         self.n_iter = n_iter
         self.tol = tol
         self.band = band
-        self.eps_low = eps_low
-        self.eps_high = eps_high
+        self.epsilon_low = epsilon_low
+        self.epsilon_high = epsilon_high
         self.min_weight = min_weight
         self.smooth = smooth
         self.endpoint_weight = endpoint_weight
         self.max_states = max_states
         self.dtw_max_cells = dtw_max_cells
+        for old, value in deprecated.items():
+            warnings.warn(f"TrajectoryLearner({old}=...) is deprecated; use "
+                          f"{DEPRECATED_NAMES[old]}=...", FutureWarning, stacklevel=2)
+            setattr(self, DEPRECATED_NAMES[old], value)
 
     # ------------------------------------------------------------------ helpers
-    def get_params(self):
-        """Return the constructor parameters as a dict (scikit-learn style)."""
-        return {k: getattr(self, k) for k in (
-            "preset", "correspondence", "refine_iter", "turn_angle", "turn_radius", "key_gap",
-            "timing", "angle_weight", "alignment_band", "alignment_frames", "center",
-            "rate", "learning_rate", "smoothing_window", "delay", "n_clusters", "n_symbols",
-            "min_frames_per_symbol", "lbg_epsilon", "lbg_tol", "lbg_max_samples",
-            "min_key_point_separation", "n_iter", "tol", "band", "eps_low", "eps_high",
-            "min_weight", "smooth", "endpoint_weight", "max_states", "dtw_max_cells")}
-
     def _validate_params(self):
-        if self.preset not in PRESETS:
-            raise ValueError(f"preset should be one of {sorted(PRESETS)}, got {self.preset!r}.")
+        """Check every parameter (:attr:`_parameter_constraints`); resolve the preset."""
+        checked = validate_params(self.get_params(), self._parameter_constraints)
+        if checked["epsilon_high"] < checked["epsilon_low"]:
+            raise ValueError(f"epsilon_high={checked['epsilon_high']} should be >= "
+                             f"epsilon_low={checked['epsilon_low']}.")
         resolved = dict(PRESETS[self.preset])
         for name in resolved:
-            if getattr(self, name) is not None:
-                resolved[name] = getattr(self, name)
-        if resolved["correspondence"] not in ("dtw", "state"):
-            raise ValueError("correspondence should be 'dtw' or 'state', got "
-                             f"{resolved['correspondence']!r}.")
-        check_int(resolved["refine_iter"], "refine_iter", min_value=0)
-        check_float(resolved["turn_angle"], "turn_angle", min_value=0.0, max_value=180.0)
-        check_float(resolved["turn_radius"], "turn_radius", min_value=0.0, min_inclusive=False)
-        check_float(resolved["key_gap"], "key_gap", min_value=0.0)
-        check_float(resolved["angle_weight"], "angle_weight", min_value=0.0,
-                    min_inclusive=False)
-        check_float(resolved["alignment_band"], "alignment_band", min_value=0.0)
-        check_int(resolved["alignment_frames"], "alignment_frames", min_value=0)
-        if resolved["center"] not in ("mean", "median"):
-            raise ValueError(f"center should be 'mean' or 'median', got {resolved['center']!r}.")
-        if resolved["timing"] not in ("mean", "median"):
-            raise ValueError(f"timing should be 'mean' or 'median', got {resolved['timing']!r}.")
+            if checked[name] is not None:
+                resolved[name] = checked[name]
         self.params_ = resolved
-        if self.rate is not None:
-            check_float(self.rate, "rate", min_value=0.0, min_inclusive=False)
-        if self.learning_rate is not None:
-            check_float(self.learning_rate, "learning_rate", min_value=0.0,
-                        min_inclusive=False)
-        check_int(self.smoothing_window, "smoothing_window", min_value=0)
-        check_int(self.delay, "delay", min_value=1)
-        check_int(self.n_clusters, "n_clusters", min_value=2)
-        check_int(self.n_symbols, "n_symbols", min_value=2)
-        check_int(self.min_frames_per_symbol, "min_frames_per_symbol", min_value=1)
-        check_float(self.lbg_epsilon, "lbg_epsilon", min_value=0.0, min_inclusive=False)
-        check_float(self.lbg_tol, "lbg_tol", min_value=0.0)
-        check_int(self.lbg_max_samples, "lbg_max_samples", min_value=100)
-        check_int(self.min_key_point_separation, "min_key_point_separation", min_value=0)
-        check_int(self.n_iter, "n_iter", min_value=1)
-        check_float(self.tol, "tol", min_value=0.0)
-        if self.band is not None:
-            check_float(self.band, "band", min_value=0.0)
-        check_float(self.eps_low, "eps_low")
-        check_float(self.eps_high, "eps_high")
-        if self.eps_high < self.eps_low:
-            raise ValueError(f"eps_high={self.eps_high} should be >= eps_low={self.eps_low}.")
-        check_float(self.smooth, "smooth", min_value=0.0, max_value=1.0, min_inclusive=False)
-        check_float(self.endpoint_weight, "endpoint_weight", min_value=0.0)
-        check_float(self.min_weight, "min_weight", min_value=0.0, max_value=1.0)
-        if self.max_states is not None:
-            check_int(self.max_states, "max_states", min_value=2)
-        if self.dtw_max_cells is not None:
-            check_int(self.dtw_max_cells, "dtw_max_cells", min_value=1)
+        self._checked = checked
 
-    def _adapt(self, message):
+    def _adapt(self, message, *, warn=True):
+        """Record an adapted default in ``adaptations_``; warn if the user had set it."""
         self.adaptations_.append(message)
-        warnings.warn(message, KeytrajWarning, stacklevel=3)
+        if warn:
+            warnings.warn(message, KeytrajWarning, stacklevel=3)
+
+    def _setting(self, name):
+        """(value, set_by_user) of a parameter that may be ``"auto"``."""
+        value = self._checked[name]
+        return (AUTO[name], False) if value == "auto" else (value, True)
+
+    def _normalized(self, x):
+        return (x - self.position_mean_) / self.position_scale_
+
+    def _align(self, band, *, user_set):
+        """The banded DTW of eqs. (3)-(4), every series against one reference."""
+        def align(reference, series):
+            results, widened = _dtw.dtw_many(reference, series, band=band,
+                                             max_cells=self.dtw_max_cells)
+            for message in widened:
+                if f"DTW: {message}" not in self.adaptations_:
+                    self._adapt(f"DTW: {message}", warn=user_set)
+            return results
+        return align
 
     # ---------------------------------------------------------------------- fit
     def fit(self, demonstrations, *, times=None, columns=None):
-        """Learn the generalized trajectory.
+        """Learn the generalized trajectory (Fig. 1, one block per step).
 
         Parameters
         ----------
@@ -432,17 +480,16 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.adaptations_ = []
         self.timings_ = {}
         raw = _prep.as_demonstration_arrays(demonstrations, times=times, columns=columns,
-                                      rate=100.0 if self.rate is None else self.rate)
+                                            rate=100.0 if self.rate is None else self.rate)
         with self._timed("preprocessing"):
             try:
                 self._preprocess(raw)
-            except ValueError as exc:  # deep checks say X_list[m]: name the file
+            except ValueError as exc:  # deep checks say demonstrations[m]: name the file
                 raise name_the_file(exc, [r.source for r in raw]) from None
         with self._timed("lbg_clustering"):
             self._cluster()
         with self._timed("hmm_initialization"):
-            self._select_delta()
-            init = self._init_hmm()
+            init = self._select_delta()
         with self._timed("hmm_training"):
             self._train_hmm(init)
         with self._timed("hmm_inference"):
@@ -452,32 +499,29 @@ class TrajectoryLearner(TrajectoryEstimator):
             if self.params_["correspondence"] == "dtw":
                 self._correspond()
             else:
-                self._align()
+                self._align_by_state()
         with self._timed("weighting_interpolation"):
             self._weight()
             self._interpolate()
         return self
 
-    # Step 1 -----------------------------------------------------------------
+    # Step 1: preprocessing (Section V-A) and the features alpha (Section II-B) ------
     def _preprocess(self, raw):
         self.columns_ = raw[0].columns
         self.sources_ = [r.source for r in raw]
-        names = [c.lower() for c in self.columns_]
-        self.angle_columns_ = np.array([i for i, c in enumerate(names)
-                                        if c in _prep.ANGLE_COLUMNS], dtype=int)
+        self.angle_columns_ = _prep.angle_columns(self.columns_)
         self.rate_ = float(self.rate) if self.rate is not None else _prep.median_rate(raw)
         self.learning_rate_ = (float(self.learning_rate) if self.learning_rate is not None
                                else self.rate_)
         demos, _ = _prep.preprocess_demonstrations(raw, rate=self.learning_rate_,
-                                             smoothing_window=self.smoothing_window)
+                                                   smoothing_window=self.smoothing_window)
         self.dt_ = 1.0 / self.learning_rate_
         shortest = min(d.shape[0] for d in demos)
-        p = int(self.delay)
-        if shortest < 2 * p + 2:
-            p_new = max(1, (shortest - 2) // 2)
-            self._adapt(f"delay p={p} is too long for the shortest demonstration "
-                        f"({shortest} frames); using p={p_new}.")
-            p = p_new
+        delay, user_set = self._setting("delay")
+        p = _prep.adapted_delay(shortest, delay)
+        if p != delay:
+            self._adapt(f"delay p={delay} is too long for the shortest demonstration "
+                        f"({shortest} frames); using p={p}.", warn=user_set)
         self.delay_ = p
         self.demonstrations_ = demos
         self.lengths_ = np.array([d.shape[0] for d in demos])
@@ -486,96 +530,56 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.position_mean_ = np.asarray(self.feature_stats_.position_mean, dtype=float)
         self.position_scale_ = np.asarray(self.feature_stats_.position_scale, dtype=float)
 
-    def _normalized(self, x):
-        return (x - self.position_mean_) / self.position_scale_
-
-    # Step 2 -----------------------------------------------------------------
+    # Step 2: LBG codebooks, candidate key points, symbols (Sections II-B, III-A) ----
     def _cluster(self):
-        """LBG codebooks of k and Q centroids on alpha, and the labels of every frame.
-
-        One LBG run to max(k, Q) serves both codebooks: LBG doubles 1, 2, 4, ...,
-        so the run to Q = 256 passes through the exact 64-centroid codebook (see
-        :func:`keytraj.lbg.lbg`, ``keep``); a smaller size that is not a power of two
-        gets a run of its own. The codebooks are trained on every s-th
-        frame, s = ceil(sum N_m / lbg_max_samples), and then quantise every frame:
-        at 100 Hz after smoothing, neighbouring frames are nearly equal, and this
-        keeps the clustering cost bounded on long recordings.
-        """
         U = np.concatenate(self.features_, axis=0)
-        k, q = int(self.n_clusters), int(self.n_symbols)
+        q, user_set = self._setting("n_symbols")
         supported = U.shape[0] // int(self.min_frames_per_symbol)
         if q > supported:
             q_new = max(2, supported)
             self._adapt(f"n_symbols Q={q} is more than {U.shape[0]} frames support at "
                         f"{self.min_frames_per_symbol} frames per symbol (the paper: about "
-                        f"260); using Q={q_new}.")
+                        f"260); using Q={q_new}.", warn=user_set)
             q = q_new
-        stride = max(1, -(-U.shape[0] // int(self.lbg_max_samples)))
-        self.lbg_stride_ = stride
-        big, small = max(k, q), min(k, q)
-        train = np.ascontiguousarray(U[::stride])
-        opts = dict(epsilon=self.lbg_epsilon, tol=self.lbg_tol)
-        if small & (small - 1) == 0 or small == big:
-            # LBG doubles 1, 2, 4, ...: the run to `big` passes through `small` exactly
-            res = _lbg.lbg(train, big, keep=(small,), **opts)
-            # the data may support fewer clusters than asked: then the whole codebook serves
-            cent_small = res.codebooks[small][0] if small in res.codebooks else res.centroids
-        else:  # a size that is not a power of two is never passed on the way
-            res = _lbg.lbg(train, big, **opts)
-            cent_small = _lbg.lbg(train, small, **opts).centroids
-        cent_large = res.centroids
-        if res.n_clusters < big:
-            self.adaptations_.append(f"codebook reduced to {res.n_clusters} symbols: the data "
-                                     "has too few distinct feature vectors.")
-        if k <= q:
-            self.candidate_centroids_, self.codebook_ = cent_small, cent_large
-        else:
-            self.candidate_centroids_, self.codebook_ = cent_large, cent_small
+        books = _lbg.fit_codebooks(U, self.n_clusters, q, epsilon=self.lbg_perturbation,
+                                   tol=self.lbg_tol, max_samples=self.lbg_max_samples)
+        if books.n_fitted < max(int(self.n_clusters), q):
+            self._adapt(f"codebook reduced to {books.n_fitted} symbols: the data has too "
+                        "few distinct feature vectors.", warn=False)
+        self.lbg_stride_ = books.stride
+        self.candidate_centroids_, self.codebook_ = books.candidates, books.symbols
         splits = np.cumsum(self.lengths_)[:-1]
-        cand_labels = _lbg.quantize(U, self.candidate_centroids_)
-        obs = _lbg.quantize(U, self.codebook_)
-        self.candidate_labels_ = np.split(cand_labels, splits)
+        self.candidate_labels_ = np.split(_lbg.quantize(U, self.candidate_centroids_), splits)
         self.observations_ = [np.ascontiguousarray(o, dtype=np.int64)
-                              for o in np.split(obs, splits)]
+                              for o in np.split(_lbg.quantize(U, self.codebook_), splits)]
         self.n_symbols_ = int(self.codebook_.shape[0])
         self.candidate_key_points_ = [_lbg.label_transitions(lab)
                                       for lab in self.candidate_labels_]
 
-    # Step 3 -----------------------------------------------------------------
+    # Step 3: X_delta, eq. (1), its key points, and the initial HMM (Section III-A) --
     def _select_delta(self):
-        """eq. (1): the demonstration best described by its LBG labels."""
-        self.distortions_ = np.array([
-            float(np.mean(np.sum((a - self.candidate_centroids_[lab]) ** 2, axis=1)))
-            for a, lab in zip(self.features_, self.candidate_labels_)])
+        self.distortions_ = _kp.distortions(self.features_, self.candidate_centroids_,
+                                            self.candidate_labels_)
         self.delta_ = int(np.argmin(self.distortions_))
+        n = int(self.lengths_[self.delta_])
         kp, sep = _kp.bounded_key_points(self.candidate_key_points_[self.delta_],
-                                     self.min_key_point_separation,
-                                     int(self.lengths_[self.delta_]), self.max_states)
+                                         self.min_key_point_separation, n, self.max_states)
         self.key_point_separation_ = sep
         if sep != self.min_key_point_separation:
-            self.adaptations_.append(
-                f"N_s bounded at max_states={self.max_states}: X_delta's key points were "
-                f"pruned at {sep} frames instead of {self.min_key_point_separation}.")
+            self._adapt(f"N_s bounded at max_states={self.max_states}: X_delta's key points "
+                        f"were pruned at {sep} frames instead of "
+                        f"{self.min_key_point_separation}.", warn=False)
         if kp.size == 0:
-            n = int(self.lengths_[self.delta_])
             kp = np.array([n // 2])
             self._adapt("the minimum-distortion demonstration has no candidate key points; "
                         "splitting it into 2 states.")
         self.delta_key_points_ = kp
         self.n_states_ = int(kp.size + 1)
-
-    def _init_hmm(self):
-        """Section III-A: A, B and pi from the segments of X_delta."""
-        n = int(self.lengths_[self.delta_])
-        bounds = np.concatenate([[0], self.delta_key_points_, [n]])
-        durations = np.diff(bounds)
-        obs = self.observations_[self.delta_]
-        counts = np.zeros((self.n_states_, self.n_symbols_))
-        for i in range(self.n_states_):
-            counts[i] = np.bincount(obs[bounds[i]:bounds[i + 1]], minlength=self.n_symbols_)
+        durations, counts = _kp.segment_counts(self.observations_[self.delta_], kp,
+                                               self.n_symbols_)
         return _hmm.bakis_init_from_durations(durations, counts)
 
-    # Step 4 -----------------------------------------------------------------
+    # Step 4: Baum-Welch (Section III-A) -----------------------------------------
     def _train_hmm(self, init):
         from ._runtime import warmup as _warmup
 
@@ -589,238 +593,97 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.transmat_ = self.hmm_.transmat_
         self.emissionprob_ = self.hmm_.emissionprob_
 
-    # Step 5 -----------------------------------------------------------------
+    # Step 5: Viterbi key points, null key points, likelihoods (Section III-B) -------
     def _infer(self):
-        """Section III-B: Viterbi key points, null key points, log-likelihoods."""
         self.state_paths_ = self.hmm_.decode(self.observations_)
         self.log_likelihoods_ = np.asarray(self.hmm_.score_samples(self.observations_))
-        ns, m_count = self.n_states_, len(self.state_paths_)
-        frames = np.full((m_count, ns + 1), -1, dtype=np.int64)
-        durations = np.zeros((m_count, ns), dtype=np.int64)
-        for m, path in enumerate(self.state_paths_):
-            frames[m] = _kp.key_point_frames(path, ns)
-            durations[m] = np.bincount(path, minlength=ns)[:ns]
+        frames, durations, points = _kp.viterbi_key_points(
+            self.state_paths_, self.n_states_, self.demonstrations_)
         self.state_key_frames_ = frames
         self.state_null_mask_ = frames < 0
         self.state_durations_ = durations
-        D = self.demonstrations_[0].shape[1]
-        kps = np.full((m_count, ns + 1, D), np.nan)
-        for m in range(m_count):
-            ok = ~self.state_null_mask_[m]
-            kps[m, ok] = self.demonstrations_[m][frames[m, ok]]
-        self.state_key_points_ = kps
-        # the paper's key points; _correspond replaces them with the DTW clusters
+        self.state_key_points_ = points
+        # the paper's key points; the DTW correspondence replaces them with its clusters
         self.key_point_frames_ = frames
         self.null_mask_ = self.state_null_mask_
-        self.key_points_ = kps
+        self.key_points_ = points
         self.reference_ = int(np.argmax(self.log_likelihoods_))
 
-    # Step 6 -----------------------------------------------------------------
+    # Step 6: the reference X_y,warped, eq. (5) (Section IV-A) -------------------
     def _retime_reference(self):
-        """eq. (5): re-time X_y by the mean state durations into X_y,warped."""
-        # tau_bar_i over ALL demonstrations, a skipped state counting 0 frames: then
-        # sum_i tau_bar_i is exactly the mean demonstration length (the paper: 5522
-        # against 5519). Averaging only over the demonstrations that visit a state
-        # inflates the length by the skipped states' durations (30 % on short demos).
-        self.mean_durations_ = self.state_durations_.mean(axis=0)
-        key_times, L = _kp.retimed_key_times(self.mean_durations_)
-        self.reference_key_times_ = key_times
-        self.reference_length_ = L
         y = self.reference_
-        frames = self.state_key_frames_[y]
-        ok = frames >= 0
-        anchors_f, anchors_t = frames[ok], key_times[ok]
-        # np.interp needs increasing anchors; Viterbi frames are strictly increasing.
-        n_y = int(self.lengths_[y])
-        self.reference_time_warped_ = np.interp(np.arange(n_y), anchors_f, anchors_t)
-        x_y = self.demonstrations_[y]
-        u = np.arange(L, dtype=float)
-        warped = np.empty((L, x_y.shape[1]))
-        for d in range(x_y.shape[1]):
-            warped[:, d] = np.interp(u, self.reference_time_warped_, x_y[:, d])
-        self.reference_warped_ = warped
+        ref = _kp.retime_reference(self.state_durations_, self.state_key_frames_[y],
+                                   self.demonstrations_[y])
+        self.mean_durations_ = ref.mean_durations
+        self.reference_key_times_ = ref.key_times
+        self.reference_length_ = ref.length
+        self.reference_time_warped_ = ref.time_warped
+        self.reference_warped_ = ref.warped
 
-    # Step 7 -----------------------------------------------------------------
-    def _dtw_all(self, reference, tests, band=None):
-        """Banded DTW (eqs. 3-4) of every test against ``reference``: [(cost, path)].
-
-        The M alignments are independent and the DTW kernels release the GIL, so
-        they run on a thread per core (0.42 s -> 0.23 s on 2 cores for experiment 1).
-        A band widened to admit a path is recorded in ``adaptations_``.
-        """
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", KeytrajWarning)
-            workers = max(1, min(len(tests), os.cpu_count() or 1))
-            with ThreadPoolExecutor(max_workers=workers) as pool:
-                band = self.band if band is None else band
-                results = list(pool.map(lambda x: _dtw.dtw(reference, x, band=band,
-                                                            max_cells=self.dtw_max_cells),
-                                        tests))
-        seen = set()
-        for w in caught:
-            if issubclass(w.category, KeytrajWarning):
-                if str(w.message) not in seen:
-                    seen.add(str(w.message))
-                    self._adapt(f"DTW: {w.message}")
-            else:
-                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        return results
-
-    def _align(self):
-        """Section IV-A: banded DTW against X_y,warped; key points re-timed through G_m."""
-        ref = np.ascontiguousarray(self._normalized(self.reference_warped_))
-        tests = [np.ascontiguousarray(self._normalized(x)) for x in self.demonstrations_]
-        results = self._dtw_all(ref, tests)
-        aligned = np.full(self.state_key_frames_.shape, np.nan)
-        for m, (x, (cost, path)) in enumerate(zip(tests, results)):
-            u_of_v = _dtw.dtw_path_to_map(path, x.shape[0])
-            ok = ~self.state_null_mask_[m]
-            aligned[m, ok] = u_of_v[self.state_key_frames_[m, ok]] * self.dt_
-        self.dtw_paths_ = [path for _, path in results]
-        self.dtw_costs_ = np.asarray([cost for cost, _ in results])
-        self.state_key_times_ = aligned
-        self.aligned_key_times_ = aligned
+    # Step 7: DTW alignment, eqs. (3)-(4) (Section IV-A) -------------------------
+    def _align_by_state(self):
+        band, user_set = self._setting("band")
+        paths, costs, key_times = _corr.align_by_state(
+            [np.ascontiguousarray(self._normalized(x)) for x in self.demonstrations_],
+            np.ascontiguousarray(self._normalized(self.reference_warped_)),
+            self.state_key_frames_, self.state_null_mask_, dt=self.dt_,
+            align=self._align(band, user_set=user_set))
+        self.dtw_paths_ = paths
+        self.dtw_costs_ = costs
+        self.state_key_times_ = key_times
+        self.aligned_key_times_ = key_times
 
     def _correspond(self):
-        """keytraj's default: key-point clusters through the DTW alignment.
-
-        X_y,warped is refined by DBA into the average shape (``reference_refined_``),
-        every demonstration is aligned to it, and cluster j takes from each
-        demonstration the frame its warping path matches to key frame j of the
-        reference. The key frames are the eq. (5) key times of X_y,warped, every
-        sharp turn of any demonstration (mapped onto the reference), and evenly
-        spaced frames where they would be more than ``key_gap`` apart. A cluster's
-        time is the demonstrations' median (``timing="median"``) or mean normalised
-        time there times the mean duration, so key-point times never run backwards.
-        See :mod:`keytraj.correspondence`.
-        """
         prm = self.params_
-        mean, scale = self._alignment_scale()
-        L = self.reference_length_
-        frames_max = int(prm["alignment_frames"])
-        stride = (max(1, -(-int(self.lengths_.max()) // frames_max)) if frames_max else 1)
-        ref_idx = _corr.coarse_indices(L, stride)
-        idx = [_corr.coarse_indices(n, stride) for n in self.lengths_]
-        tests = [np.ascontiguousarray((x[i] - mean) / scale)
-                 for x, i in zip(self.demonstrations_, idx)]
-        ref0 = np.ascontiguousarray((self.reference_warped_[ref_idx] - mean) / scale)
-        band = prm["alignment_band"]
-        refined, results, n_updates = _corr.refine_reference(
-            ref0, tests, lambda r, t: self._dtw_all(r, t, band=band),
-            n_iter=prm["refine_iter"])
-        self.alignment_stride_ = stride
-        self.reference_refined_ = np.column_stack([
-            np.interp(np.arange(L, dtype=float), ref_idx, refined[:, d] * scale[d] + mean[d])
-            for d in range(refined.shape[1])])
-        self.refine_updates_ = int(n_updates)
-        self.dtw_costs_ = np.asarray([cost for cost, _ in results])
-        v_of_u = [_corr.upsample_map(_corr.matched_frames(path, ref_idx.size), ref_idx, i, L)
-                  for (_, path), i in zip(results, idx)]
-        self.dtw_paths_ = [_corr.map_to_path(v, int(n)) for v, n in zip(v_of_u, self.lengths_)]
-        u_of_v = [_dtw.dtw_path_to_map(path, int(n))
-                  for path, n in zip(self.dtw_paths_, self.lengths_)]
-        if prm["timing"] == "median":
-            progress = _corr.median_progress(self.dtw_paths_, self.lengths_, L)
-        else:
-            progress = _corr.average_progress(v_of_u, self.lengths_)
-        # the paper's key points, timed through the same alignment (the baselines use them)
-        st = np.full(self.state_key_frames_.shape, np.nan)
-        for m, u in enumerate(u_of_v):
-            ok = ~self.state_null_mask_[m]
-            st[m, ok] = u[self.state_key_frames_[m, ok]] * self.dt_
-        self.state_key_times_ = st
+        c = _corr.correspond(
+            self.demonstrations_, self.reference_warped_, self.reference_key_times_,
+            self.state_key_frames_, self.state_null_mask_, dt=self.dt_,
+            position_columns=_prep.position_columns(self.columns_),
+            align=self._align(prm["alignment_band"],
+                              user_set=self.alignment_band is not None),
+            angle_weight=prm["angle_weight"], alignment_frames=prm["alignment_frames"],
+            refine_iter=prm["refine_iter"], timing=prm["timing"],
+            turn_angle=prm["turn_angle"], turn_radius=prm["turn_radius"],
+            key_gap=prm["key_gap"],
+            min_separation=max(1.0, self.min_key_point_separation / 2))
+        self.alignment_stride_ = c.stride
+        self.reference_refined_ = c.reference_refined
+        self.refine_updates_ = c.refine_updates
+        self.dtw_costs_ = c.costs
+        self.dtw_paths_ = c.paths
+        self.state_key_times_ = c.state_key_times
+        self.reference_key_frames_ = c.key_frames
+        self.turn_frames_ = c.turn_frames
+        self.key_point_frames_ = c.frames
+        self.null_mask_ = np.zeros(c.frames.shape, dtype=bool)
+        self.key_points_ = c.points
+        self.aligned_key_times_ = c.times
 
-        demo_turns = [np.zeros(0, dtype=np.int64)] * len(tests)
-        if prm["turn_angle"] > 0:
-            pos = self._position_columns()
-            X = [x[:, pos] for x in self.demonstrations_]
-            lo = np.min([x.min(axis=0) for x in X], axis=0)
-            hi = np.max([x.max(axis=0) for x in X], axis=0)
-            radius = prm["turn_radius"] * float(np.linalg.norm(hi - lo))
-            demo_turns = [_corr.turning_frames(x, radius=radius,
-                                               min_angle=np.deg2rad(prm["turn_angle"]))
-                          for x in X]
-        turns = np.concatenate([u[t] for u, t in zip(u_of_v, demo_turns)])
-        sep = max(1.0, self.min_key_point_separation / 2)
-        gap = prm["key_gap"] / self.dt_
-        key_frames = _corr.select_key_frames(self.reference_key_times_, turns, L,
-                                             min_separation=sep, max_gap=gap)
-        frames, _ = _corr.cluster_members(self.demonstrations_, v_of_u, key_frames)
-        frames = _corr.snap_to_turns(frames, demo_turns, u_of_v, key_frames, window=sep)
-        points = np.stack([x[f] for x, f in zip(self.demonstrations_, frames)])
-        duration = (self.reference_length_ - 1) * self.dt_
-        times = np.interp(key_frames, np.arange(L, dtype=float), progress) * duration
-        self.reference_key_frames_ = key_frames
-        self.turn_frames_ = turns
-        self.key_point_frames_ = frames
-        self.null_mask_ = np.zeros(frames.shape, dtype=bool)
-        self.key_points_ = points
-        self.aligned_key_times_ = np.broadcast_to(times, frames.shape).copy()
-
-    def _alignment_scale(self):
-        """Offset and scale (D,) of the coordinates the correspondence DTW runs on.
-
-        The paper z-scores every dimension (eq. 4 on x_hat). That lets a dimension
-        that barely varies weigh like one that carries the task: a tool's yaw
-        swinging by a few degrees, z-scored, outweighs a 30 mm step between two
-        strokes of a fill, and DTW then matches a stroke end to its neighbour.
-        Here the position columns share one scale, the root-mean-square of their
-        standard deviations, so the geometry is kept; each angle column is scaled
-        to its standard deviation divided by ``angle_weight`` (a weight of 0.25).
-        """
-        X = np.concatenate(self.demonstrations_, axis=0)
-        mean = X.mean(axis=0)
-        std = X.std(axis=0)
-        pos = self._position_columns()
-        scale = np.empty_like(std)
-        scale[pos] = np.sqrt(np.mean(std[pos] ** 2))
-        ang = np.setdiff1d(np.arange(std.size), pos)
-        scale[ang] = std[ang] / self.params_["angle_weight"]
-        scale[~(scale > 0)] = 1.0
-        return mean, scale
-
-    def _position_columns(self):
-        """Indices of the non-angle columns (all columns when every one is an angle)."""
-        pos = np.setdiff1d(np.arange(len(self.columns_)), self.angle_columns_)
-        return pos if pos.size else np.arange(len(self.columns_))
-
-    # Step 8 -----------------------------------------------------------------
+    # Step 8: cluster RMSE and weights, eqs. (6)-(7) (Section IV-B) ---------------
     def _weight(self):
-        """eqs. (6)-(7) on normalised key points; null key points excluded."""
-        normalized = self._normalized(self.key_points_)
-        self.cluster_rmse_ = _weighting.cluster_rmse(normalized, self.null_mask_)
-        self.epsilon_min_, self.epsilon_max_ = _weighting.epsilon_thresholds(
-            self.cluster_rmse_, low=self.eps_low, high=self.eps_high)
-        w = _weighting.weights_from_rmse(self.cluster_rmse_, self.epsilon_min_,
-                                         self.epsilon_max_)
-        w = np.asarray(w, dtype=float).copy()
-        self.eq7_weights_ = w.copy()
-        w = np.maximum(w, self.min_weight)
-        w[0] = max(w[0], self.endpoint_weight)
-        w[-1] = max(w[-1], self.endpoint_weight)
-        self.weights_ = w
+        w = _weighting.key_point_weights(
+            self._normalized(self.key_points_), self.null_mask_,
+            epsilon_low=self.epsilon_low, epsilon_high=self.epsilon_high,
+            min_weight=self.min_weight, endpoint_weight=self.endpoint_weight)
+        self.cluster_rmse_ = w.rmse
+        self.epsilon_min_, self.epsilon_max_ = w.epsilon_min, w.epsilon_max
+        self.eq7_weights_ = w.eq7
+        self.weights_ = w.weights
 
-    # Step 9 -----------------------------------------------------------------
+    # Step 9: the weighted smoothing spline (Section IV-C) ------------------------
     def _interpolate(self):
-        """Section IV-C: one weighted smoothing spline per dimension through all key points."""
-        ok = ~self.null_mask_
-        x = self.aligned_key_times_[ok]
-        Y = self.key_points_[ok]
-        w = np.broadcast_to(self.weights_, self.null_mask_.shape)[ok]
+        times, points, weights, mask = (self.aligned_key_times_, self.key_points_,
+                                        self.weights_, self.null_mask_)
         if self.params_["correspondence"] == "dtw" and self.params_["center"] == "median":
             # one point per cluster, its geometric median, with the cluster's M weights
-            pos = self._position_columns()
-            centers = self.key_points_.mean(axis=0)
-            centers[:, pos] = _corr.geometric_median(self.key_points_[:, :, pos])
-            self.cluster_centers_ = centers
-            M = self.key_points_.shape[0]
-            x, Y, w = self.aligned_key_times_[0], centers, self.weights_ * M
-        duration = (self.reference_length_ - 1) * self.dt_
-        n_out = int(round(duration * self.rate_)) + 1
-        self.time_ = np.arange(n_out) / self.rate_
-        self.smoothing_p_ = _spline.effective_smoothing(self.smooth, duration / self.n_states_)
-        self.trajectory_ = np.asarray(
-            _spline.fit_evaluate(x, Y, w, self.time_, smooth=self.smoothing_p_), dtype=float)
+            self.cluster_centers_ = _corr.cluster_centers(
+                points, _prep.position_columns(self.columns_))
+            times, points, mask = times[0], self.cluster_centers_, None
+            weights = weights * self.key_points_.shape[0]
+        self.time_, self.trajectory_, self.smoothing_p_ = _spline.fit_key_points(
+            times, points, weights, null_mask=mask,
+            duration=(self.reference_length_ - 1) * self.dt_, rate=self.rate_,
+            smooth=self.smooth, n_states=self.n_states_)
         return self
 
     # ------------------------------------------------------------------ results
@@ -861,5 +724,3 @@ class TrajectoryLearner(TrajectoryEstimator):
         """Load a model written by :meth:`save`."""
         from .model_io import load_model
         return load_model(path, cls)
-
-

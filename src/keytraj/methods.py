@@ -15,7 +15,7 @@ __all__ = ["METHODS", "fit_methods", "fit_method", "run_comparison", "comparison
            "format_comparison"]
 
 #: The generalized trajectories keytraj can compute: the paper's and Section VI's baselines.
-METHODS = ("keytraj", "calinon", "asfour", "gmr")
+METHODS = ("keytraj", "calinon", "asfour", "gmr", "dba")
 
 
 def fit_methods(demos, names, *, rate=None, gmr_components=None, random_state=0,

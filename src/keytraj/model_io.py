@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +32,7 @@ import numpy as np
 from ._runtime.files import atomic_write
 from ._validation import InputError
 
-__all__ = ["save_model", "load_model", "FORMAT_NAME", "FORMAT_VERSION"]
+__all__ = ["save_model", "load_model", "model_file_errors", "FORMAT_NAME", "FORMAT_VERSION"]
 
 FORMAT_NAME = "keytraj-model"
 FORMAT_VERSION = 1
@@ -184,6 +185,19 @@ def _bad(path, message):
     return InputError(f"not a valid keytraj model file: {message}", path=str(path))
 
 
+def _current_params(params, cls, path):
+    """The saved constructor parameters under today's names (older files are read too)."""
+    params = dict(params)
+    for old, new in getattr(cls, "_renamed_params", {}).items():
+        if old in params:
+            params.setdefault(new, params.pop(old))
+    unknown = sorted(set(params) - set(cls._get_param_names()))
+    if unknown:
+        raise _bad(path, f"unknown parameter(s) {', '.join(map(repr, unknown))} in "
+                         "__meta__ 'params'")
+    return params
+
+
 def _check_arrays(npz, meta, path, max_frames):
     """Check types, shapes and bounds of a model's arrays before any is used.
 
@@ -309,7 +323,7 @@ def _read(npz, path, cls):
     if not isinstance(meta.get("params"), dict) or not isinstance(meta.get("hmm"), dict):
         raise _bad(path, "__meta__ 'params' and 'hmm' should be JSON objects")
     _check_arrays(npz, meta, path, resolve_max_frames())
-    model = cls(**meta["params"])
+    model = cls(**_current_params(meta["params"], cls, path))
     for name in _ARRAYS:
         setattr(model, name, npz[name])
     for name in _OPTIONAL_ARRAYS:
@@ -357,3 +371,22 @@ def _read(npz, path, cls):
     hmm.log_likelihood_history_ = list(h["log_likelihood_history_"])
     model.hmm_ = hmm
     return model
+
+
+@contextmanager
+def model_file_errors(path):
+    """Inside the block, arrays of the model file ``path`` that do not fit together give
+    an :class:`InputError` naming the file (exit 2 on the command line).
+
+    :func:`load_model` checks every array's type, shape and bounds it knows of; a plot
+    or a report reads combinations of them.  ``path`` None (a model fitted in this
+    process) lets every exception through.
+    """
+    try:
+        yield
+    except (ValueError, IndexError, TypeError, KeyError, AttributeError) as exc:
+        if path is None or isinstance(exc, InputError):
+            raise
+        text = " ".join(str(exc).split())[:200]
+        raise InputError(f"the model's arrays do not fit together ({type(exc).__name__}: "
+                         f"{text})", path=str(path)) from None

@@ -875,3 +875,29 @@ def _longest_gap(x):
 
 __all__ += ["as_demonstration_arrays", "preprocess_demonstrations", "median_rate",
             "LONG_DROPOUT"]
+
+
+def angle_columns(columns) -> np.ndarray:
+    """Indices of the columns named ``roll``, ``pitch`` or ``yaw`` (any case), (A,) int."""
+    return np.array([i for i, c in enumerate(columns) if str(c).lower() in ANGLE_COLUMNS],
+                    dtype=int)
+
+
+def position_columns(columns) -> np.ndarray:
+    """Indices of the columns that are not angles; every column when all are angles."""
+    pos = np.setdiff1d(np.arange(len(columns)), angle_columns(columns))
+    return pos if pos.size else np.arange(len(columns))
+
+
+def adapted_delay(shortest: int, delay: int) -> int:
+    """The velocity delay p for demonstrations of at least ``shortest`` frames.
+
+    ``delay`` itself when ``shortest >= 2 delay + 2`` (Section II-B's delayed
+    differences need p frames on each side); otherwise ``max(1, (shortest - 2) // 2)``.
+    """
+    if shortest < 2 * delay + 2:
+        return max(1, (int(shortest) - 2) // 2)
+    return int(delay)
+
+
+__all__ += ["angle_columns", "position_columns", "adapted_delay"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["Run"]
+__all__ = ["Run", "learn_run", "output_metadata"]
 
 
 @dataclass
@@ -68,3 +68,101 @@ class Run:
     def trajectory(self):
         """The trajectory written, (n, D)."""
         return self.limits.trajectory
+
+
+def learn_run(demonstrations, *, method: str = "keytraj", params: dict | None = None,
+              rate: float | None = None, gmr_components: int | None = None,
+              repair_spikes: bool = False, drop_outliers: bool = False, groups=None,
+              screen: bool = False, max_speed: float | None = None,
+              max_acc: float | None = None, retime: bool = False,
+              compare=None, references=None) -> Run:
+    """Screen, learn and check one task: what ``keytraj learn`` and ``report`` do.
+
+    Parameters
+    ----------
+    demonstrations : list of Demonstration
+        As read (:meth:`keytraj.inputs.InputOptions.read`).
+    method : str
+        One of :data:`keytraj.baselines.METHODS`.
+    params : dict, optional
+        :class:`~keytraj.learner.TrajectoryLearner` parameters.
+    rate : float, optional
+        The rate of the generalized trajectory (default: the recordings').
+    gmr_components : int, optional
+        GMM components of ``method="gmr"`` (default: by BIC).
+    repair_spikes : bool
+        Interpolate over tracking glitches first
+        (:func:`keytraj.screening.repair_demonstrations`).
+    drop_outliers : bool
+        Screen the demonstrations and learn only from those not flagged.
+    groups : list of str, optional
+        The subject of every demonstration, to screen subjects instead of
+        demonstrations (:func:`keytraj.screening.group_labels`).
+    screen : bool
+        Screen even when nothing is dropped (the report shows the screening).
+    max_speed, max_acc, retime
+        The robot limits (:func:`keytraj.limits.apply_limits`).
+    compare : sequence of str, optional
+        Also fit these methods and compare all by eq. (8)
+        (:func:`keytraj.baselines.methods.run_comparison`).
+    references : list of int, optional
+        The demonstrations to DTW-scale against in the comparison.
+
+    Returns
+    -------
+    Run
+    """
+    from . import screening as _screening
+    from .limits import apply_limits
+
+    params = dict(params or {})
+    demos = list(demonstrations)
+    if repair_spikes:
+        demos = _screening.repair_demonstrations(demos)
+    result = None
+    if drop_outliers or screen:
+        result = _screening.screen(demos, groups=groups, rate=rate,
+                                   smoothing_window=params.get("smoothing_window", 10))
+    if not drop_outliers:
+        _screening.warn_if_paths_differ(demos)
+    kept = result.kept() if drop_outliers else list(range(len(demos)))
+    dropped = [i for i in range(len(demos)) if i not in kept]
+    learn_from = [demos[i] for i in kept]
+    comparison = None
+    if compare:
+        from .methods import run_comparison
+
+        wanted = list(dict.fromkeys(["keytraj", *compare, method]))
+        comparison = run_comparison(learn_from, wanted, references=references, rate=rate,
+                                    gmr_components=gmr_components, params=params)
+        model = comparison["model"]
+        estimator = model if method == "keytraj" else comparison["estimators"][method]
+    else:
+        from .methods import fit_method
+
+        model, estimator = fit_method(method, learn_from, rate=rate,
+                                      gmr_components=gmr_components, **params)
+    units = getattr(demos[0], "units", None)
+    limits = apply_limits(estimator.time_, estimator.trajectory_, estimator.columns_,
+                          max_speed=max_speed, max_acc=max_acc, retime=retime,
+                          unit=units or "units")
+    return Run(demonstrations=demos, sources=[_source(d, i) for i, d in enumerate(demos)],
+               kept=kept, screening=result, method=method, estimator=estimator,
+               limits=limits, model=model, dropped=dropped, comparison=comparison,
+               units=units)
+
+
+def _source(demonstration, index):
+    source = getattr(demonstration, "source", None)
+    return str(source) if source is not None else f"demonstrations[{index}]"
+
+
+def output_metadata(*, method: str, params: dict, sources, units=None, **extra) -> dict:
+    """The metadata written with a trajectory (JSON output, NPZ, ROS bag, summaries).
+
+    ``{"keytraj_version", "method", "params", "sources", "units", **extra}``.
+    """
+    from ._version import __version__
+
+    return {"keytraj_version": __version__, "method": method, "params": params,
+            "sources": [str(s) for s in sources], "units": units, **extra}

@@ -52,7 +52,7 @@ from numpy.typing import ArrayLike
 from ._validation import check_array, check_float
 
 __all__ = ["smoothing_spline", "fit_evaluate", "smooth_to_lam", "effective_smoothing",
-           "PAPER_STATE_DURATION"]
+           "PAPER_STATE_DURATION", "fit_key_points"]
 
 
 def smooth_to_lam(smooth: float) -> float:
@@ -376,3 +376,50 @@ def effective_smoothing(smooth, state_duration):
     """
     lam = (1.0 - smooth) / smooth * (state_duration / PAPER_STATE_DURATION) ** 3
     return 1.0 / (1.0 + lam)
+
+
+def fit_key_points(times, points, weights, *, duration: float, rate: float, smooth: float,
+                   n_states: int, null_mask=None):
+    """Section IV-C: X_gen, the weighted smoothing spline through all key points.
+
+    Parameters
+    ----------
+    times : ndarray (M, K) or (K,)
+        Key-point times (s): every member of every cluster, or one time per cluster
+        when ``points`` holds one point per cluster.
+    points : ndarray (M, K, D) or (K, D)
+        The key points (NaN where null), or one point per cluster.
+    weights : ndarray (K,) or (M, K)
+        Per cluster (broadcast over its members) or per point.
+    duration : float
+        Seconds of X_gen; it is sampled at ``rate`` from 0 to ``duration``.
+    rate : float
+        Hz.
+    smooth : float
+        The paper's p (0.975), read at the paper's time scale
+        (:func:`effective_smoothing` with the mean state duration ``duration / n_states``).
+    n_states : int
+        N_s.
+    null_mask : ndarray (M, K) bool, optional
+        Null key points, left out (the paper: "not used for weighting or
+        interpolation").
+
+    Returns
+    -------
+    time : ndarray (n,)
+    trajectory : ndarray (n, D)
+    p : float
+        The csaps p (time in seconds) that was used.
+    """
+    times = np.asarray(times, dtype=float)
+    points = np.asarray(points, dtype=float)
+    w = np.broadcast_to(np.asarray(weights, dtype=float), times.shape)
+    if null_mask is not None:
+        ok = ~np.asarray(null_mask)
+        times, points, w = times[ok], points[ok], w[ok]
+    elif times.ndim == 2:
+        times, points, w = times.ravel(), points.reshape(-1, points.shape[-1]), w.ravel()
+    n_out = int(round(duration * rate)) + 1
+    time = np.arange(n_out) / rate
+    p = effective_smoothing(smooth, duration / n_states)
+    return time, np.asarray(fit_evaluate(times, points, w, time, smooth=p), dtype=float), p

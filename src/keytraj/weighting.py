@@ -16,12 +16,15 @@ comparable).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import check_array, check_float
 
-__all__ = ["cluster_rmse", "epsilon_thresholds", "weights_from_rmse"]
+__all__ = ["cluster_rmse", "epsilon_thresholds", "weights_from_rmse", "Weights",
+           "key_point_weights"]
 
 #: 1 / Phi^{-1}(3/4): makes the median absolute deviation a consistent estimate
 #: of the standard deviation for normal data.
@@ -107,8 +110,8 @@ def cluster_rmse(key_points: ArrayLike, null_mask: ArrayLike) -> np.ndarray:
     return _cluster_rmse_kernel(kp, mask)
 
 
-def epsilon_thresholds(rmse: ArrayLike, *, low: float = 0.5,
-                       high: float = 2.0) -> tuple[float, float]:
+def epsilon_thresholds(rmse: ArrayLike, *, epsilon_low: float = 0.5,
+                       epsilon_high: float = 2.0) -> tuple[float, float]:
     """The thresholds epsilon_min and epsilon_max of eq. (7).
 
     The paper adopts "values of 0.5 and 2 standard deviations of the RMSE"
@@ -120,8 +123,8 @@ def epsilon_thresholds(rmse: ArrayLike, *, low: float = 0.5,
     deviations *above the typical cluster*, and robustly, so that the few very
     scattered clusters (approach, departure) do not inflate the scale::
 
-        epsilon_min = median(rmse) + low  * s
-        epsilon_max = median(rmse) + high * s
+        epsilon_min = median(rmse) + epsilon_low  * s
+        epsilon_max = median(rmse) + epsilon_high * s
         s = 1.4826 * median(|rmse - median(rmse)|)     (robust std, MAD)
 
     NaN entries are ignored.  If ``s == 0`` (more than half the clusters have
@@ -132,18 +135,18 @@ def epsilon_thresholds(rmse: ArrayLike, *, low: float = 0.5,
     ----------
     rmse : array-like, shape (J,)
         From :func:`cluster_rmse`.
-    low, high : float, default 0.5 and 2.0
-        The multiples of ``s`` above the median; ``low <= high``.
+    epsilon_low, epsilon_high : float, default 0.5 and 2.0
+        The multiples of ``s`` above the median; ``epsilon_low <= epsilon_high``.
 
     Returns
     -------
-    eps_min, eps_max : float
+    epsilon_min, epsilon_max : float
     """
     rmse = check_array(rmse, "rmse", ndim=1, allow_nan=True)
-    low = check_float(low, "low")
-    high = check_float(high, "high")
+    low = check_float(epsilon_low, "epsilon_low")
+    high = check_float(epsilon_high, "epsilon_high")
     if low > high:
-        raise ValueError(f"low={low} should be <= high={high}.")
+        raise ValueError(f"epsilon_low={low} should be <= epsilon_high={high}.")
     vals = rmse[~np.isnan(rmse)]
     if vals.size == 0:
         raise ValueError(f"rmse should have at least one finite value, got all "
@@ -157,7 +160,7 @@ def epsilon_thresholds(rmse: ArrayLike, *, low: float = 0.5,
     return med + low * s, med + high * s
 
 
-def weights_from_rmse(rmse: ArrayLike, eps_min: float, eps_max: float) -> np.ndarray:
+def weights_from_rmse(rmse: ArrayLike, epsilon_min: float, epsilon_max: float) -> np.ndarray:
     """The cluster weights w_j of eq. (7).
 
     .. math::
@@ -173,9 +176,9 @@ def weights_from_rmse(rmse: ArrayLike, eps_min: float, eps_max: float) -> np.nda
     ----------
     rmse : array-like, shape (J,)
         Non-negative; NaN (a cluster of fewer than 2 members) gives weight 0.
-    eps_min, eps_max : float
-        ``eps_min <= eps_max``.  When they are equal, eq. (7) is read as a
-        step: 1 for ``rmse <= eps_min``, 0 above.
+    epsilon_min, epsilon_max : float
+        ``epsilon_min <= epsilon_max``.  When they are equal, eq. (7) is read as a
+        step: 1 for ``rmse <= epsilon_min``, 0 above.
 
     Returns
     -------
@@ -183,10 +186,10 @@ def weights_from_rmse(rmse: ArrayLike, eps_min: float, eps_max: float) -> np.nda
         Values in [0, 1].
     """
     rmse = check_array(rmse, "rmse", ndim=1, allow_nan=True, min_rows=0)
-    eps_min = check_float(eps_min, "eps_min")
-    eps_max = check_float(eps_max, "eps_max")
+    eps_min = check_float(epsilon_min, "epsilon_min")
+    eps_max = check_float(epsilon_max, "epsilon_max")
     if eps_min > eps_max:
-        raise ValueError(f"eps_min={eps_min} should be <= eps_max={eps_max}.")
+        raise ValueError(f"epsilon_min={eps_min} should be <= epsilon_max={eps_max}.")
     neg = np.flatnonzero(rmse < 0)
     if neg.size:
         i = int(neg[0])
@@ -201,3 +204,63 @@ def weights_from_rmse(rmse: ArrayLike, eps_min: float, eps_max: float) -> np.nda
     wf[r <= eps_min] = 1.0
     w[finite] = wf
     return w
+
+
+@dataclass(frozen=True)
+class Weights:
+    """The weights of the key-point clusters (:func:`key_point_weights`).
+
+    Attributes
+    ----------
+    rmse : ndarray (K,)
+        eq. (6) of every cluster.
+    epsilon_min, epsilon_max : float
+        The thresholds of eq. (7) (:func:`epsilon_thresholds`).
+    eq7 : ndarray (K,)
+        eq. (7) as written.
+    weights : ndarray (K,)
+        The weights the spline uses: eq. (7) floored at ``min_weight``, the start and
+        end clusters raised to ``endpoint_weight``.
+    """
+
+    rmse: np.ndarray
+    epsilon_min: float
+    epsilon_max: float
+    eq7: np.ndarray
+    weights: np.ndarray
+
+
+def key_point_weights(key_points, null_mask, *, epsilon_low: float = 0.5,
+                      epsilon_high: float = 2.0, min_weight: float = 0.1,
+                      endpoint_weight: float = 1.0) -> Weights:
+    """eqs. (6)-(7) with the learner's floor and end weights.
+
+    Eq. (7) gives exactly 0 to every cluster with RMSE >= epsilon_max; such a cluster
+    would leave the spline unconstrained there, while the paper's intent is a loose
+    fit of scattered parts ("weights close to zero"), so the weights are floored at
+    ``min_weight``.  The start and end clusters are scattered too (approach and
+    departure) yet fix where the trajectory starts and ends: they get at least
+    ``endpoint_weight``.
+
+    Parameters
+    ----------
+    key_points : array-like (M, K, D)
+        The clusters, in normalised coordinates (z-scored positions).
+    null_mask : array-like of bool (M, K)
+    epsilon_low, epsilon_high : float
+        :func:`epsilon_thresholds`.
+    min_weight, endpoint_weight : float
+        The floor and the end weights.
+
+    Returns
+    -------
+    Weights
+    """
+    rmse = cluster_rmse(key_points, null_mask)
+    eps_min, eps_max = epsilon_thresholds(rmse, epsilon_low=epsilon_low,
+                                          epsilon_high=epsilon_high)
+    eq7 = np.asarray(weights_from_rmse(rmse, eps_min, eps_max), dtype=float).copy()
+    w = np.maximum(eq7, min_weight)
+    w[0] = max(w[0], endpoint_weight)
+    w[-1] = max(w[-1], endpoint_weight)
+    return Weights(rmse, eps_min, eps_max, eq7, w)
