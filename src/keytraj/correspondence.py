@@ -584,6 +584,9 @@ class Correspondence:
     points : ndarray (M, K, D)
     times : ndarray (M, K)
         Every member at its cluster's time (s), non-decreasing along K.
+    progress : ndarray (L,)
+        The normalised generalized time of every reference frame
+        (:func:`median_progress` or :func:`average_progress`).
     """
 
     reference_refined: np.ndarray
@@ -597,6 +600,7 @@ class Correspondence:
     frames: np.ndarray
     points: np.ndarray
     times: np.ndarray
+    progress: np.ndarray
 
 
 def correspond(demonstrations, reference_warped, reference_key_times, state_key_frames,
@@ -685,7 +689,7 @@ def correspond(demonstrations, reference_warped, reference_key_times, state_key_
     times = np.interp(key_frames, np.arange(L, dtype=float), progress) * duration
     return Correspondence(reference_refined, int(n_updates), stride, costs, paths, st,
                           key_frames, turns, frames, points,
-                          np.broadcast_to(times, frames.shape).copy())
+                          np.broadcast_to(times, frames.shape).copy(), progress)
 
 
 def cluster_centers(points, position_columns) -> np.ndarray:

@@ -36,6 +36,7 @@ from . import hmm as _hmm
 from . import keypoints as _kp
 from . import lbg as _lbg
 from . import preprocessing as _prep
+from . import rests as _rests
 from . import spline as _spline
 from . import weighting as _weighting
 from ._estimator import TrajectoryEstimator
@@ -60,17 +61,18 @@ TIMING_STEPS = (
 #: grouped by HMM state index (Section III-B), timed through one DTW against the
 #: re-timed X_y (Section IV-A).  ``"keytraj"``, the default, groups them through
 #: the DTW alignment to a DBA-refined reference instead, adds key points at every
-#: sharp turn, and bounds the gap between key points; see
+#: sharp turn, bounds the gap between key points, and stops where most
+#: demonstrations rest (:mod:`keytraj.rests`); see
 #: :mod:`keytraj.correspondence` and docs/quality.md for what each change measured.
 PRESETS = {
     "keytraj": {"correspondence": "dtw", "refine_iter": 3, "turn_angle": 45.0,
                 "turn_radius": 0.01, "key_gap": 0.2, "timing": "median",
                 "angle_weight": 0.25, "alignment_band": 0.25, "alignment_frames": 1000,
-                "center": "median"},
+                "center": "median", "rest_speed": 0.03},
     "paper": {"correspondence": "state", "refine_iter": 0, "turn_angle": 0.0,
               "turn_radius": 0.01, "key_gap": 0.0, "timing": "mean",
               "angle_weight": 1.0, "alignment_band": 0.1, "alignment_frames": 0,
-              "center": "mean"},
+              "center": "mean", "rest_speed": 0.0},
 }
 
 #: The values ``"auto"`` stands for (see the parameters).
@@ -127,6 +129,19 @@ class TrajectoryLearner(TrajectoryEstimator):
     key_gap : float, optional
         Seconds; key points further apart in the reference get evenly spaced key
         points between them (``"dtw"`` only); 0 disables.
+    rest_speed : float, optional
+        ``"dtw"`` only: a demonstration rests where its speed stays below this
+        fraction of the task's typical speed (the median demonstration's
+        75th-percentile speed) for ``rest_duration`` seconds; where more than
+        ``rest_share`` of the demonstrations rest at the same place (through the
+        correspondence alignment), the generalized trajectory stops there, with zero
+        velocity, for the median of their rest durations (:mod:`keytraj.rests`).
+        0 disables; the paper's preset has 0.
+    rest_duration : float, default 0.2
+        Seconds; the shortest rest.
+    rest_share : float, default 0.5
+        A rest is kept when more than this fraction of the demonstrations make it;
+        a hesitation by fewer is not.
     rate : float, optional
         Sampling rate (Hz) of the generalized trajectory. ``None``: the recordings'
         own rate, their number of samples over their duration, all recordings
@@ -302,6 +317,15 @@ class TrajectoryLearner(TrajectoryEstimator):
         ``"dtw"`` only: the key frames on the reference (eq. 5 key times, turns, gaps).
     turn_frames_ : ndarray
         ``"dtw"`` only: every demonstration's sharp turns, mapped onto the reference.
+    rests_ : list of keytraj.rests.Rest
+        The stops of the generalized trajectory: start ``time`` and ``duration`` (s),
+        the ``position`` held (D,), ``n_demonstrations`` resting there, the ``held``
+        columns. Empty without rests (and always with ``preset="paper"``).
+    demonstration_rests_ : list of ndarray (R_m, 2) int
+        ``"dtw"`` only: the ``[start, stop)`` frames of every rest of every
+        demonstration.
+    rest_threshold_ : float
+        ``"dtw"`` only: the rest speed (units/s) those were found with.
     cluster_centers_ : ndarray (K, D)
         ``center="median"`` only: the point the spline fits for each cluster (the
         geometric median of its members' positions, the mean of its angles).
@@ -346,6 +370,9 @@ class TrajectoryLearner(TrajectoryEstimator):
         "alignment_band": [None, _NON_NEGATIVE],
         "alignment_frames": [None, Interval(int, 0)],
         "center": [None, Options("median", "mean")],
+        "rest_speed": [None, Interval(float, 0.0, 1.0)],
+        "rest_duration": [_POSITIVE],
+        "rest_share": [Interval(float, 0.0, 1.0, high_open=True)],
         "rate": [None, _POSITIVE],
         "learning_rate": [None, _POSITIVE],
         "smoothing_window": [Interval(int, 0)],
@@ -372,7 +399,7 @@ class TrajectoryLearner(TrajectoryEstimator):
     def __init__(self, *, preset="keytraj", correspondence=None, refine_iter=None,
                  turn_angle=None, turn_radius=None, key_gap=None, timing=None,
                  angle_weight=None, alignment_band=None, alignment_frames=None, center=None,
-                 rate=None, learning_rate=100.0, smoothing_window=10, delay="auto",
+                 rest_speed=None, rest_duration=0.2, rest_share=0.5, rate=None, learning_rate=100.0, smoothing_window=10, delay="auto",
                  n_clusters=64, n_symbols="auto", min_frames_per_symbol=250,
                  lbg_perturbation=0.01, lbg_tol=1e-3, lbg_max_samples=20000,
                  min_key_point_separation=20, n_iter=100, tol=1e-4, band="auto",
@@ -393,6 +420,9 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.alignment_band = alignment_band
         self.alignment_frames = alignment_frames
         self.center = center
+        self.rest_speed = rest_speed
+        self.rest_duration = rest_duration
+        self.rest_share = rest_share
         self.rate = rate
         self.learning_rate = learning_rate
         self.smoothing_window = smoothing_window
@@ -478,6 +508,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         """
         self._validate_params()
         self.adaptations_ = []
+        self.rests_ = []
         self.timings_ = {}
         raw = _prep.as_demonstration_arrays(demonstrations, times=times, columns=columns,
                                             rate=100.0 if self.rate is None else self.rate)
@@ -658,6 +689,22 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.null_mask_ = np.zeros(c.frames.shape, dtype=bool)
         self.key_points_ = c.points
         self.aligned_key_times_ = c.times
+        self._find_rests(c)
+
+    def _find_rests(self, c):
+        """Shared rests (:mod:`keytraj.rests`): the key times make room for each stop."""
+        prm = self.params_
+        found = _rests.find_rests(
+            self.demonstrations_, c.paths, c.reference_refined, c.progress, c.key_frames,
+            c.times[0], dt=self.dt_, duration=(self.reference_length_ - 1) * self.dt_,
+            position_columns=_prep.position_columns(self.columns_),
+            angle_columns=self.angle_columns_, rest_speed=prm["rest_speed"],
+            min_duration=self.rest_duration, share=self.rest_share)
+        self.demonstration_rests_ = found.demonstration_rests
+        self.rest_threshold_ = found.threshold
+        self.rests_ = found.rests
+        self.aligned_key_times_ = np.broadcast_to(found.key_times, c.times.shape).copy()
+        self._duration = found.duration
 
     # Step 8: cluster RMSE and weights, eqs. (6)-(7) (Section IV-B) ---------------
     def _weight(self):
@@ -680,10 +727,12 @@ class TrajectoryLearner(TrajectoryEstimator):
                 points, _prep.position_columns(self.columns_))
             times, points, mask = times[0], self.cluster_centers_, None
             weights = weights * self.key_points_.shape[0]
+        motion = (self.reference_length_ - 1) * self.dt_
         self.time_, self.trajectory_, self.smoothing_p_ = _spline.fit_key_points(
             times, points, weights, null_mask=mask,
-            duration=(self.reference_length_ - 1) * self.dt_, rate=self.rate_,
-            smooth=self.smooth, n_states=self.n_states_)
+            duration=self._duration if self.rests_ else motion, rate=self.rate_,
+            smooth=self.smooth, n_states=self.n_states_, motion_duration=motion,
+            holds=[(r.time, r.end, r.position, r.held) for r in self.rests_])
         return self
 
     # ------------------------------------------------------------------ results

@@ -188,6 +188,120 @@ def _reinsch(x, Y, w, lam):
     return Y - lam * qg / w[:, None], gamma
 
 
+def _reinsch_clamped(x, Y, winv, lam, clamp_start, clamp_end):
+    """The smoothing spline with fixed values and zero slopes at either end, O(n).
+
+    Minimises ``sum_i (Y_i - f(x_i))**2 / winv_i + lam int f''**2`` over cubic
+    splines with knots ``x`` (n,), where ``winv_i = 0`` fixes ``f(x_i) = Y_i`` (an
+    infinite weight), subject to ``f'(x_0) = 0`` when ``clamp_start`` and
+    ``f'(x_{n-1}) = 0`` when ``clamp_end``; a free end is natural (``f'' = 0``).
+    For any cubic spline, ``f''`` is the piecewise-linear interpolant of its knot
+    values ``gamma``, so ``int f''**2 = gamma^T G gamma`` with ``G`` the tridiagonal
+    Gram matrix of the hat functions (``G_ii = (h_{i-1} + h_i) / 3``, ``G_{i,i+1} =
+    h_i / 6``), and the continuity of ``f'`` at the interior knots and the end
+    slopes read ``Q^T g = G gamma``, where column 0 of ``Q`` is ``(-1/h_0, 1/h_0)``
+    and column n - 1 ``(1/h_{n-2}, -1/h_{n-2})`` (G & S 1994, Section 2.1, with the
+    clamped end conditions in place of the natural ones).  The Reinsch argument then
+    gives ``(G + lam Q^T W^{-1} Q) gamma = Q^T Y`` and ``g = Y - lam W^{-1} Q
+    gamma`` over the columns of the free second derivatives: the interior knots and
+    the clamped ends.  Prior validation is assumed: ``x`` strictly increasing,
+    n >= 2, ``winv`` >= 0, ``lam`` finite >= 0; with no clamp, n >= 3.
+
+    Returns ``g`` (n, D), the values at the knots, and ``gamma`` (n, D), the second
+    derivatives there.
+    """
+    from scipy.linalg import solveh_banded
+
+    n = x.shape[0]
+    h = np.diff(x)
+    inv = 1.0 / h
+    # column j of Q has entries at rows j - 1, j, j + 1: qm, q0, qp
+    qm = np.zeros(n)
+    q0 = np.zeros(n)
+    qp = np.zeros(n)
+    qm[1:] = inv
+    qp[:-1] = inv
+    q0[1:-1] = -inv[:-1] - inv[1:]
+    q0[0], q0[-1] = -inv[0], -inv[-1]
+    gd = np.zeros(n)
+    gd[:-1] += h / 3.0
+    gd[1:] += h / 3.0
+    go = h / 6.0                                        # G[j, j + 1]
+    wp = np.concatenate([[0.0], winv, [0.0]])           # winv at rows j - 1, j, j + 1
+    w_m, w_0, w_p = wp[:-2], wp[1:-1], wp[2:]
+    diag = gd + lam * (qm ** 2 * w_m + q0 ** 2 * w_0 + qp ** 2 * w_p)
+    off1 = go + lam * (q0[:-1] * qm[1:] * winv[:-1] + qp[:-1] * q0[1:] * winv[1:])
+    off2 = lam * qp[:-2] * qm[2:] * winv[1:-1]
+    lo = 0 if clamp_start else 1
+    hi = n if clamp_end else n - 1
+    m = hi - lo
+    gamma = np.zeros_like(Y)
+    if m > 0:
+        ab = np.zeros((3, m))
+        ab[2] = diag[lo:hi]
+        ab[1, 1:] = off1[lo:hi - 1]
+        ab[0, 2:] = off2[lo:hi - 2]
+        Yp = np.concatenate([np.zeros((1,) + Y.shape[1:]), Y, np.zeros((1,) + Y.shape[1:])])
+        rhs = (qm[:, None] * Yp[:-2] + q0[:, None] * Yp[1:-1]
+               + qp[:, None] * Yp[2:])[lo:hi]
+        gamma[lo:hi] = solveh_banded(ab, rhs)
+    qg = q0[:, None] * gamma                            # Q gamma
+    qg[:-1] += qm[1:, None] * gamma[1:]
+    qg[1:] += qp[:-1, None] * gamma[:-1]
+    return Y - lam * winv[:, None] * qg, gamma
+
+
+def _held_values(x, Y, w, lam, x_new, holds):
+    """Kernel: the spline of :func:`_values`, stopped at every hold.
+
+    ``holds`` is a list of ``(t0, t1, value (D,), held (D,) bool)``, sorted and
+    disjoint.  For every column, each hold it is held in splits the fit: between two
+    holds (or a hold and an end of the data), the smoothing spline through the points
+    strictly between them, with the value fixed and the slope zero where it meets a
+    hold (:func:`_reinsch_clamped`); on the hold the column is constant.  A column held
+    in no hold is :func:`_values`.  Prior validation is assumed, as in :func:`_values`,
+    with ``x`` strictly increasing.
+    """
+    D = Y.shape[1]
+    out = np.empty((x_new.shape[0], D))
+    for d in range(D):
+        mine = [(float(t0), float(t1), float(v[d])) for t0, t1, v, held in holds if held[d]]
+        if not mine:
+            out[:, d] = _values(x, Y[:, d:d + 1], w, lam, x_new)[:, 0]
+            continue
+        col = np.empty(x_new.shape[0])
+        starts = [(-np.inf, None)] + [(t1, v) for _, t1, v in mine]
+        stops = [(t0, v) for t0, _, v in mine] + [(np.inf, None)]
+        for (a, va), (b, vb) in zip(starts, stops):
+            sel = (x_new >= a) & (x_new <= b)
+            inner = (x > a) & (x < b)
+            xs, ys, winv = x[inner], Y[inner, d], 1.0 / w[inner]
+            if va is not None:
+                xs, ys, winv = np.r_[a, xs], np.r_[va, ys], np.r_[0.0, winv]
+            if vb is not None:
+                xs, ys, winv = np.r_[xs, b], np.r_[ys, vb], np.r_[winv, 0.0]
+            if sel.any() and xs.size:
+                col[sel] = _segment_values(xs, ys, winv, lam, va is not None,
+                                           vb is not None, x_new[sel])
+        for t0, t1, v in mine:
+            col[(x_new >= t0) & (x_new <= t1)] = v
+        out[:, d] = col
+    return out
+
+
+def _segment_values(x, y, winv, lam, clamp_start, clamp_end, x_new):
+    """Values at ``x_new`` of one segment of :func:`_held_values` (``y`` (n,)).
+
+    A free segment (no clamp) is :func:`_values`; a single point is a constant.
+    """
+    if x.shape[0] == 1:
+        return np.full(x_new.shape[0], y[0])
+    if not (clamp_start or clamp_end):
+        return _values(x, y[:, None], 1.0 / winv, lam, x_new)[:, 0]
+    g, gamma = _reinsch_clamped(x, y[:, None], winv, float(lam), clamp_start, clamp_end)
+    return _eval_pieces(x, g, gamma, x_new)[:, 0]
+
+
 def _eval_pieces(x, g, gamma, x_new):
     """Values at ``x_new`` of the natural cubic spline with knot values ``g`` (n, D)
     and second derivatives ``gamma`` (n, D) at knots ``x`` (n,) (G & S eq. 2.5).
@@ -379,7 +493,7 @@ def effective_smoothing(smooth, state_duration):
 
 
 def fit_key_points(times, points, weights, *, duration: float, rate: float, smooth: float,
-                   n_states: int, null_mask=None):
+                   n_states: int, null_mask=None, holds=None, motion_duration=None):
     """Section IV-C: X_gen, the weighted smoothing spline through all key points.
 
     Parameters
@@ -403,6 +517,17 @@ def fit_key_points(times, points, weights, *, duration: float, rate: float, smoo
     null_mask : ndarray (M, K) bool, optional
         Null key points, left out (the paper: "not used for weighting or
         interpolation").
+    holds : list of (float, float, ndarray (D,), ndarray (D,) bool), optional
+        Stops ``(start, end, value, held)`` (s), sorted and disjoint: on
+        ``[start, end]`` every held column is constant at its ``value``, and the
+        spline meets it with that value and zero velocity from both sides (the key
+        points inside a stop are left out of the held columns; see
+        :func:`_held_values`).  ``None`` or empty: the plain spline.
+    motion_duration : float, optional
+        The duration the smoothing is read at (``duration / n_states`` is the mean
+        state duration of :func:`effective_smoothing`): the duration without the
+        stops, so that inserting a stop does not change how the motion is smoothed.
+        Default ``duration``.
 
     Returns
     -------
@@ -421,5 +546,15 @@ def fit_key_points(times, points, weights, *, duration: float, rate: float, smoo
         times, points, w = times.ravel(), points.reshape(-1, points.shape[-1]), w.ravel()
     n_out = int(round(duration * rate)) + 1
     time = np.arange(n_out) / rate
-    p = effective_smoothing(smooth, duration / n_states)
-    return time, np.asarray(fit_evaluate(times, points, w, time, smooth=p), dtype=float), p
+    p = effective_smoothing(smooth, (duration if motion_duration is None
+                                     else motion_duration) / n_states)
+    if not holds:
+        return time, np.asarray(fit_evaluate(times, points, w, time, smooth=p),
+                                dtype=float), p
+    x, Y, Y2, w = _validate(times, points, w)
+    xu, Yu, wu = _merge_points(x, Y2, w)
+    values = _held_values(xu, Yu, wu, smooth_to_lam(p), time,
+                          [(float(a), float(b), np.atleast_1d(np.asarray(v, dtype=float)),
+                            np.atleast_1d(np.asarray(h, dtype=bool)))
+                           for a, b, v, h in holds])
+    return time, values.reshape(time.shape[0], -1) if Y.ndim == 2 else values[:, 0], p

@@ -6,6 +6,8 @@ Three families, one module each:
   Figs. 4 and 11), :func:`painting_panel` and :func:`nonplanar_panel`;
 - :mod:`~keytraj.datasets.tasks`: task families with known waypoints for the quality
   benchmark (:data:`TASK_FAMILIES`);
+- :mod:`~keytraj.datasets.manipulation`: pick-and-place and dispensing tasks whose
+  rests, contacts and obstacle are known (part of :data:`TASK_FAMILIES`);
 - :mod:`~keytraj.datasets.faults`: sets with known bad demonstrations for screening
   (:func:`faulty_panel`).
 
@@ -13,6 +15,14 @@ Units are millimetres, radians and seconds; every set is a :class:`SyntheticSet`
 """
 from ._common import COLUMNS, STANDOFF, SyntheticSet, save_csv_set
 from .faults import FAULT_FREE_KINDS, FAULT_KINDS, SEVERITIES, FaultySet, faulty_panel
+from .manipulation import (
+                           MANIPULATION_FAMILIES,
+                           ManipulationSet,
+                           RestTruth,
+                           glue_dots,
+                           hesitation_task,
+                           pick_and_place,
+)
 from .painting import nonplanar_panel, painting_panel
 from .tasks import (
                     COLUMNS_2D,
@@ -30,5 +40,7 @@ __all__ = [
     "painting_panel", "nonplanar_panel",
     "serpentine_fill", "zigzag", "tempo_task", "dwell_task", "late_start_task", "yaw_task",
     "TASK_FAMILIES", "COLUMNS_2D",
+    "pick_and_place", "glue_dots", "hesitation_task", "ManipulationSet", "RestTruth",
+    "MANIPULATION_FAMILIES",
     "FaultySet", "faulty_panel", "FAULT_KINDS", "FAULT_FREE_KINDS", "SEVERITIES",
 ]

@@ -30,6 +30,7 @@ from ._common import (
     _stream,
     _wrap_angle,
 )
+from .manipulation import MANIPULATION_FAMILIES
 from .painting import _PANEL_HEIGHT, _PANEL_START, _PANEL_WIDTH, _subject_style
 
 __all__ = ["serpentine_fill", "zigzag", "tempo_task", "dwell_task", "late_start_task",
@@ -392,7 +393,9 @@ def yaw_task(*, yaw_sweep=0.6, speeds=(100.0, 140.0, 180.0), demos_per_subject=4
                         rate=rate, random_state=random_state, orientation=True,
                         yaw_sweep=yaw_sweep)
 
-#: The task families by name: ``name -> function(*, random_state=..., ...)``.
+#: The task families by name: ``name -> function(*, random_state=..., ...)``; the last
+#: three are the manipulation tasks of :mod:`keytraj.datasets.manipulation`, whose
+#: truth also holds rests, contacts and an obstacle.
 TASK_FAMILIES = {
     "fill": serpentine_fill,
     "zigzag": zigzag,
@@ -400,4 +403,5 @@ TASK_FAMILIES = {
     "dwell": dwell_task,
     "late_start": late_start_task,
     "yaw": yaw_task,
+    **MANIPULATION_FAMILIES,
 }

@@ -1,0 +1,500 @@
+"""Shared rests: where most demonstrations hold still, the generalized trajectory stops.
+
+A demonstrator who grasps a part, releases it or waits for glue to flow holds the
+tool still for a while; a robot that executes the generalized trajectory must stop
+there too (a gripper closing while the arm still moves drops the part).  The key
+points and the smoothing spline of Section IV alone do not stop: the median timing
+puts the clusters on either side of a rest and leaves the spline unconstrained
+between them, where it creeps, sags below the contact or wobbles.
+
+keytraj's default therefore finds the rests and holds them explicitly:
+
+1. :func:`typical_speed` and :func:`detect_rests`: a rest of one demonstration is a
+   run of at least ``min_duration`` seconds during which its speed (position
+   columns) stays below ``rest_speed`` times the task's typical speed (the median
+   demonstration's 75th-percentile speed);
+2. :func:`match_rests`: rests of different demonstrations are the same rest when
+   the correspondence DTW maps them onto overlapping stretches of the reference
+   (widened to any rest of the reference itself they touch);
+3. :func:`shared_rests`: a group is kept when more than ``rest_share`` of the
+   demonstrations rest in it (a hesitation by one or a few is not); it is held at
+   the geometric median of their rest positions (the mean of their orientations),
+   for the median of their rest durations;
+4. :func:`insert_rests`: the key-point times are moved apart so that every kept
+   rest lasts its median duration in the generalized time, and the clusters inside
+   it are left out of the spline, which then comes to a stop at the rest with zero
+   velocity (:func:`keytraj.spline.fit_key_points` with ``holds``).
+
+An orientation column is held with the position unless the demonstrations turn it
+during the rest (a tool rotating in place, :func:`shared_rests`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Rests of two demonstrations are at the same place when their mean positions are
+#: closer than this fraction of the diagonal of the demonstrations' bounding box.
+PLACE_RADIUS = 0.02
+
+__all__ = ["Rest", "RestFit", "typical_speed", "frame_speed", "detect_rests",
+           "match_rests", "shared_rests", "insert_rests", "find_rests"]
+
+@dataclass(frozen=True)
+class Rest:
+    """A rest of the generalized trajectory.
+
+    Attributes
+    ----------
+    time : float
+        Start (s) of the stop in the generalized trajectory.
+    duration : float
+        How long (s) it stays still: the median of the demonstrations' rest durations.
+    position : ndarray (D,)
+        The pose it holds (every column; see ``held``).
+    n_demonstrations : int
+        How many demonstrations rest there.
+    held : ndarray (D,) bool
+        The columns held still (the positions always; an angle column unless the
+        demonstrations turn it during the rest).
+    reference_frames : tuple of (float, float)
+        Start and end of the rest on the correspondence reference (frames).
+    durations : ndarray (n_demonstrations,)
+        Each sharing demonstration's rest duration (s).
+    """
+
+    time: float
+    duration: float
+    position: np.ndarray
+    n_demonstrations: int
+    held: np.ndarray
+    reference_frames: tuple
+    durations: np.ndarray
+
+    @property
+    def end(self) -> float:
+        """End (s) of the stop."""
+        return self.time + self.duration
+
+    def as_dict(self, columns=None) -> dict:
+        """JSON-ready form: time, duration, position (by column name), n_demonstrations."""
+        names = columns if columns is not None else [str(d) for d in
+                                                      range(self.position.size)]
+        return {"time": float(self.time), "duration": float(self.duration),
+                "position": {str(c): float(v) for c, v in zip(names, self.position)},
+                "n_demonstrations": int(self.n_demonstrations)}
+
+
+# ----------------------------------------------------------------------------- detection
+def frame_speed(x, dt: float, half_window: int = 1) -> np.ndarray:
+    """Speed (units/s) of every frame of ``x`` (N, P): its displacement over
+    ``2 half_window`` frames, centred on it, divided by their duration.
+
+    ``half_window = 1`` is the central difference.  A wider window averages a
+    tremor out of the speed of a tool held still.  Near the ends the window is cut
+    to the frames there; a single frame has speed 0.
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    if n < 2:
+        return np.zeros(n)
+    k = np.arange(n)
+    hi = np.minimum(k + int(half_window), n - 1)
+    lo = np.maximum(k - int(half_window), 0)
+    return np.linalg.norm(x[hi] - x[lo], axis=1) / ((hi - lo) * float(dt))
+
+
+def typical_speed(demonstrations, dt: float) -> float:
+    """The task's typical speed: the median over demonstrations of their 75th-percentile speed.
+
+    A percentile of the frame speeds rather than path length over duration, so that
+    the rests themselves do not lower it (a task that rests half the time has the
+    same typical speed as one that does not rest).
+
+    Parameters
+    ----------
+    demonstrations : list of ndarray (N_m, P)
+        Position columns, sampled every ``dt`` seconds.
+    dt : float
+
+    Returns
+    -------
+    float
+        Units per second; 0 when nothing moves.
+    """
+    return float(np.median([np.percentile(frame_speed(x, dt), 75.0)
+                            for x in demonstrations]))
+
+
+def _runs(mask) -> np.ndarray:
+    """``(R, 2)`` start and stop (exclusive) of the runs of True in ``mask``."""
+    edges = np.diff(np.concatenate([[0], np.asarray(mask, dtype=np.int8), [0]]))
+    return np.column_stack([np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)])
+
+
+def detect_rests(x, dt: float, *, threshold: float, min_duration: float) -> np.ndarray:
+    """The rests of one demonstration: runs of low speed lasting ``min_duration`` or more.
+
+    A frame is slow when its speed (:func:`frame_speed` of the position columns) is
+    below ``threshold``.  Slow runs separated by fewer than ``min_duration / 4``
+    seconds of faster frames are joined first (a tremor spike does not split a
+    rest), then runs shorter than ``min_duration`` are dropped.  Each rest is then
+    trimmed to its still core: from its first to its last frame slower than
+    ``max(threshold / 3, 2 s_med)``, where ``s_med`` is the median speed of the rest
+    (its tremor), so that its duration does not depend on how slowly the tool
+    creeps in and out of it (the threshold finds a rest; the core measures it).
+
+    Parameters
+    ----------
+    x : ndarray (N, P)
+        Positions, sampled every ``dt`` seconds.
+    dt : float
+    threshold : float
+        Speed (units/s).
+    min_duration : float
+        Seconds.
+
+    Returns
+    -------
+    ndarray (R, 2) int
+        ``[start, stop)`` frames of every rest, increasing.
+
+    Examples
+    --------
+    >>> x = np.r_[np.arange(10.0), np.full(30, 10.0), 10 + np.arange(1, 11.0)][:, None]
+    >>> detect_rests(x, 0.01, threshold=150.0, min_duration=0.2).tolist()
+    [[10, 40]]
+    """
+    speed = frame_speed(x, dt, max(1, int(round(min_duration / 4.0 / dt))))
+    slow = speed < threshold
+    runs = _runs(slow)
+    if runs.size == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    bridge = min_duration / 4.0 / dt
+    joined = [list(runs[0])]
+    for a, b in runs[1:]:
+        if a - joined[-1][1] < bridge:
+            joined[-1][1] = b
+        else:
+            joined.append([a, b])
+    out = np.array(joined, dtype=np.int64)
+    keep = (out[:, 1] - out[:, 0]) * dt >= min_duration - 1e-9
+    out = out[keep].reshape(-1, 2)
+    for r in out:
+        s = speed[r[0]:r[1]]
+        core = np.flatnonzero(s < max(threshold / 3.0, 2.0 * float(np.median(s))))
+        r[:] = r[0] + core[0], r[0] + core[-1] + 1
+    return out
+
+
+# ----------------------------------------------------------------------------- matching
+def match_rests(rests, u_of_v, places, *, radius: float, tolerance: float,
+                reference_rests=None) -> list[dict]:
+    """Group the rests of different demonstrations that are one rest of the task.
+
+    The rest ``[a, b)`` of demonstration m covers the reference frames
+    ``[u_m(a), u_m(b - 1)]`` (widened to every rest of the reference it overlaps)
+    and lies at its mean position, its place.
+
+    1. Taken in reference order, a rest joins the last group whose cover overlaps
+       its cover or lies less than ``tolerance`` reference frames from it, if the
+       group's place (the median of its members' places) is within ``radius`` of its
+       own; otherwise it starts a group.  A demonstration with several rests in one
+       group (a stop, a twitch, a stop) keeps one rest spanning them.
+    2. Two groups at the same place (within ``radius``) that share no demonstration
+       are one rest, mapped onto disjoint stretches of the reference: within a rest
+       the DTW path is arbitrary (every frame is at the same place), and around one
+       it is poorly determined.  They are merged, the closest covers first.  Two
+       visits of one place stay apart, since most demonstrations rest in both.
+
+    Parameters
+    ----------
+    rests : list of ndarray (R_m, 2) int
+        :func:`detect_rests` of every demonstration.
+    u_of_v : list of ndarray (N_m,)
+        Reference frame of every frame of every demonstration
+        (:func:`keytraj.dtw.dtw_path_to_map`).
+    places : list of ndarray (R_m, P)
+        Where each rest is (its mean position).
+    radius : float
+        Position units.
+    tolerance : float
+        Reference frames.
+    reference_rests : ndarray (R, 2) int, optional
+        The rests of the reference itself.
+
+    Returns
+    -------
+    list of dict
+        In reference order; each ``{"members": {m: (a, b)}, "cover": (u0, u1)}``.
+    """
+    ref = (np.zeros((0, 2)) if reference_rests is None
+           else np.asarray(reference_rests, dtype=float).reshape(-1, 2))
+    items = []
+    for m, (r, u, where) in enumerate(zip(rests, u_of_v, places)):
+        for (a, b), place in zip(np.asarray(r).reshape(-1, 2), np.asarray(where)):
+            lo, hi = float(u[a]), float(u[b - 1])
+            for r0, r1 in ref:
+                if lo <= r1 - 1 and hi >= r0:
+                    lo, hi = min(lo, r0), max(hi, r1 - 1)
+            items.append((lo, hi, m, int(a), int(b), np.asarray(place, dtype=float)))
+    items.sort(key=lambda item: item[:5])
+
+    def place_of(g):
+        return np.median(g["places"], axis=0)
+
+    groups = []
+    for lo, hi, m, a, b, place in items:
+        home = None
+        for g in reversed(groups):
+            if lo <= g["cover"][1] + tolerance and \
+                    np.linalg.norm(place_of(g) - place) <= radius:
+                home = g
+                break
+        if home is None:
+            home = {"members": {}, "cover": (lo, hi), "places": []}
+            groups.append(home)
+        home["cover"] = (min(home["cover"][0], lo), max(home["cover"][1], hi))
+        home["places"].append(place)
+        a0, b0 = home["members"].get(m, (a, b))
+        home["members"][m] = (min(a0, a), max(b0, b))
+    while True:
+        pairs = [(max(g["cover"][0], h["cover"][0]) - min(g["cover"][1], h["cover"][1]),
+                  i, j) for i, g in enumerate(groups) for j, h in enumerate(groups)
+                 if i < j and not set(g["members"]) & set(h["members"])
+                 and np.linalg.norm(place_of(g) - place_of(h)) <= radius]
+        if not pairs:
+            break
+        _, i, j = min(pairs)
+        g, h = groups[i], groups.pop(j)
+        g["members"].update(h["members"])
+        g["places"] += h["places"]
+        g["cover"] = (min(g["cover"][0], h["cover"][0]), max(g["cover"][1], h["cover"][1]))
+    groups.sort(key=lambda g: g["cover"])
+    return [{"members": g["members"], "cover": g["cover"]} for g in groups]
+
+
+def _weiszfeld(points, n_iter=50, tol=1e-9):
+    from .correspondence import geometric_median
+
+    return geometric_median(np.asarray(points, dtype=float)[:, None, :], n_iter=n_iter,
+                            tol=tol)[0]
+
+
+def shared_rests(groups, demonstrations, u_of_v, *, dt: float, n_demonstrations: int,
+                 share: float, position_columns, angle_columns, angle_tolerance: float,
+                 threshold_ratio: float) -> list[dict]:
+    """The groups most demonstrations rest in, and how to hold them.
+
+    Parameters
+    ----------
+    groups : list of dict
+        :func:`match_rests`.
+    demonstrations : list of ndarray (N_m, D)
+    u_of_v : list of ndarray (N_m,)
+    dt : float
+    n_demonstrations : int
+        M.
+    share : float
+        A group is kept when more than ``share * M`` demonstrations rest in it.
+    position_columns, angle_columns : ndarray of int
+    angle_tolerance : float
+        Radians: an angle column is held unless the sharing demonstrations turn it,
+        in the median, by more than this plus ``threshold_ratio`` times its typical
+        rate of turn over the rest.
+    threshold_ratio : float
+        The rest speed as a fraction of the typical speed.
+
+    Returns
+    -------
+    list of dict
+        ``{"duration", "position" (D,), "held" (D,) bool, "n", "durations",
+        "reference_frames" (u0, u1)}`` for every kept group, in reference order.
+    """
+    D = demonstrations[0].shape[1]
+    pos = np.asarray(position_columns, dtype=np.int64)
+    ang = np.asarray(angle_columns, dtype=np.int64)
+    rate_of_turn = np.zeros(D)
+    for c in ang:
+        rate_of_turn[c] = np.median([np.abs(np.diff(x[:, c])).sum() / max((x.shape[0] - 1)
+                                     * dt, dt) for x in demonstrations])
+    kept = []
+    for g in groups:
+        members = g["members"]
+        if len(members) <= share * n_demonstrations:
+            continue
+        spans = [(m, a, b) for m, (a, b) in sorted(members.items())]
+        durations = np.array([(b - a) * dt for _, a, b in spans])
+        means = np.array([demonstrations[m][a:b].mean(axis=0) for m, a, b in spans])
+        position = means.mean(axis=0)
+        if pos.size:
+            position[pos] = _weiszfeld(means[:, pos])
+        held = np.zeros(D, dtype=bool)
+        held[pos] = True
+        for c in ang:
+            turn = np.median([abs(demonstrations[m][b - 1, c] - demonstrations[m][a, c])
+                              for m, a, b in spans])
+            held[c] = turn <= angle_tolerance + threshold_ratio * rate_of_turn[c] * float(
+                np.median(durations))
+        u0 = float(np.median([u_of_v[m][a] for m, a, _ in spans]))
+        u1 = float(np.median([u_of_v[m][b - 1] for m, _, b in spans]))
+        kept.append({"duration": float(np.median(durations)), "position": position,
+                     "held": held, "n": len(members), "durations": durations,
+                     "reference_frames": (u0, max(u0, u1))})
+    return kept
+
+
+# ----------------------------------------------------------------------------- timing
+def insert_rests(key_frames, key_times, progress, duration: float, kept):
+    """Give every kept rest its median duration in the generalized time.
+
+    The generalized time of reference frame u is ``progress(u) * duration``.  A
+    rest covering reference frames ``[u0, u1]`` starts at ``progress(u0) *
+    duration`` (plus what the rests before it added) and lasts its median duration
+    d; every key time after ``u1`` moves by the difference between d and
+    ``(progress(u1) - progress(u0)) * duration``, so the motion around the rest keeps
+    the demonstrations' median timing, and the key times inside ``[u0, u1]`` are
+    mapped linearly onto the stop (the columns that are not held still fit them).
+
+    Parameters
+    ----------
+    key_frames : ndarray (K,)
+        Reference frames of the key-point clusters, increasing.
+    key_times : ndarray (K,)
+        Their generalized times (s), ``progress(key_frames) * duration``.
+    progress : ndarray (L,)
+        Normalised generalized time of every reference frame, non-decreasing.
+    duration : float
+        Seconds of the generalized trajectory before the rests are inserted.
+    kept : list of dict
+        :func:`shared_rests`, in reference order, with disjoint reference frames.
+
+    Returns
+    -------
+    times : ndarray (K,)
+        The moved key times, non-decreasing.
+    starts : ndarray (G,)
+        Start (s) of every rest in the generalized time.
+    total : float
+        The new duration (s).
+
+    Examples
+    --------
+    >>> progress = np.linspace(0.0, 1.0, 11)          # 10 s over reference frames 0-10
+    >>> rest = {"reference_frames": (4.0, 6.0), "duration": 5.0}
+    >>> times, starts, total = insert_rests([0, 5, 8, 10], [0, 5, 8, 10], progress, 10.0,
+    ...                                     [rest])
+    >>> times.tolist(), starts.tolist(), total
+    ([0.0, 6.5, 11.0, 13.0], [4.0], 13.0)
+    """
+    key_frames = np.asarray(key_frames, dtype=float)
+    old = np.asarray(key_times, dtype=float)
+    times = old.copy()
+    frames = np.arange(len(progress), dtype=float)
+    starts = []
+    shift = 0.0
+    for r in kept:
+        u0, u1 = r["reference_frames"]
+        t0, t1 = np.interp([u0, u1], frames, progress) * duration
+        start = t0 + shift
+        starts.append(start)
+        inside = (key_frames >= u0) & (key_frames <= u1)
+        span = t1 - t0
+        frac = (np.clip((old[inside] - t0) / span, 0.0, 1.0) if span > 0
+                else np.full(int(inside.sum()), 0.5))
+        times[inside] = start + frac * r["duration"]
+        extra = r["duration"] - span
+        times[key_frames > u1] += extra
+        shift += extra
+    return times, np.asarray(starts, dtype=float), duration + shift
+
+
+@dataclass(frozen=True)
+class RestFit:
+    """What :func:`find_rests` found.
+
+    Attributes
+    ----------
+    demonstration_rests : list of ndarray (R_m, 2) int
+        ``[start, stop)`` frames of every rest of every demonstration.
+    threshold : float
+        The rest speed (units/s).
+    rests : list of Rest
+        The shared rests, in time order.
+    key_times : ndarray (K,)
+        The key-point times with the rests inserted.
+    duration : float
+        The generalized duration (s) with the rests inserted.
+    """
+
+    demonstration_rests: list
+    threshold: float
+    rests: list
+    key_times: np.ndarray
+    duration: float
+
+
+def find_rests(demonstrations, paths, reference, progress, key_frames, key_times, *,
+               dt: float, duration: float, position_columns, angle_columns,
+               rest_speed: float, min_duration: float, share: float,
+               angle_tolerance: float = np.deg2rad(1.0)) -> RestFit:
+    """Steps 1-4 of the module notes, for the learner.
+
+    Parameters
+    ----------
+    demonstrations : list of ndarray (N_m, D)
+        The preprocessed demonstrations X_m.
+    paths : list of ndarray (P_m, 2)
+        Their warping paths against the correspondence reference.
+    reference : ndarray (L, D)
+        That reference (the DBA-refined X_y,warped), in data units.
+    progress : ndarray (L,)
+        Normalised generalized time of every reference frame.
+    key_frames, key_times : ndarray (K,)
+        The clusters' reference frames and generalized times (s).
+    dt : float
+        Seconds per frame.
+    duration : float
+        The generalized duration (s) before the rests are inserted.
+    position_columns, angle_columns : ndarray of int
+    rest_speed : float
+        The rest speed as a fraction of :func:`typical_speed`; 0 finds no rests.
+    min_duration : float
+        Seconds.
+    share : float
+        A rest is kept when more than this fraction of the demonstrations make it.
+    angle_tolerance : float, default 1 degree
+        See :func:`shared_rests`.
+
+    Returns
+    -------
+    RestFit
+    """
+    from . import dtw as _dtw
+
+    pos = np.asarray(position_columns, dtype=np.int64)
+    X = [x[:, pos] for x in demonstrations]
+    threshold = rest_speed * typical_speed(X, dt)
+    if not threshold > 0:
+        return RestFit([np.zeros((0, 2), dtype=np.int64) for _ in X], 0.0, [],
+                       np.asarray(key_times, dtype=float), float(duration))
+    found = [detect_rests(x, dt, threshold=threshold, min_duration=min_duration) for x in X]
+    u_of_v = [_dtw.dtw_path_to_map(p, x.shape[0]) for p, x in zip(paths, demonstrations)]
+    ref_rests = detect_rests(np.asarray(reference)[:, pos], dt, threshold=threshold,
+                             min_duration=min_duration)
+    places = [np.array([x[a:b].mean(axis=0) for a, b in r]).reshape(-1, pos.size)
+              for x, r in zip(X, found)]
+    lo = np.min([x.min(axis=0) for x in X], axis=0)
+    hi = np.max([x.max(axis=0) for x in X], axis=0)
+    groups = match_rests(found, u_of_v, places,
+                         radius=PLACE_RADIUS * float(np.linalg.norm(hi - lo)),
+                         tolerance=2.0 * min_duration / dt, reference_rests=ref_rests)
+    kept = shared_rests(groups, demonstrations, u_of_v, dt=dt,
+                        n_demonstrations=len(demonstrations), share=share,
+                        position_columns=pos, angle_columns=angle_columns,
+                        angle_tolerance=angle_tolerance, threshold_ratio=rest_speed)
+    times, starts, total = insert_rests(key_frames, key_times, progress, duration, kept)
+    rests = [Rest(float(t), r["duration"], r["position"], r["n"], r["held"],
+                  r["reference_frames"], r["durations"]) for t, r in zip(starts, kept)]
+    return RestFit(found, float(threshold), rests, times, float(total))
