@@ -82,8 +82,10 @@ PHASE_MARGIN = 0.05
 #: by this factor (curvature, jerk, turning) or has more self-intersections.
 FLAG_FACTOR = 1.25
 #: A stop of the trajectory: speed below this (mm/s), within REST_RADIUS (mm) of the
-#: rest's place.  A demonstration's own rest: below DEMO_REST_SPEED there (the
-#: issue's measure), gaps shorter than REST_BRIDGE (s) bridged (a tremor spike).
+#: rest's place; it is compared with the demonstrations' median hold (the truth).
+#: Also reported: the demonstrations' median time below DEMO_REST_SPEED there (the
+#: issue's measure; gaps shorter than REST_BRIDGE (s) bridged), which the tremor of
+#: a held tool makes noisy (it cuts some holds short by a third).
 STOP_SPEED, DEMO_REST_SPEED, REST_RADIUS, REST_BRIDGE = 1.0, 5.0, 5.0, 0.05
 #: A hesitation's stop is searched within this radius (mm) of its place.
 HESITATION_RADIUS = 10.0
@@ -534,7 +536,8 @@ def _demo_metrics(case):
         out["waypoint_median"] = [float(np.median(e)) for e in errs]
         out["waypoint_max"] = [float(np.max(e)) for e in errs]
         if case.truth.get("rests"):
-            out["demo_rests"] = [float(np.median([
+            out["demo_rests"] = [r.median_duration for r in case.truth["rests"]]
+            out["demo_rests_measured"] = [float(np.median([
                 _stop_duration(d, t, r.position, DEMO_REST_SPEED, REST_RADIUS, REST_BRIDGE)
                 for d, t in zip(case.demos, case.times)])) for r in case.truth["rests"]]
         man = [_manipulation_metrics(d, t, case.truth) for d, t in zip(case.demos,
@@ -644,6 +647,7 @@ def evaluate_all(fit_fns, case) -> list[dict]:
             row.update(_manipulation_metrics(traj, t, case.truth))
             if "rest_stops" in row:
                 row["demo_rests"] = demo["demo_rests"]
+                row["demo_rests_measured"] = demo["demo_rests_measured"]
                 row["rest_ratios"] = [s / r for s, r in zip(row["rest_stops"],
                                                             demo["demo_rests"])]
                 row["rests_kept"] = int(sum(abs(q - 1.0) <= REST_TOLERANCE
@@ -840,7 +844,7 @@ def main(argv=None):
     print(format_summary(overall, "all cases"))
     manip = format_manipulation(summary, (
         f"manipulation tasks (rests kept: stop below {STOP_SPEED:g} mm/s within "
-        f"{REST_TOLERANCE:.0%} of the demonstrations' median rest; stop/rest: its range; "
+        f"{REST_TOLERANCE:.0%} of the demonstrations' median hold; stop/rest: its range; "
         "hes stop: longest stop at a hesitation; below: deepest below a contact; "
         "clear: least obstacle clearance; demo: the demonstrations' worst)"))
     if manip:

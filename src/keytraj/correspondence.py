@@ -42,8 +42,16 @@ import numpy as np
 
 from . import dtw as _dtw
 
+#: Seconds: the turns of two demonstrations at one corner map onto the reference
+#: within this of each other (:func:`group_turns`), and a demonstration that passes
+#: a corner without a sharp turn of its own is looked for this far around it
+#: (:func:`snap_to_places`).
+TURN_TOLERANCE = 0.5
+
 __all__ = ["coarse_indices", "upsample_map", "map_to_path", "dba_update", "refine_reference", "matched_frames", "average_progress",
-           "median_progress", "snap_to_turns", "geometric_median",
+           "median_progress", "group_turns", "snap_to_places", "fill_time_gaps",
+           "thin_in_time",
+           "geometric_median",
            "turning_frames", "select_key_frames", "cluster_members", "alignment_scale",
            "Correspondence", "correspond", "align_by_state", "state_key_times",
            "cluster_centers"]
@@ -272,20 +280,51 @@ def median_progress(paths, lengths, n_reference: int) -> np.ndarray:
     return out
 
 
+def _chord_neighbours(x, radius: float):
+    """For every frame n, the nearest frames a < n and b > n at distance >= ``radius``.
+
+    Returns ``(a, b, valid)``; ``valid`` is False where either does not exist.  The
+    search starts at the frames an arc length ``radius`` away (a chord is never
+    longer than its arc, so nothing nearer qualifies) and steps outwards.
+    """
+    n = x.shape[0]
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(x, axis=0), axis=1))])
+    idx = np.arange(n)
+    out = []
+    for step, start in ((-1, np.searchsorted(s, s - radius, side="right") - 1),
+                        (1, np.searchsorted(s, s + radius, side="left"))):
+        k = np.clip(start, 0, n - 1)
+        end = 0 if step < 0 else n - 1
+        short = (np.linalg.norm(x[k] - x, axis=1) < radius) & (k != end)
+        while short.any():
+            i = idx[short]
+            k[i] += step
+            short[i] = (np.linalg.norm(x[k[i]] - x[i], axis=1) < radius) & (k[i] != end)
+        out.append(k)
+    a, b = out
+    valid = ((np.linalg.norm(x[a] - x, axis=1) >= radius)
+             & (np.linalg.norm(x[b] - x, axis=1) >= radius))
+    return a, b, valid
+
+
 def turning_frames(x, *, radius: float, min_angle: float = np.deg2rad(45.0)) -> np.ndarray:
     """Frames where a path turns sharply, independent of its speed.
 
     At frame n the turning angle is the angle between ``x[n] - x[a]`` and
-    ``x[b] - x[n]``, where a and b are the frames an arc length ``radius`` before
-    and after n.  Frames whose angle exceeds ``min_angle`` form runs; each run gives
-    its frame of largest angle (the middle of a dwell, where the angle is constant).
+    ``x[b] - x[n]``, where a and b are the nearest frames before and after n at a
+    distance of at least ``radius`` from it (:func:`_chord_neighbours`; distance, not
+    arc length, so that a tool trembling where it stops at a corner does not hide
+    the corner in the arc length of its tremor).  Frames whose angle exceeds
+    ``min_angle`` form runs; each run gives its frame of largest angle (the middle of
+    a dwell, where the angle is constant).  Frames with no such a or b (within
+    ``radius`` of an end) have angle 0.
 
     Parameters
     ----------
     x : ndarray (N, P)
         Positions.
     radius : float
-        Arc length, in the units of ``x``.
+        Distance, in the units of ``x``.
     min_angle : float, default 45 degrees
         Radians.
 
@@ -306,14 +345,11 @@ def turning_frames(x, *, radius: float, min_angle: float = np.deg2rad(45.0)) -> 
     n = x.shape[0]
     if n < 3 or not radius > 0:
         return np.zeros(0, dtype=np.int64)
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(x, axis=0), axis=1))])
-    a = np.clip(np.searchsorted(s, s - radius, side="right") - 1, 0, n - 1)
-    b = np.clip(np.searchsorted(s, s + radius, side="left"), 0, n - 1)
+    a, b, valid = _chord_neighbours(x, float(radius))
     v1 = x - x[a]
     v2 = x[b] - x
     n1 = np.linalg.norm(v1, axis=1)
     n2 = np.linalg.norm(v2, axis=1)
-    valid = (n1 > 0.5 * radius) & (n2 > 0.5 * radius)
     cos = np.einsum("ij,ij->i", v1, v2) / np.where(valid, n1 * n2, 1.0)
     angle = np.where(valid, np.arccos(np.clip(cos, -1.0, 1.0)), 0.0)
     hot = angle > min_angle
@@ -339,7 +375,7 @@ def _merge_close(frames, min_separation):
 
 
 def select_key_frames(base, turns, n_reference: int, *, min_separation: float,
-                      max_gap: float) -> np.ndarray:
+                      max_gap: float, merge_turns: bool = True) -> np.ndarray:
     """Key frames on the reference: the ends, then turns, then the base key points.
 
     Parameters
@@ -347,7 +383,8 @@ def select_key_frames(base, turns, n_reference: int, *, min_separation: float,
     base : array_like (J,)
         The reference's own key frames (eq. 5).
     turns : array_like (T,)
-        Turning frames of every demonstration, mapped onto the reference.
+        Turning frames of every demonstration, mapped onto the reference, or (with
+        ``merge_turns=False``) one frame per corner (:func:`group_turns`).
     n_reference : int
         R; frames 0 and R - 1 are always key frames.
     min_separation : float
@@ -355,6 +392,10 @@ def select_key_frames(base, turns, n_reference: int, *, min_separation: float,
         ends, turns, base, a frame is kept only if it lies at least
         ``min_separation / 2`` from every frame kept so far: two clusters a frame
         apart would make the spline zig-zag between their centres.
+    merge_turns : bool, default True
+        False: the turns are distinct corners, each kept (between the ends, and
+        at least ``min_separation / 2`` from the ends); the separation applies to the
+        base frames only.
     max_gap : float
         Consecutive key frames further apart get evenly spaced frames between them.
 
@@ -370,10 +411,15 @@ def select_key_frames(base, turns, n_reference: int, *, min_separation: float,
     [0.0, 10.0, 29.25, 49.0]
     """
     last = float(n_reference - 1)
-    turns = _merge_close(np.asarray(turns, dtype=float), min_separation)
+    turns = np.asarray(turns, dtype=float)
     base = np.asarray(base, dtype=float)
     kept = [0.0, last]
-    for f in np.concatenate([turns, base]):
+    if merge_turns:
+        base = np.concatenate([_merge_close(turns, min_separation), base])
+    else:
+        kept += [float(f) for f in np.unique(turns)
+                 if 0.5 * min_separation <= f <= last - 0.5 * min_separation]
+    for f in base:
         if 0 < f < last and min(abs(f - k) for k in kept) >= 0.5 * min_separation:
             kept.append(float(f))
     frames = np.unique(kept)
@@ -424,6 +470,265 @@ def snap_to_turns(frames, turns, u_of_v, key_frames, window: float) -> np.ndarra
         close = np.abs(ut[best] - key_frames) <= window
         out[m, close] = t[best[close]]
         out[m] = np.maximum.accumulate(out[m])
+    return out
+
+
+def group_turns(turns, u_of_v, positions, *, radius: float, tolerance: float,
+                reference=None) -> list[dict]:
+    """The sharp turns of different demonstrations that are one corner of the task.
+
+    1. Taken in reference order, a turn of demonstration m (frame t, mapped to the
+       reference frame ``u_m(t)``, at the place ``positions[m][t]``) joins the group
+       whose place (the mean of its members') is nearest to its own, among the
+       groups that have no turn of m yet, lie within ``radius`` of it and reached
+       the reference less than ``tolerance`` frames before; otherwise it starts a
+       group.
+    2. Groups within ``radius`` of each other with no demonstration in common are
+       merged when their reference frames are less than ``2 tolerance`` apart (a
+       demonstration whose alignment is off by more than ``tolerance`` there), or
+       when the reference stays within ``2 radius`` of their place from one to the
+       other (a reference that dwells at the corner: the demonstrations' turns there
+       map anywhere along the dwell).
+    3. In the order of the groups' frames (the median of their members' reference
+       frames), every demonstration's turns must come in its own order; where two
+       do not, the turn is taken out of the smaller group (empty groups go).
+
+    Near a corner the DTW path is poorly determined (the tool slows down, so many
+    frames are at almost the same place), and the two corners of a short stroke
+    (a stroke end and the step to the next stroke) can map onto interleaved
+    reference frames; grouping by reference frame alone then mixes them.  The
+    place tells them apart; one turn per demonstration and group keeps two corners
+    of one demonstration apart however close.
+
+    Parameters
+    ----------
+    turns : list of ndarray (T_m,) int
+        :func:`turning_frames` of every demonstration.
+    u_of_v : list of ndarray (N_m,)
+        Reference frame of every frame of every demonstration.
+    positions : list of ndarray (N_m, P)
+        The position columns of every demonstration.
+    radius : float
+        Position units.
+    tolerance : float
+        Reference frames.
+    reference : ndarray (L, P), optional
+        The reference's position columns (for the dwell test of step 2).
+
+    Returns
+    -------
+    list of dict
+        In reference order: ``{"members": {m: frame}, "frame": float, "place":
+        ndarray (P,)}``, ``frame`` the median of the members' reference frames.
+
+    Examples
+    --------
+    >>> u = [np.arange(10.0), np.arange(10.0)]
+    >>> X = [np.array([[0.0, 0], [1, 0], [2, 0], [2, 1], [2, 2], [2, 3], [3, 3], [4, 3],
+    ...                [5, 3], [6, 3]])] * 2
+    >>> [sorted(g["members"].items()) for g in group_turns(
+    ...     [np.array([2, 5]), np.array([2, 5])], u, X, radius=1.0, tolerance=5.0)]
+    [[(0, 2), (1, 2)], [(0, 5), (1, 5)]]
+    """
+    items = sorted((float(u[t]), m, int(t)) for m, (ts, u) in enumerate(zip(turns, u_of_v))
+                   for t in np.asarray(ts).ravel())
+    groups, active = [], []
+    for u, m, t in items:
+        place = np.asarray(positions[m][t], dtype=float)
+        active = [g for g in active if g["last"] >= u - tolerance]
+        best, best_d = None, radius
+        for g in active:
+            if m in g["members"]:
+                continue
+            d = float(np.linalg.norm(g["sum"] / len(g["members"]) - place))
+            if d <= best_d:
+                best, best_d = g, d
+        if best is None:
+            best = {"members": {}, "u": [], "sum": np.zeros_like(place), "last": u}
+            groups.append(best)
+            active.append(best)
+        best["members"][m] = t
+        best["u"].append(u)
+        best["sum"] = best["sum"] + place
+        best["last"] = max(best["last"], u)
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(groups)):
+            g = groups[i]
+            for j in range(i + 1, len(groups)):
+                h = groups[j]
+                if set(g["members"]) & set(h["members"]):
+                    continue
+                pg, ph = g["sum"] / len(g["members"]), h["sum"] / len(h["members"])
+                if np.linalg.norm(pg - ph) > radius:
+                    continue
+                lo = min(max(g["u"]), max(h["u"]))
+                hi = max(min(g["u"]), min(h["u"]))
+                near = hi - lo <= 2 * tolerance
+                if not near and reference is not None:
+                    between = reference[int(np.floor(lo)):int(np.ceil(hi)) + 1]
+                    near = bool(np.all(np.linalg.norm(between - 0.5 * (pg + ph), axis=1)
+                                       <= 2 * radius))
+                if near:
+                    g["members"].update(h["members"])
+                    g["u"] += h["u"]
+                    g["sum"] = g["sum"] + h["sum"]
+                    del groups[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    out = sorted(({"members": g["members"], "frame": float(np.median(g["u"])),
+                   "u": dict(zip(g["members"], g["u"]))} for g in groups),
+                 key=lambda g: g["frame"])
+    changed = True
+    while changed:
+        changed = False
+        for i, g in enumerate(out):
+            for h in out[i + 1:]:
+                for m in set(g["members"]) & set(h["members"]):
+                    if g["members"][m] > h["members"][m]:
+                        small = g if len(g["members"]) < len(h["members"]) else h
+                        del small["members"][m], small["u"][m]
+                        changed = True
+        if changed:
+            out = sorted(({"members": g["members"], "frame": float(np.median(list(
+                g["u"].values()))), "u": g["u"]} for g in out if g["members"]),
+                key=lambda g: g["frame"])
+    return [{"members": g["members"], "frame": g["frame"],
+             "place": np.mean([positions[m][t] for m, t in g["members"].items()], axis=0)}
+            for g in out]
+
+
+def snap_to_places(frames, key_index, groups, u_of_v, positions, key_frames, window: float):
+    """Cluster members at the turn groups' corners.
+
+    For key frame ``key_index[i]``, made from turn group ``groups[i]``
+    (:func:`group_turns`), the member of demonstration m is its own turn of the
+    group; a demonstration without one gets its frame nearest to the group's
+    place among those whose reference frame lies within ``window`` of the key
+    frame (where it passes the corner without turning sharply).
+
+    Parameters
+    ----------
+    frames : ndarray (M, K) int
+        Members from :func:`cluster_members`; a modified copy is returned.
+    key_index : ndarray (G,) int
+        The column of each group's key frame in ``frames``.
+    groups : list of dict
+        :func:`group_turns`.
+    u_of_v : list of ndarray (N_m,)
+    positions : list of ndarray (N_m, P)
+    key_frames : ndarray (K,)
+    window : float
+        Reference frames.
+
+    Returns
+    -------
+    ndarray (M, K) int
+        Non-decreasing along K for every m.
+    """
+    out = np.array(frames, copy=True)
+    for j, g in zip(key_index, groups):
+        for m, (u, x) in enumerate(zip(u_of_v, positions)):
+            if m in g["members"]:
+                out[m, j] = g["members"][m]
+                continue
+            near = np.flatnonzero(np.abs(u - key_frames[j]) <= window)
+            if near.size:
+                out[m, j] = near[np.argmin(np.linalg.norm(x[near] - g["place"], axis=1))]
+    return np.maximum.accumulate(out, axis=1)
+
+
+def fill_time_gaps(key_frames, progress, duration: float, max_gap: float) -> np.ndarray:
+    """Key frames such that no two consecutive key times lie more than ``max_gap`` apart.
+
+    The generalized time of reference frame u is ``progress(u) * duration``; where
+    the reference runs faster than the demonstrations' median timing (a few
+    reference frames for a long stretch of time), key frames evenly spaced on the
+    reference leave long gaps in time, where the spline would be free.  Between two
+    key frames whose times are more than ``max_gap`` apart, frames are added at
+    evenly spaced times (fractional reference frames, through the inverse of
+    ``progress``).
+
+    Parameters
+    ----------
+    key_frames : ndarray (K,)
+        Increasing reference frames.
+    progress : ndarray (L,)
+        Non-decreasing normalised time of every reference frame.
+    duration : float
+        Seconds.
+    max_gap : float
+        Seconds; 0 returns ``key_frames``.
+
+    Returns
+    -------
+    ndarray (K',)
+        Increasing, a superset of ``key_frames``.
+
+    Examples
+    --------
+    >>> progress = np.r_[0.0, 0.1, 0.9, 1.0]       # frame 1 -> 2 takes 80 % of the time
+    >>> fill_time_gaps(np.array([0.0, 1, 2, 3]), progress, 10.0, 2.0).tolist()
+    [0.0, 1.0, 1.25, 1.5, 1.75, 2.0, 3.0]
+    """
+    key_frames = np.asarray(key_frames, dtype=float)
+    if not max_gap > 0 or key_frames.size < 2:
+        return key_frames
+    frames = np.arange(len(progress), dtype=float)
+    times = np.interp(key_frames, frames, progress) * duration
+    pieces = [key_frames[:1]]
+    ramp = progress + np.arange(len(progress)) * 1e-12      # strictly increasing
+    for f0, f1, t0, t1 in zip(key_frames[:-1], key_frames[1:], times[:-1], times[1:]):
+        k = int(np.ceil((t1 - t0) / max_gap - 1e-9))
+        if k > 1:
+            inner = np.interp(np.linspace(t0, t1, k + 1)[1:-1] / duration, ramp, frames)
+            inner = inner[(inner > f0) & (inner < f1)]
+            pieces.append(np.unique(inner))
+        pieces.append([f1])
+    return np.concatenate(pieces)
+
+
+def thin_in_time(times, keep, min_gap: float) -> np.ndarray:
+    """Which key points to keep so that no two lie closer than ``min_gap`` in time.
+
+    The ends and the points marked in ``keep`` (the corners) are kept first; then,
+    in order, every other point at least ``min_gap`` from every point kept so far.
+    Where the reference is much slower than the demonstrations' median timing,
+    key frames evenly spaced on it crowd into a short time; their clusters, each
+    matched somewhere in the same few frames of every demonstration, scatter
+    around the corner they share and pull the spline off it.
+
+    Parameters
+    ----------
+    times : ndarray (K,)
+        Non-decreasing key times (s).
+    keep : ndarray (K,) bool
+    min_gap : float
+        Seconds.
+
+    Returns
+    -------
+    ndarray (K,) bool
+
+    Examples
+    --------
+    >>> thin_in_time(np.array([0.0, 0.01, 0.02, 0.5, 0.51, 1.0]),
+    ...              np.array([False, False, True, False, False, False]), 0.05).tolist()
+    [True, False, True, True, False, True]
+    """
+    times = np.asarray(times, dtype=float)
+    out = np.asarray(keep, dtype=bool).copy()
+    out[0] = out[-1] = True
+    kept = np.sort(times[out])
+    for i in np.flatnonzero(~out):
+        j = np.searchsorted(kept, times[i])
+        near = [abs(kept[k] - times[i]) for k in (j - 1, j) if 0 <= k < kept.size]
+        if min(near) >= min_gap:
+            out[i] = True
+            kept = np.insert(kept, j, times[i])
     return out
 
 
@@ -587,6 +892,8 @@ class Correspondence:
     progress : ndarray (L,)
         The normalised generalized time of every reference frame
         (:func:`median_progress` or :func:`average_progress`).
+    corners : ndarray (K,) bool
+        The clusters made from a group of turns (:func:`group_turns`).
     """
 
     reference_refined: np.ndarray
@@ -601,6 +908,7 @@ class Correspondence:
     points: np.ndarray
     times: np.ndarray
     progress: np.ndarray
+    corners: np.ndarray
 
 
 def correspond(demonstrations, reference_warped, reference_key_times, state_key_frames,
@@ -671,6 +979,7 @@ def correspond(demonstrations, reference_warped, reference_key_times, state_key_
     st = state_key_times(u_of_v, state_key_frames, state_null_mask, dt)
 
     demo_turns = [np.zeros(0, dtype=np.int64)] * len(tests)
+    radius = 0.0
     if turn_angle > 0:
         X = [x[:, position_columns] for x in demonstrations]
         lo = np.min([x.min(axis=0) for x in X], axis=0)
@@ -679,17 +988,32 @@ def correspond(demonstrations, reference_warped, reference_key_times, state_key_
         demo_turns = [turning_frames(x, radius=radius, min_angle=np.deg2rad(turn_angle))
                       for x in X]
     turns = np.concatenate([u[t] for u, t in zip(u_of_v, demo_turns)])
-    gap = key_gap / dt
-    key_frames = select_key_frames(reference_key_times, turns, L,
-                                   min_separation=min_separation, max_gap=gap)
-    frames, _ = cluster_members(demonstrations, v_of_u, key_frames)
-    frames = snap_to_turns(frames, demo_turns, u_of_v, key_frames, window=min_separation)
-    points = np.stack([x[f] for x, f in zip(demonstrations, frames)])
+    X = [x[:, position_columns] for x in demonstrations]
+    window = TURN_TOLERANCE / dt
+    groups = group_turns(demo_turns, u_of_v, X, radius=2.0 * radius if turn_angle > 0
+                         else 0.0, tolerance=window,
+                         reference=reference_refined[:, position_columns])
+    key_frames = select_key_frames(reference_key_times, [g["frame"] for g in groups], L,
+                                   min_separation=min_separation, max_gap=key_gap / dt,
+                                   merge_turns=False)
     duration = (L - 1) * dt
+    key_frames = fill_time_gaps(key_frames, progress, duration, key_gap)
+    frames, _ = cluster_members(demonstrations, v_of_u, key_frames)
+    index = np.searchsorted(key_frames, [g["frame"] for g in groups])
+    found = (index < key_frames.size) & (key_frames[np.minimum(index, key_frames.size - 1)]
+                                         == [g["frame"] for g in groups])
+    frames = snap_to_places(frames, index[found], [g for g, f in zip(groups, found) if f],
+                            u_of_v, X, key_frames, window)
+    corners = np.zeros(key_frames.size, dtype=bool)
+    corners[index[found]] = True
+    times = np.interp(key_frames, np.arange(L, dtype=float), progress) * duration
+    keep = thin_in_time(times, corners, 0.5 * min_separation * dt)
+    key_frames, frames, corners = key_frames[keep], frames[:, keep], corners[keep]
+    points = np.stack([x[f] for x, f in zip(demonstrations, frames)])
     times = np.interp(key_frames, np.arange(L, dtype=float), progress) * duration
     return Correspondence(reference_refined, int(n_updates), stride, costs, paths, st,
                           key_frames, turns, frames, points,
-                          np.broadcast_to(times, frames.shape).copy(), progress)
+                          np.broadcast_to(times, frames.shape).copy(), progress, corners)
 
 
 def cluster_centers(points, position_columns) -> np.ndarray:

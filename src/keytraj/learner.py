@@ -68,11 +68,11 @@ PRESETS = {
     "keytraj": {"correspondence": "dtw", "refine_iter": 3, "turn_angle": 45.0,
                 "turn_radius": 0.01, "key_gap": 0.2, "timing": "median",
                 "angle_weight": 0.25, "alignment_band": 0.25, "alignment_frames": 1000,
-                "center": "median", "rest_speed": 0.03},
+                "center": "median", "rest_speed": 0.03, "corner_weight": 10.0},
     "paper": {"correspondence": "state", "refine_iter": 0, "turn_angle": 0.0,
               "turn_radius": 0.01, "key_gap": 0.0, "timing": "mean",
               "angle_weight": 1.0, "alignment_band": 0.1, "alignment_frames": 0,
-              "center": "mean", "rest_speed": 0.0},
+              "center": "mean", "rest_speed": 0.0, "corner_weight": 1.0},
 }
 
 #: The values ``"auto"`` stands for (see the parameters).
@@ -142,6 +142,12 @@ class TrajectoryLearner(TrajectoryEstimator):
     rest_share : float, default 0.5
         A rest is kept when more than this fraction of the demonstrations make it;
         a hesitation by fewer is not.
+    corner_weight : float, optional
+        ``"dtw"`` with ``center="median"`` only: the weight of a corner cluster (one
+        made of the demonstrations' own sharp turns at one place,
+        :func:`keytraj.correspondence.group_turns`) is multiplied by this in the
+        spline, so that the smoothing does not cut the corner that every
+        demonstration makes (docs/quality.md measures it).
     rate : float, optional
         Sampling rate (Hz) of the generalized trajectory. ``None``: the recordings'
         own rate, their number of samples over their duration, all recordings
@@ -326,6 +332,8 @@ class TrajectoryLearner(TrajectoryEstimator):
         demonstration.
     rest_threshold_ : float
         ``"dtw"`` only: the rest speed (units/s) those were found with.
+    corner_clusters_ : ndarray (K,) bool
+        ``"dtw"`` only: the clusters made of a group of turns (corners).
     cluster_centers_ : ndarray (K, D)
         ``center="median"`` only: the point the spline fits for each cluster (the
         geometric median of its members' positions, the mean of its angles).
@@ -371,6 +379,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         "alignment_frames": [None, Interval(int, 0)],
         "center": [None, Options("median", "mean")],
         "rest_speed": [None, Interval(float, 0.0, 1.0)],
+        "corner_weight": [None, Interval(float, 1.0, None)],
         "rest_duration": [_POSITIVE],
         "rest_share": [Interval(float, 0.0, 1.0, high_open=True)],
         "rate": [None, _POSITIVE],
@@ -399,7 +408,8 @@ class TrajectoryLearner(TrajectoryEstimator):
     def __init__(self, *, preset="keytraj", correspondence=None, refine_iter=None,
                  turn_angle=None, turn_radius=None, key_gap=None, timing=None,
                  angle_weight=None, alignment_band=None, alignment_frames=None, center=None,
-                 rest_speed=None, rest_duration=0.2, rest_share=0.5, rate=None, learning_rate=100.0, smoothing_window=10, delay="auto",
+                 rest_speed=None, rest_duration=0.2, rest_share=0.5, corner_weight=None,
+                 rate=None, learning_rate=100.0, smoothing_window=10, delay="auto",
                  n_clusters=64, n_symbols="auto", min_frames_per_symbol=250,
                  lbg_perturbation=0.01, lbg_tol=1e-3, lbg_max_samples=20000,
                  min_key_point_separation=20, n_iter=100, tol=1e-4, band="auto",
@@ -423,6 +433,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.rest_speed = rest_speed
         self.rest_duration = rest_duration
         self.rest_share = rest_share
+        self.corner_weight = corner_weight
         self.rate = rate
         self.learning_rate = learning_rate
         self.smoothing_window = smoothing_window
@@ -689,6 +700,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.null_mask_ = np.zeros(c.frames.shape, dtype=bool)
         self.key_points_ = c.points
         self.aligned_key_times_ = c.times
+        self.corner_clusters_ = c.corners
         self._find_rests(c)
 
     def _find_rests(self, c):
@@ -727,6 +739,8 @@ class TrajectoryLearner(TrajectoryEstimator):
                 points, _prep.position_columns(self.columns_))
             times, points, mask = times[0], self.cluster_centers_, None
             weights = weights * self.key_points_.shape[0]
+            weights = np.where(self.corner_clusters_, weights * self.params_["corner_weight"],
+                               weights)
         motion = (self.reference_length_ - 1) * self.dt_
         self.time_, self.trajectory_, self.smoothing_p_ = _spline.fit_key_points(
             times, points, weights, null_mask=mask,
