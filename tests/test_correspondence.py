@@ -13,8 +13,11 @@ from keytraj.correspondence import (
     matched_frames,
     median_progress,
     refine_reference,
+    fill_time_gaps,
+    group_turns,
     select_key_frames,
-    snap_to_turns,
+    snap_to_places,
+    thin_in_time,
     turning_frames,
     upsample_map,
 )
@@ -176,46 +179,166 @@ def test_turning_frames_by_hand_and_speed_independent():
 
 
 def test_select_key_frames_by_hand():
-    # turns 12 and 13 merge into 12.5; base 11 lies within min_separation / 2 = 2.5 of
-    # it and is dropped, base 10 (exactly 2.5 away) is kept
+    # the corners 12 and 13 are both kept (distinct corners, however close); base 11
+    # lies within min_separation / 2 = 2.5 of corner 13... of 12 and is dropped, base
+    # 10 (exactly 2.5 from 12.5? no: from 12, 2.0) likewise; base 9.5 is kept
     out = select_key_frames([11, 50], [12, 13, 80], 101, min_separation=5, max_gap=0)
-    np.testing.assert_allclose(out, [0, 12.5, 50, 80, 100])
-    out = select_key_frames([10, 50], [12, 13, 80], 101, min_separation=5, max_gap=0)
-    np.testing.assert_allclose(out, [0, 10, 12.5, 50, 80, 100])
-    # gaps over 30 frames get evenly spaced frames: 12.5 -> 50 is split in two
+    np.testing.assert_allclose(out, [0, 12, 13, 50, 80, 100])
+    out = select_key_frames([9.5, 9.4, 50], [12, 13, 80], 101, min_separation=5, max_gap=0)
+    np.testing.assert_allclose(out, [0, 9.5, 12, 13, 50, 80, 100])
+    # gaps over 30 frames get evenly spaced frames: 13 -> 50 is split in two
     out = select_key_frames([11, 50], [12, 13, 80], 101, min_separation=5, max_gap=30)
-    np.testing.assert_allclose(out, [0, 12.5, 31.25, 50, 80, 100])
-    # frames at or near the ends are not repeated; no turns keeps the base
+    np.testing.assert_allclose(out, [0, 12, 13, 31.5, 50, 80, 100])
+    # frames at or near the ends are not repeated; no corners keeps the base
     out = select_key_frames([0, 1, 40, 100], [], 101, min_separation=5, max_gap=0)
     np.testing.assert_allclose(out, [0, 40, 100])
-    # turns come before the base: a base frame next to a turn gives way to it
+    # a corner closer than min_separation / 2 to an end is left to the end: 2.5 is kept,
+    # 2.4 and 98.6 are not
+    out = select_key_frames([], [2.4, 2.5, 98.6], 101, min_separation=5, max_gap=0)
+    np.testing.assert_allclose(out, [0, 2.5, 100])
+    # corners come before the base: a base frame next to a corner gives way to it
     out = select_key_frames([30, 31], [29.0, 29.5], 50, min_separation=4, max_gap=0)
-    np.testing.assert_allclose(out, [0, 29.25, 49])
+    np.testing.assert_allclose(out, [0, 29, 29.5, 49])
 
 
-def test_snap_to_turns_by_hand():
-    frames = np.array([[0, 3, 9]])
-    u_of_v = [np.arange(10) * 0.5]          # demonstration frame v -> reference v / 2
-    key = np.array([0.0, 2.0, 4.5])
-    # the turn at frame 4 is at reference frame 2.0, key frame 1: its member becomes 4
-    out = snap_to_turns(frames, [np.array([4])], u_of_v, key, window=0.6)
-    assert out.tolist() == [[0, 4, 9]]
-    assert frames.tolist() == [[0, 3, 9]]    # a copy
-    # outside the window nothing moves; no turns, nothing moves
-    assert snap_to_turns(frames, [np.array([7])], u_of_v, key, 0.6).tolist() == [[0, 3, 9]]
-    assert snap_to_turns(frames, [np.zeros(0, int)], u_of_v, key, 5.0).tolist() == [[0, 3, 9]]
-    # two turns, at reference frames 1.0 and 4.0: each key frame takes the nearer one
-    # if within the window (4.5 is exactly 0.5 from 4.0, so the end snaps too)
-    out = snap_to_turns(np.array([[0, 3, 5, 9]]), [np.array([2, 8])], u_of_v,
-                        np.array([0.0, 1.2, 3.9, 4.5]), window=0.5)
-    assert out.tolist() == [[0, 2, 8, 8]]
-    out = snap_to_turns(np.array([[0, 3, 5, 9]]), [np.array([2, 8])], u_of_v,
-                        np.array([0.0, 1.2, 3.9, 4.5]), window=0.4)
-    assert out.tolist() == [[0, 2, 8, 9]]
-    # three turns (reference frames 1.0, 2.5, 4.0): the last key frame finds the third
-    out = snap_to_turns(frames, [np.array([2, 5, 8])], u_of_v, np.array([0.0, 2.5, 4.0]),
-                        window=0.3)
-    assert out.tolist() == [[0, 5, 8]]
+def _two_corner_demo(n_before, n_step, n_after, y0=0.0, step=20.0, x_end=100.0):
+    """A stroke along x to x_end, a step down of ``step`` along y, a stroke back."""
+    a = np.column_stack([np.linspace(0.0, x_end, n_before), np.full(n_before, y0)])
+    b = np.column_stack([np.full(n_step, x_end), y0 - np.linspace(0.0, step, n_step)])[1:]
+    c = np.column_stack([x_end - np.linspace(0.0, x_end, n_after), np.full(n_after,
+                                                                            y0 - step)])[1:]
+    return np.vstack([a, b, c])
+
+
+def test_group_turns_tells_interleaved_corners_apart_by_place():
+    # the stroke end (100, 0) and the step's foot (100, -20) of three demonstrations map
+    # onto interleaved reference frames (the reference crosses the step in a few
+    # frames): by reference frame alone demonstration 2's stroke end (u = 53) would go
+    # with the others' feet (u = 51, 52); by place every corner gets its own turns
+    X = [_two_corner_demo(51, 21, 51), _two_corner_demo(61, 11, 41),
+         _two_corner_demo(41, 31, 51)]
+    turns = [turning_frames(x, radius=3.0) for x in X]
+    ends = [np.flatnonzero(np.all(np.isclose(x, [100.0, 0.0]), axis=1))[0] for x in X]
+    feet = [np.flatnonzero(np.all(np.isclose(x, [100.0, -20.0]), axis=1))[0] for x in X]
+    assert [t.tolist() for t in turns] == [[e, f] for e, f in zip(ends, feet)]
+    # reference frames: stroke ends at 50, 50, 53; feet at 51, 52, 54
+    u_of_v = []
+    for x, e, f, ue, uf in zip(X, ends, feet, (50, 50, 53), (51, 52, 54)):
+        v = np.arange(x.shape[0], dtype=float)
+        u_of_v.append(np.interp(v, [0, e, f, x.shape[0] - 1], [0, ue, uf, 120]))
+    groups = group_turns(turns, u_of_v, X, radius=6.0, tolerance=10.0)
+    assert [sorted(g["members"].items()) for g in groups] == [
+        [(m, int(e)) for m, e in enumerate(ends)], [(m, int(f)) for m, f in enumerate(feet)]]
+    np.testing.assert_allclose(groups[0]["place"], [100.0, 0.0])
+    np.testing.assert_allclose(groups[1]["place"], [100.0, -20.0])
+    assert groups[0]["frame"] == 50.0 and groups[1]["frame"] == 52.0   # medians
+
+
+def test_group_turns_merges_a_corner_the_reference_dwells_at():
+    # two demonstrations turn at (100, 0); their turns map 300 reference frames apart,
+    # far beyond 2 tolerance, but the reference stays at the corner in between: one
+    # corner.  With a reference that leaves the corner in between: two groups.
+    X = [_two_corner_demo(51, 21, 51)] * 2
+    turns = [turning_frames(x, radius=3.0)[:1] for x in X]
+    u_of_v = [np.arange(X[0].shape[0]) + 0.0, np.arange(X[0].shape[0]) + 300.0]
+    still = np.tile([100.0, 0.0], (500, 1))
+    groups = group_turns(turns, u_of_v, X, radius=6.0, tolerance=10.0, reference=still)
+    assert len(groups) == 1 and sorted(groups[0]["members"]) == [0, 1]
+    away = still.copy()
+    away[200] = [0.0, 0.0]
+    assert len(group_turns(turns, u_of_v, X, radius=6.0, tolerance=10.0,
+                           reference=away)) == 2
+    assert len(group_turns(turns, u_of_v, X, radius=6.0, tolerance=10.0)) == 2
+
+
+def test_group_turns_joins_a_late_turn_within_twice_the_tolerance():
+    # demonstration 1's alignment puts its foot (u = 45) 15 frames before the others'
+    # feet (60, 61): it starts a group of its own, which then joins theirs (same place,
+    # no member in common, 15 <= 2 tolerance); with a tolerance of 7 it stays apart,
+    # before the stroke ends, against demonstration 1's own order, and is taken out
+    X = [_two_corner_demo(51, 21, 51)] * 3
+    turns = [turning_frames(x, radius=3.0) for x in X]
+    e, f = turns[0]
+    u_of_v = [np.interp(np.arange(X[0].shape[0]), [0, e, f, 120], [0, ue, uf, 150])
+              for ue, uf in ((50, 60), (40, 45), (50, 61))]
+    groups = group_turns(turns, u_of_v, X, radius=6.0, tolerance=7.5)
+    assert [sorted(g["members"].items()) for g in groups] == [
+        [(0, e), (1, e), (2, e)], [(0, f), (1, f), (2, f)]]
+    groups = group_turns(turns, u_of_v, X, radius=6.0, tolerance=7.0)
+    assert [sorted(g["members"].items()) for g in groups] == [
+        [(0, e), (1, e), (2, e)], [(0, f), (2, f)]]
+
+
+def test_group_turns_keeps_each_demonstrations_turns_in_its_own_order():
+    # demonstration 1's stroke end maps to u = 70, after everybody's feet (60, 60, 72):
+    # alone, 20 frames from the others' ends (beyond 2 tolerance), it would make a group
+    # after the feet, against demonstration 1's own order (end before foot); step 3
+    # takes it out, and demonstration 1 is left without a turn at the stroke end
+    X = [_two_corner_demo(51, 21, 51)] * 3
+    turns = [turning_frames(x, radius=3.0) for x in X]
+    e, f = turns[0]
+    u_of_v = [np.interp(np.arange(X[0].shape[0]), [0, e, f, 120], [0, ue, uf, 150])
+              for ue, uf in ((50, 60), (70, 72), (50, 60))]
+    groups = group_turns(turns, u_of_v, X, radius=6.0, tolerance=8.0)
+    assert [sorted(g["members"].items()) for g in groups] == [
+        [(0, e), (2, e)], [(0, f), (1, f), (2, f)]]
+
+
+def test_snap_to_places_by_hand():
+    x = np.column_stack([np.arange(10.0), np.zeros(10)])
+    u = np.arange(10.0)
+    groups = [{"members": {0: 4}, "place": np.array([4.0, 0.0]), "frame": 4.0},
+              {"members": {}, "place": np.array([7.2, 1.0]), "frame": 6.0}]
+    frames = np.array([[0, 3, 5, 9], [0, 3, 5, 9]])
+    out = snap_to_places(frames, [1, 2], groups, [u, u], [x, x], np.array([0, 4, 6, 9.0]),
+                         window=1.5)
+    # demonstration 0: its own turn (4) for group 0; demonstration 1 is no member of
+    # group 0: its frame nearest (4, 0) within reference frames 2.5-5.5 is 4; group 1:
+    # the frame nearest (7.2, 1) within 4.5-7.5, frame 7
+    assert out.tolist() == [[0, 4, 7, 9], [0, 4, 7, 9]]
+    assert frames.tolist() == [[0, 3, 5, 9], [0, 3, 5, 9]]       # a copy
+    # the window limits the search: within 1 frame of 6 the nearest is 7 again, within
+    # 0.5 it is 6
+    out = snap_to_places(frames, [2], groups[1:], [u, u], [x, x], np.array([0, 4, 6, 9.0]),
+                         window=0.5)
+    assert out[:, 2].tolist() == [6, 6]
+
+
+def test_fill_time_gaps_by_hand():
+    progress = np.r_[0.0, 0.1, 0.9, 1.0]
+    np.testing.assert_allclose(fill_time_gaps(np.array([0.0, 1, 2, 3]), progress, 10.0, 2.0),
+                               [0, 1, 1.25, 1.5, 1.75, 2, 3])
+    # a gap of exactly max_gap is not split; 0 disables
+    np.testing.assert_allclose(fill_time_gaps(np.array([0.0, 1, 2, 3]), progress, 10.0, 8.0),
+                               [0, 1, 2, 3])
+    np.testing.assert_allclose(fill_time_gaps(np.array([0.0, 3]), progress, 10.0, 0.0),
+                               [0, 3])
+    # where progress jumps between two frames, the added frames lie between them
+    jump = np.r_[0.0, 0.1, 0.1, 0.9, 1.0]
+    out = fill_time_gaps(np.array([0.0, 1, 3, 4]), jump, 10.0, 2.0)
+    assert out.tolist()[:2] == [0.0, 1.0] and np.all(np.diff(out) > 0)
+    assert np.all((out[2:-2] > 2) & (out[2:-2] < 3))
+
+
+def test_thin_in_time_keeps_the_ends_and_the_corners_first():
+    times = np.array([0.0, 0.01, 0.02, 0.5, 0.51, 0.549, 1.0])
+    corner = np.array([False, False, True, False, False, False, False])
+    assert thin_in_time(times, corner, 0.05).tolist() == [True, False, True, True, False,
+                                                          False, True]
+    # exactly min_gap apart is kept
+    assert thin_in_time(np.array([0.0, 0.05, 0.1]), np.zeros(3, bool), 0.05).all()
+
+
+def test_turning_frames_sees_a_corner_where_the_tool_trembles_at_rest():
+    # an L whose corner is held for 100 frames with a 0.1-unit scribble: measured by arc
+    # length, the scribble hides the corner (the points a radius of arc away are
+    # within the scribble); measured by distance, the corner is found, inside the dwell
+    rng = np.random.default_rng(0)
+    a = np.column_stack([np.linspace(0, 10, 101), np.zeros(101)])
+    dwell = np.array([10.0, 0.0]) + rng.normal(0.0, 0.1, (100, 2))
+    b = np.column_stack([np.full(100, 10.0), np.linspace(0, 10, 101)[1:]])
+    f = turning_frames(np.vstack([a, dwell, b]), radius=1.0)
+    assert f.size == 1 and 100 <= f[0] <= 201
 
 
 def test_cluster_members_by_hand():

@@ -254,3 +254,161 @@ def test_errors():
         smoothing_spline(x, Y, w, smooth=1.5)
     with pytest.raises(ValueError, match="x should not contain NaN"):
         smoothing_spline(np.r_[x[:5], np.nan], Y, w)
+
+
+# ------------------------------------------------------------------ stops (holds)
+from scipy.interpolate import CubicSpline  # noqa: E402
+
+from keytraj.spline import (  # noqa: E402
+    _eval_pieces,
+    _held_values,
+    _reinsch,
+    _reinsch_clamped,
+    _values,
+    fit_key_points,
+)
+
+
+def _roughness_form(x, bc):
+    """``K`` with ``int f''^2 = g^T K g`` for the cubic spline through the values g at the
+    knots x with boundary conditions ``bc`` (scipy's CubicSpline; f'' is piecewise
+    linear, so the integral over each piece is exact)."""
+    n = x.shape[0]
+
+    def q(g):
+        c2 = CubicSpline(x, g, bc_type=bc).derivative(2)
+        a, b, h = c2(x[:-1]), c2(x[1:]), np.diff(x)
+        return float(np.sum(h * (a * a + a * b + b * b) / 3.0))
+
+    E = np.eye(n)
+    diag = np.array([q(E[i]) for i in range(n)])
+    K = np.diag(diag)
+    for i in range(n):
+        for j in range(i + 1, n):
+            K[i, j] = K[j, i] = 0.5 * (q(E[i] + E[j]) - diag[i] - diag[j])
+    return K
+
+
+def _constrained_oracle(x, y, w, lam, bc, fixed):
+    """Minimiser over the knot values g of sum_free w (y - g)^2 + lam g^T K g with
+    g = y at the ``fixed`` knots: the dense normal equations."""
+    K = _roughness_form(x, bc)
+    free = ~fixed
+    A = np.diag(np.where(free, w, 0.0)) + lam * K
+    g = y.copy()
+    rhs = np.where(free, w * y, 0.0) - A[:, fixed] @ y[fixed]
+    if not free.any():
+        return g, 1.0
+    g[free] = np.linalg.solve(A[np.ix_(free, free)], rhs[free])
+    return g, np.linalg.cond(A[np.ix_(free, free)])
+
+
+@pytest.mark.parametrize("clamp", [(True, True), (True, False), (False, True)])
+@pytest.mark.parametrize("n", [2, 3, 9, 25])
+def test_clamped_smoothing_spline_is_the_constrained_minimiser(clamp, n):
+    """_reinsch_clamped against a dense oracle built on scipy's CubicSpline: the ends
+    with infinite weight (fixed values) where clamped, slope 0 there, natural where free."""
+    if n == 2 and not all(clamp):
+        n = 3
+    rng = np.random.default_rng(n)
+    x = np.sort(rng.uniform(0.0, 4.0, n)) + np.arange(n) * 0.05
+    y = rng.normal(size=n)
+    w = rng.uniform(0.5, 2.0, n)
+    lam = 0.2
+    winv = 1.0 / w
+    fixed = np.zeros(n, dtype=bool)
+    fixed[0], fixed[-1] = clamp
+    winv[fixed] = 0.0
+    bc = ((1, 0.0) if clamp[0] else (2, 0.0), (1, 0.0) if clamp[1] else (2, 0.0))
+    g, gamma = _reinsch_clamped(x, y[:, None], winv, lam, *clamp)
+    ref, cond = _constrained_oracle(x, y, w, lam, bc, fixed)
+    tol = 10 * cond * np.finfo(float).eps * max(1.0, np.abs(y).max())
+    np.testing.assert_allclose(g[:, 0], ref, rtol=0, atol=tol)
+    # the pieces are the clamped/natural cubic spline through g, and its second
+    # derivatives are gamma
+    cs = CubicSpline(x, g[:, 0], bc_type=bc)
+    grid = np.linspace(x[0], x[-1], 97)
+    np.testing.assert_allclose(_eval_pieces(x, g, gamma, grid)[:, 0], cs(grid),
+                               rtol=0, atol=tol)
+    np.testing.assert_allclose(gamma[:, 0], cs(x, 2), rtol=0,
+                               atol=tol / np.diff(x).min() ** 2)
+    for end, is_clamped in zip((x[0], x[-1]), clamp):
+        if is_clamped:
+            assert abs(cs(end, 1)) <= tol / np.diff(x).min()
+
+
+def test_clamped_solver_without_clamps_is_the_reinsch_solver():
+    x, Y, w = _data(30, d=2, seed=4)
+    g1, gamma1 = _reinsch(x, Y, w, 0.05)
+    g2, gamma2 = _reinsch_clamped(x, Y, 1.0 / w, 0.05, False, False)
+    tol = _solver_tolerance(x, w, 1.0 / 1.05, np.abs(Y).max())
+    np.testing.assert_allclose(g2, g1, rtol=0, atol=tol)
+    np.testing.assert_allclose(gamma2, gamma1, rtol=0, atol=tol / np.diff(x).min() ** 2)
+
+
+def _held_case(seed=5):
+    rng = np.random.default_rng(seed)
+    x = np.linspace(0.0, 10.0, 41)
+    Y = np.column_stack([np.sin(x), np.cos(0.5 * x)]) + rng.normal(0, 0.02, (41, 2))
+    return x, Y, rng.uniform(0.5, 1.5, 41)
+
+
+def test_a_hold_stops_every_held_column_and_meets_it_at_zero_velocity():
+    x, Y, w = _held_case()
+    grid = np.arange(0.0, 10.0 + 1e-9, 0.001)
+    value = np.array([0.3, -0.4])
+    out = _held_values(x, Y, w, 0.01, grid, [(4.0, 5.5, value, np.array([True, True]))])
+    hold = (grid >= 4.0) & (grid <= 5.5)
+    assert np.all(out[hold] == value)                     # exactly still
+    v = np.gradient(out, grid, axis=0)
+    for t in (4.0, 5.5):                                  # continuous, slope 0 there
+        k = np.searchsorted(grid, t)
+        np.testing.assert_allclose(out[k - 3:k + 4], np.broadcast_to(value, (7, 2)),
+                                   atol=1e-4)
+        assert np.abs(v[k - 3:k + 4]).max() < 0.05
+    # away from the hold, the fit still follows the data
+    far = (grid < 3.0) | (grid > 6.5)
+    assert np.abs(out[far] - np.column_stack([np.sin(grid), np.cos(0.5 * grid)])[far]
+                  ).max() < 0.1
+
+
+def test_a_column_that_is_not_held_ignores_the_hold():
+    x, Y, w = _held_case()
+    grid = np.linspace(0.0, 10.0, 501)
+    out = _held_values(x, Y, w, 0.01, grid, [(4.0, 5.5, np.zeros(2), np.array([True, False]))])
+    free = _values(x, Y, w, 0.01, grid)
+    np.testing.assert_array_equal(out[:, 1], free[:, 1])
+    assert not np.allclose(out[:, 0], free[:, 0])
+
+
+def test_holds_at_the_ends_and_back_to_back():
+    x, Y, w = _held_case()
+    grid = np.linspace(0.0, 10.0, 1001)
+    a, b, c = np.array([1.0, 1.0]), np.array([0.0, 0.5]), np.array([-1.0, 0.2])
+    held = np.array([True, True])
+    out = _held_values(x, Y, w, 0.01, grid, [(0.0, 1.0, a, held), (5.0, 6.0, b, held),
+                                             (6.0 + 1e-9, 7.0, c, held),
+                                             (9.0, 10.0, a, held)])
+    for (t0, t1), v in (((0.0, 1.0), a), ((5.0, 6.0), b), ((6.01, 7.0), c), ((9.0, 10.0), a)):
+        sel = (grid >= t0) & (grid <= t1)
+        assert np.all(out[sel] == v)
+    assert np.isfinite(out).all()
+
+
+def test_fit_key_points_without_holds_is_unchanged():
+    """The paper's path: with no holds, bit for bit the plain spline."""
+    x, Y, w = _held_case()
+    plain = fit_key_points(x, Y, w, duration=10.0, rate=50.0, smooth=0.975, n_states=8)
+    empty = fit_key_points(x, Y, w, duration=10.0, rate=50.0, smooth=0.975, n_states=8,
+                           holds=[])
+    assert plain[2] == empty[2]
+    np.testing.assert_array_equal(plain[1], empty[1])
+    # motion_duration only sets the smoothing: the same as duration by default
+    again = fit_key_points(x, Y, w, duration=10.0, rate=50.0, smooth=0.975, n_states=8,
+                           motion_duration=10.0)
+    np.testing.assert_array_equal(plain[1], again[1])
+    held = fit_key_points(x, Y, w, duration=12.0, rate=50.0, smooth=0.975, n_states=8,
+                          motion_duration=10.0,
+                          holds=[(4.0, 5.0, np.zeros(2), np.array([True, True]))])
+    assert held[2] == plain[2] and held[0][-1] == pytest.approx(12.0)
+    assert np.all(held[1][(held[0] >= 4.0) & (held[0] <= 5.0)] == 0.0)

@@ -20,14 +20,19 @@ takes the correspondences from the alignment that the paper already computes:
    mean over demonstrations of their timing at each reference frame, so the
    generalized timing is a central timing (what eq. 5 approximates with mean state
    durations);
-4. :func:`turning_frames` and :func:`select_key_frames`: key points at the
-   reference's eq. (5) key times, at every sharp turn of any demonstration (mapped
-   onto the reference), and no further apart than a maximum gap;
-5. :func:`cluster_members`: the member of cluster j in demonstration m is X_m at
-   the frame G_m matches to key frame j; no demonstration can contribute a point of
-   another stroke, and no key point is null.
+4. :func:`turning_frames` and :func:`group_turns`: every sharp turn of every
+   demonstration, and the turns of different demonstrations that are one corner of
+   the task (by reference frame and by place, one turn per demonstration);
+5. :func:`select_key_frames`, :func:`fill_time_gaps` and :func:`thin_in_time`: key
+   points at the corners, at the reference's eq. (5) key times and no further apart
+   than a maximum gap, on the reference and in the generalized time, and no closer
+   in time than half the key-point separation (corners first);
+6. :func:`cluster_members` and :func:`snap_to_places`: the member of cluster j in
+   demonstration m is X_m at the frame G_m matches to key frame j, or, for a corner,
+   its own turn there (or its frame nearest the corner); no demonstration can
+   contribute a point of another stroke, and no key point is null.
 
-6. :func:`correspond` runs 1-5 for the learner; :func:`align_by_state` is the
+7. :func:`correspond` runs 1-6 for the learner; :func:`align_by_state` is the
    paper's own alignment (``preset="paper"``), which keeps the HMM-state key points
    and only re-times them through the DTW paths (Section IV-A).
 
@@ -48,13 +53,12 @@ from . import dtw as _dtw
 #: (:func:`snap_to_places`).
 TURN_TOLERANCE = 0.5
 
-__all__ = ["coarse_indices", "upsample_map", "map_to_path", "dba_update", "refine_reference", "matched_frames", "average_progress",
-           "median_progress", "group_turns", "snap_to_places", "fill_time_gaps",
-           "thin_in_time",
-           "geometric_median",
-           "turning_frames", "select_key_frames", "cluster_members", "alignment_scale",
+__all__ = ["coarse_indices", "upsample_map", "map_to_path", "dba_update", "refine_reference",
+           "matched_frames", "average_progress", "median_progress", "turning_frames",
+           "group_turns", "select_key_frames", "fill_time_gaps", "thin_in_time",
+           "cluster_members", "snap_to_places", "geometric_median", "alignment_scale",
            "Correspondence", "correspond", "align_by_state", "state_key_times",
-           "cluster_centers"]
+           "cluster_centers", "TURN_TOLERANCE"]
 
 
 def matched_frames(path, n_reference: int) -> np.ndarray:
@@ -365,37 +369,23 @@ def turning_frames(x, *, radius: float, min_angle: float = np.deg2rad(45.0)) -> 
     return np.asarray(out, dtype=np.int64)
 
 
-def _merge_close(frames, min_separation):
-    """Merge sorted frames closer than ``min_separation`` into their median."""
-    if frames.size == 0:
-        return frames
-    frames = np.sort(frames)
-    groups = np.split(frames, np.flatnonzero(np.diff(frames) >= min_separation) + 1)
-    return np.array([float(np.median(g)) for g in groups])
-
-
-def select_key_frames(base, turns, n_reference: int, *, min_separation: float,
-                      max_gap: float, merge_turns: bool = True) -> np.ndarray:
-    """Key frames on the reference: the ends, then turns, then the base key points.
+def select_key_frames(base, corners, n_reference: int, *, min_separation: float,
+                      max_gap: float) -> np.ndarray:
+    """Key frames on the reference: the ends, then the corners, then the base key points.
 
     Parameters
     ----------
     base : array_like (J,)
         The reference's own key frames (eq. 5).
-    turns : array_like (T,)
-        Turning frames of every demonstration, mapped onto the reference, or (with
-        ``merge_turns=False``) one frame per corner (:func:`group_turns`).
+    corners : array_like (C,)
+        One reference frame per corner (:func:`group_turns`); each is kept, unless
+        it lies within ``min_separation / 2`` of an end.
     n_reference : int
         R; frames 0 and R - 1 are always key frames.
     min_separation : float
-        Turns closer than this are merged (their median). Then, in the order
-        ends, turns, base, a frame is kept only if it lies at least
-        ``min_separation / 2`` from every frame kept so far: two clusters a frame
-        apart would make the spline zig-zag between their centres.
-    merge_turns : bool, default True
-        False: the turns are distinct corners, each kept (between the ends, and
-        at least ``min_separation / 2`` from the ends); the separation applies to the
-        base frames only.
+        A base frame is kept only if it lies at least ``min_separation / 2`` from
+        every frame kept so far: two clusters a frame apart would make the spline
+        zig-zag between their centres.
     max_gap : float
         Consecutive key frames further apart get evenly spaced frames between them.
 
@@ -408,19 +398,14 @@ def select_key_frames(base, turns, n_reference: int, *, min_separation: float,
     --------
     >>> select_key_frames([10, 30, 31], [29.0, 29.5], 50, min_separation=4,
     ...                   max_gap=0).tolist()
-    [0.0, 10.0, 29.25, 49.0]
+    [0.0, 10.0, 29.0, 29.5, 49.0]
     """
     last = float(n_reference - 1)
-    turns = np.asarray(turns, dtype=float)
-    base = np.asarray(base, dtype=float)
-    kept = [0.0, last]
-    if merge_turns:
-        base = np.concatenate([_merge_close(turns, min_separation), base])
-    else:
-        kept += [float(f) for f in np.unique(turns)
-                 if 0.5 * min_separation <= f <= last - 0.5 * min_separation]
-    for f in base:
-        if 0 < f < last and min(abs(f - k) for k in kept) >= 0.5 * min_separation:
+    half = 0.5 * min_separation
+    kept = [0.0, last] + [float(f) for f in np.unique(np.asarray(corners, dtype=float))
+                          if half <= f <= last - half]
+    for f in np.asarray(base, dtype=float):
+        if 0 < f < last and min(abs(f - k) for k in kept) >= half:
             kept.append(float(f))
     frames = np.unique(kept)
     if max_gap > 0:
@@ -430,47 +415,6 @@ def select_key_frames(base, turns, n_reference: int, *, min_separation: float,
             pieces.append(np.linspace(f0, f1, k + 1)[1:])
         frames = np.concatenate(pieces)
     return frames
-
-
-def snap_to_turns(frames, turns, u_of_v, key_frames, window: float) -> np.ndarray:
-    """Move cluster members onto the demonstration's own turning frames.
-
-    DTW matches a corner of the reference to within a few frames of the corner of
-    each demonstration; at a sharp turn those frames are millimetres off the turn.
-    Where demonstration m has a turning frame whose reference frame lies within
-    ``window`` of key frame j, its member of cluster j becomes that turning frame.
-
-    Parameters
-    ----------
-    frames : ndarray (M, K) int
-        Members from :func:`cluster_members`; a modified copy is returned.
-    turns : list of ndarray (T_m,) int
-        :func:`turning_frames` of every demonstration.
-    u_of_v : list of ndarray (N_m,)
-        Reference frame of every demonstration frame
-        (:func:`keytraj.dtw.dtw_path_to_map`).
-    key_frames : ndarray (K,)
-    window : float
-        Reference frames.
-
-    Returns
-    -------
-    ndarray (M, K) int
-        Still non-decreasing along K for every m.
-    """
-    out = np.array(frames, copy=True)
-    for m, (t, u) in enumerate(zip(turns, u_of_v)):
-        if t.size == 0:
-            continue
-        ut = u[t]
-        idx = np.clip(np.searchsorted(ut, key_frames), 1, max(t.size - 1, 1))
-        cand = np.stack([idx - 1, np.minimum(idx, t.size - 1)])
-        dist = np.abs(ut[cand] - key_frames[None, :])
-        best = cand[np.argmin(dist, axis=0), np.arange(key_frames.size)]
-        close = np.abs(ut[best] - key_frames) <= window
-        out[m, close] = t[best[close]]
-        out[m] = np.maximum.accumulate(out[m])
-    return out
 
 
 def group_turns(turns, u_of_v, positions, *, radius: float, tolerance: float,
@@ -680,11 +624,15 @@ def fill_time_gaps(key_frames, progress, duration: float, max_gap: float) -> np.
     frames = np.arange(len(progress), dtype=float)
     times = np.interp(key_frames, frames, progress) * duration
     pieces = [key_frames[:1]]
-    ramp = progress + np.arange(len(progress)) * 1e-12      # strictly increasing
+    # the inverse of progress (on a flat, its last frame: beyond it progress rises)
+    p = np.asarray(progress, dtype=float)
+    level, back = np.unique(p[::-1], return_index=True)
+    first = p.size - 1 - back
     for f0, f1, t0, t1 in zip(key_frames[:-1], key_frames[1:], times[:-1], times[1:]):
         k = int(np.ceil((t1 - t0) / max_gap - 1e-9))
         if k > 1:
-            inner = np.interp(np.linspace(t0, t1, k + 1)[1:-1] / duration, ramp, frames)
+            inner = np.interp(np.linspace(t0, t1, k + 1)[1:-1] / duration, level,
+                              frames[first])
             inner = inner[(inner > f0) & (inner < f1)]
             pieces.append(np.unique(inner))
         pieces.append([f1])
@@ -994,8 +942,7 @@ def correspond(demonstrations, reference_warped, reference_key_times, state_key_
                          else 0.0, tolerance=window,
                          reference=reference_refined[:, position_columns])
     key_frames = select_key_frames(reference_key_times, [g["frame"] for g in groups], L,
-                                   min_separation=min_separation, max_gap=key_gap / dt,
-                                   merge_turns=False)
+                                   min_separation=min_separation, max_gap=key_gap / dt)
     duration = (L - 1) * dt
     key_frames = fill_time_gaps(key_frames, progress, duration, key_gap)
     frames, _ = cluster_members(demonstrations, v_of_u, key_frames)

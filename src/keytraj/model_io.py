@@ -16,6 +16,12 @@ A model file is a NumPy ``.npz`` archive (a zip of ``.npy`` arrays) read with
     the arrays concatenated along axis 0, and the M + 1 row offsets.
 ``feature_stats.<field>``
     The fields of the feature normalisation statistics.
+``rests.<field>``
+    The stops ``rests_`` (:class:`keytraj.rests.Rest`), one row per stop: ``time``,
+    ``duration``, ``n_demonstrations`` (G,), ``position``, ``held`` (G, D),
+    ``reference_frames`` (G, 2), and ``durations.data``/``durations.offsets`` (each
+    stop's demonstrations' rest durations).  A file without them (written before
+    rests were kept) loads with ``rests_ = []``.
 
 A reader refuses a file whose ``format`` is not ``keytraj-model`` or whose
 ``format_version`` is newer than it knows.
@@ -59,8 +65,9 @@ _JSON = ("columns_", "sources_", "timings_", "adaptations_")
 _OPTIONAL_ARRAYS = (
     "state_key_frames_", "state_null_mask_", "state_key_points_", "state_key_times_",
     "reference_refined_", "reference_key_frames_", "turn_frames_", "cluster_centers_",
+    "corner_clusters_",
 )
-_OPTIONAL_JSON = ("params_", "alignment_stride_", "refine_updates_")
+_OPTIONAL_JSON = ("params_", "alignment_stride_", "refine_updates_", "rest_threshold_")
 
 
 def _version():
@@ -78,6 +85,57 @@ def _to_builtin(value):
     if isinstance(value, dict):
         return {str(k): _to_builtin(v) for k, v in value.items()}
     return value
+
+
+def _rest_arrays(rests, D):
+    """The ``rests.*`` arrays of ``rests_`` (see the module notes)."""
+    G = len(rests)
+    durations = [np.asarray(r.durations, dtype=float) for r in rests]
+    return {
+        "rests.time": np.array([r.time for r in rests], dtype=float),
+        "rests.duration": np.array([r.duration for r in rests], dtype=float),
+        "rests.n_demonstrations": np.array([r.n_demonstrations for r in rests],
+                                           dtype=np.int64),
+        "rests.position": np.array([r.position for r in rests], dtype=float).reshape(G, D),
+        "rests.held": np.array([r.held for r in rests], dtype=bool).reshape(G, D),
+        "rests.reference_frames": np.array([r.reference_frames for r in rests],
+                                           dtype=float).reshape(G, 2),
+        "rests.durations.data": (np.concatenate(durations) if durations
+                                 else np.zeros(0)),
+        "rests.durations.offsets": np.concatenate(
+            [[0], np.cumsum([d.size for d in durations])]).astype(np.int64),
+    }
+
+
+def _read_rests(npz, path, D):
+    """``rests_`` from the ``rests.*`` arrays; ``[]`` for a file without them."""
+    from .rests import Rest
+
+    if "rests.time" not in npz:
+        return []
+    names = ("time", "duration", "n_demonstrations", "position", "held",
+             "reference_frames", "durations.data", "durations.offsets")
+    a = {n: npz["rests." + n] for n in names if "rests." + n in npz}
+    missing = [n for n in names if n not in a]
+    if missing:
+        raise _bad(path, f"array 'rests.{missing[0]}' is missing")
+    G = a["time"].shape[0] if a["time"].ndim == 1 else -1
+    shapes = {"time": (G,), "duration": (G,), "n_demonstrations": (G,),
+              "position": (G, D), "held": (G, D), "reference_frames": (G, 2),
+              "durations.offsets": (G + 1,)}
+    for n, shape in shapes.items():
+        if G < 0 or a[n].shape != shape or a[n].dtype.kind not in "biuf":
+            raise _bad(path, f"'rests.{n}' should be numeric with shape {shape}, got "
+                             f"{a[n].dtype} {a[n].shape}")
+    off = a["durations.offsets"]
+    if off.dtype.kind not in "iu" or off[0] != 0 or (np.diff(off) < 0).any() \
+            or off[-1] != a["durations.data"].shape[0]:
+        raise _bad(path, "'rests.durations.offsets' should be non-decreasing row offsets "
+                         f"from 0 to {a['durations.data'].shape[0]}")
+    return [Rest(float(a["time"][g]), float(a["duration"][g]), a["position"][g].copy(),
+                 int(a["n_demonstrations"][g]), a["held"][g].astype(bool),
+                 tuple(float(v) for v in a["reference_frames"][g]),
+                 a["durations.data"][off[g]:off[g + 1]].copy()) for g in range(G)]
 
 
 def save_model(model, path):
@@ -109,6 +167,7 @@ def save_model(model, path):
         items = [np.asarray(a) for a in getattr(model, name)]
         arrays[name + ".data"] = np.concatenate(items, axis=0)
         arrays[name + ".offsets"] = np.concatenate([[0], np.cumsum([a.shape[0] for a in items])])
+    arrays.update(_rest_arrays(getattr(model, "rests_", []), len(model.columns_)))
     stats = getattr(model, "feature_stats_", None)
     stats_fields = []
     if stats is not None and dataclasses.is_dataclass(stats):
@@ -345,6 +404,7 @@ def _read(npz, path, cls):
     for name in _SCALARS + _JSON:
         setattr(model, name, scalars[name])
     model.columns_ = tuple(model.columns_)
+    model.rests_ = _read_rests(npz, path, len(model.columns_))
     model.timings_ = {k: tuple(v) for k, v in model.timings_.items()}
     fields = meta.get("feature_stats_fields", [])
     if not isinstance(fields, list) or not all(isinstance(f, str) for f in fields):

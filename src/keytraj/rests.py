@@ -136,14 +136,19 @@ def _runs(mask) -> np.ndarray:
 def detect_rests(x, dt: float, *, threshold: float, min_duration: float) -> np.ndarray:
     """The rests of one demonstration: runs of low speed lasting ``min_duration`` or more.
 
-    A frame is slow when its speed (:func:`frame_speed` of the position columns) is
-    below ``threshold``.  Slow runs separated by fewer than ``min_duration / 4``
-    seconds of faster frames are joined first (a tremor spike does not split a
-    rest), then runs shorter than ``min_duration`` are dropped.  Each rest is then
-    trimmed to its still core: from its first to its last frame slower than
-    ``max(threshold / 3, 2 s_med)``, where ``s_med`` is the median speed of the rest
-    (its tremor), so that its duration does not depend on how slowly the tool
-    creeps in and out of it (the threshold finds a rest; the core measures it).
+    1. A frame is slow when its speed over ``min_duration`` (its displacement
+       between the frames ``min_duration / 2`` before and after it, divided by
+       that time; :func:`frame_speed`) is below ``threshold``: a tool held still
+       but trembling moves back and forth, not away.
+    2. Slow runs separated by fewer than ``min_duration / 4`` seconds of faster
+       frames are joined (a tremor spike does not split a rest); runs shorter than
+       ``min_duration`` are dropped.
+    3. Each rest is then measured: from the first to the last frame, within the
+       run widened by ``min_duration / 2`` on both sides, whose frame-to-frame speed
+       (central differences) is below ``max(threshold / 3, 3 s_med)``, where
+       ``s_med`` is the median of that speed over the middle half of the run (the
+       tremor of the tool held still).  The window of step 1 finds a rest; this step
+       measures it where the tool is still, whatever its approach.
 
     Parameters
     ----------
@@ -163,11 +168,14 @@ def detect_rests(x, dt: float, *, threshold: float, min_duration: float) -> np.n
     Examples
     --------
     >>> x = np.r_[np.arange(10.0), np.full(30, 10.0), 10 + np.arange(1, 11.0)][:, None]
-    >>> detect_rests(x, 0.01, threshold=150.0, min_duration=0.2).tolist()
-    [[10, 40]]
+    >>> detect_rests(x, 0.01, threshold=50.0, min_duration=0.2).tolist()
+    [[11, 39]]
+
+    (Frames 10 and 39 end and start the motion: their central-difference speed is half
+    the motion's.)
     """
-    speed = frame_speed(x, dt, max(1, int(round(min_duration / 4.0 / dt))))
-    slow = speed < threshold
+    half = max(1, int(round(0.5 * min_duration / dt)))
+    slow = frame_speed(x, dt, half) < threshold
     runs = _runs(slow)
     if runs.size == 0:
         return np.zeros((0, 2), dtype=np.int64)
@@ -181,10 +189,14 @@ def detect_rests(x, dt: float, *, threshold: float, min_duration: float) -> np.n
     out = np.array(joined, dtype=np.int64)
     keep = (out[:, 1] - out[:, 0]) * dt >= min_duration - 1e-9
     out = out[keep].reshape(-1, 2)
+    speed = frame_speed(x, dt)
     for r in out:
-        s = speed[r[0]:r[1]]
-        core = np.flatnonzero(s < max(threshold / 3.0, 2.0 * float(np.median(s))))
-        r[:] = r[0] + core[0], r[0] + core[-1] + 1
+        lo, hi = max(0, r[0] - half), min(x.shape[0], r[1] + half)
+        q = (r[1] - r[0]) // 4
+        limit = max(threshold / 3.0, 3.0 * float(np.median(speed[r[0] + q:r[1] - q])))
+        still = lo + np.flatnonzero(speed[lo:hi] < limit)
+        if still.size:
+            r[:] = still[0], still[-1] + 1
     return out
 
 
@@ -349,12 +361,15 @@ def shared_rests(groups, demonstrations, u_of_v, *, dt: float, n_demonstrations:
 def insert_rests(key_frames, key_times, progress, duration: float, kept):
     """Give every kept rest its median duration in the generalized time.
 
-    The generalized time of reference frame u is ``progress(u) * duration``.  A
-    rest covering reference frames ``[u0, u1]`` starts at ``progress(u0) *
-    duration`` (plus what the rests before it added) and lasts its median duration
-    d; every key time after ``u1`` moves by the difference between d and
-    ``(progress(u1) - progress(u0)) * duration``, so the motion around the rest keeps
-    the demonstrations' median timing, and the key times inside ``[u0, u1]`` are
+    The generalized time of reference frame u is ``progress(u) * duration``, the
+    demonstrations' median timing.  A rest covering reference frames ``[u0, u1]``
+    spans ``[t0, t1]`` there, and smears: the median timing is a compromise of
+    demonstrations that rest for different lengths.  The stop is centred on that
+    span and lasts the median duration d of the demonstrations' rests; the
+    difference ``d - (t1 - t0)`` is taken half from the motion before it (compressed
+    or stretched linearly back to the previous stop, or the start) and half from the
+    motion after it (shifted), so that the stop and the motion on both sides keep
+    the median timing as closely as they can.  Key times inside ``[t0, t1]`` are
     mapped linearly onto the stop (the columns that are not held still fit them).
 
     Parameters
@@ -382,32 +397,40 @@ def insert_rests(key_frames, key_times, progress, duration: float, kept):
     Examples
     --------
     >>> progress = np.linspace(0.0, 1.0, 11)          # 10 s over reference frames 0-10
-    >>> rest = {"reference_frames": (4.0, 6.0), "duration": 5.0}
-    >>> times, starts, total = insert_rests([0, 5, 8, 10], [0, 5, 8, 10], progress, 10.0,
-    ...                                     [rest])
-    >>> times.tolist(), starts.tolist(), total
-    ([0.0, 6.5, 11.0, 13.0], [4.0], 13.0)
+    >>> rest = {"reference_frames": (4.0, 6.0), "duration": 4.0}
+    >>> times, starts, total = insert_rests([0, 2, 5, 8, 10], [0, 2, 5, 8, 10], progress,
+    ...                                     10.0, [rest])
+    >>> np.round(times, 9).tolist(), starts.tolist(), total
+    ([0.0, 1.5, 5.0, 9.0, 11.0], [3.0], 11.0)
     """
-    key_frames = np.asarray(key_frames, dtype=float)
     old = np.asarray(key_times, dtype=float)
-    times = old.copy()
+    key_frames = np.asarray(key_frames, dtype=float)
     frames = np.arange(len(progress), dtype=float)
-    starts = []
-    shift = 0.0
+    # breakpoints of the piecewise-linear map from the old times to the new ones
+    src, dst, starts = [0.0], [0.0], []
+    inside = np.zeros(old.size, dtype=bool)
     for r in kept:
         u0, u1 = r["reference_frames"]
         t0, t1 = np.interp([u0, u1], frames, progress) * duration
-        start = t0 + shift
+        d = r["duration"]
+        shift = dst[-1] - src[-1]
+        start = max(dst[-1], 0.5 * (t0 + t1) + shift - 0.5 * d)
+        src += [t0, t1]
+        dst += [start, start + d]
         starts.append(start)
-        inside = (key_frames >= u0) & (key_frames <= u1)
-        span = t1 - t0
-        frac = (np.clip((old[inside] - t0) / span, 0.0, 1.0) if span > 0
-                else np.full(int(inside.sum()), 0.5))
-        times[inside] = start + frac * r["duration"]
-        extra = r["duration"] - span
-        times[key_frames > u1] += extra
-        shift += extra
-    return times, np.asarray(starts, dtype=float), duration + shift
+        inside |= (key_frames >= u0) & (key_frames <= u1)
+    src.append(duration)
+    dst.append(duration + dst[-1] - src[-2])
+    src, dst = np.asarray(src), np.asarray(dst)
+    times = np.interp(old, src, dst)
+    for r, start in zip(kept, starts):
+        u0, u1 = r["reference_frames"]
+        sel = (key_frames >= u0) & (key_frames <= u1)
+        t0, t1 = np.interp([u0, u1], frames, progress) * duration
+        frac = (np.clip((old[sel] - t0) / (t1 - t0), 0.0, 1.0) if t1 > t0
+                else np.full(int(sel.sum()), 0.5))
+        times[sel] = start + frac * r["duration"]
+    return np.maximum.accumulate(times), np.asarray(starts, dtype=float), float(dst[-1])
 
 
 @dataclass(frozen=True)

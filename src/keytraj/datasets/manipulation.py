@@ -304,14 +304,16 @@ def _make_set(name, make_pieces, *, speeds, demos_per_subject, rate, random_stat
 
     ``make_pieces(rng, style, habits, speed, subject) -> (pieces, rests, hesitations)``:
     the demonstration's pieces, the indices of its holds at each of ``rest_points``
-    (every demonstration makes them, in task order) and at each of
-    ``hesitation_points`` (``None`` where this demonstration does not stop there).
+    (every demonstration makes them, in task order) and at each hesitation of the
+    task (``None`` where this demonstration does not stop there).
+    ``hesitation_points`` ``None``: each hesitation's place is the mean of the points
+    where the demonstrations that make it hold.
     """
     speeds = _check_speeds(speeds)
     demos_per_subject = check_int(demos_per_subject, "demos_per_subject", min_value=1)
     rate = check_float(rate, "rate", min_value=_MIN_RATE)
     root = _root_seed(random_state)
-    demos, times, subjects, rest_at, hes_at = [], [], [], [], []
+    demos, times, subjects, rest_at, hes_at, hes_places = [], [], [], [], [], []
     for subject, speed in enumerate(speeds, start=1):
         srng = _stream(root, _MANIPULATION_STREAM, _SUBJECT_STREAM, subject)
         style = _subject_style(srng)
@@ -331,11 +333,17 @@ def _make_set(name, make_pieces, *, speeds, demos_per_subject, rate, random_stat
             rest_at.append([(starts[k], pieces[k].duration) for k in rests])
             hes_at.append([(np.nan, np.nan) if k is None else (starts[k], pieces[k].duration)
                            for k in hes])
+            if any(k is not None for k in hes):
+                hes_places.append([pieces[k].path[0] for k in hes])
 
     def truth(points, table):
         table = np.asarray(table, dtype=float).reshape(len(demos), len(points), 2)
         return tuple(RestTruth(np.array(p, dtype=float), table[:, j, 0], table[:, j, 1])
                      for j, p in enumerate(points))
+
+    if hesitation_points is None:          # where the hesitating demonstrations held
+        hesitation_points = [np.mean(p, axis=0) for p in zip(*hes_places)] if hes_places \
+            else []
 
     rests = truth(rest_points, rest_at)
     waypoints = np.array(rest_points, dtype=float)
@@ -384,8 +392,7 @@ def _pick_place(name, *, speeds, demos_per_subject, rate, random_state, grasp_re
                _HOME + [60.0, 0.0, 0.0]]
     return _make_set(name, make, speeds=speeds, demos_per_subject=demos_per_subject,
                      rate=rate, random_state=random_state, habits_fn=_pick_place_habits,
-                     rest_points=[_PICK, _PLACE],
-                     hesitation_points=[above] if hesitant else [],
+                     rest_points=[_PICK, _PLACE], hesitation_points=None,
                      contacts=[_PICK, _PLACE], obstacle=_OBSTACLE, nominal_path=nominal)
 
 
@@ -426,7 +433,7 @@ def pick_and_place(*, speeds=(180.0, 250.0, 330.0), demos_per_subject=4, rate=10
     --------
     >>> s = pick_and_place()
     >>> len(s), [round(r.median_duration, 2) for r in s.rests]
-    (12, [0.57, 0.58])
+    (12, [0.61, 0.52])
     """
     return _pick_place("pick_place", speeds=speeds, demos_per_subject=demos_per_subject,
                        rate=rate, random_state=random_state, grasp_rest=grasp_rest,
