@@ -183,9 +183,8 @@ def _compose(pieces, rate):
     """
     durations = np.array([p.duration for p in pieces])
     bounds = np.concatenate(([0.0], np.cumsum(durations)))
-    n = int(round(bounds[-1] * rate)) + 1
+    n = int(np.floor(bounds[-1] * rate + 1e-9)) + 1
     t = np.arange(n) / rate
-    t[-1] = min(t[-1], bounds[-1])
     which = np.clip(np.searchsorted(bounds, t, side="right") - 1, 0, len(pieces) - 1)
     position = np.empty((n, 3))
     angles = np.empty((n, 3))
