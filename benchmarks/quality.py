@@ -737,29 +737,36 @@ def _manipulation_summary(rows):
             "demo_clearance": float(min(demo_clear)) if demo_clear else None}
 
 
+def _table(rows, title, head, line):
+    """``title``, ``head``, a rule, then ``line(row)`` per row, a blank line between groups."""
+    lines = [title, head, "-" * len(head)]
+    last = None
+    for s in rows:
+        if last is not None and s["group"] != last:
+            lines.append("")
+        last = s["group"]
+        lines.append(line(s))
+    return "\n".join(lines)
+
+
 def format_summary(summary, title):
     head = (f"{'group':<11}{'candidate':<9}{'n':>4}{'win lin':>8}{'win dtw':>8}"
             f"{'ratio lin':>10}{'ratio dtw':>10}{'wp med':>8}{'wp max':>8}{'demo wp':>11}"
             f"  {'loop/kink/jerk/turn':<20}{'wall s':>7}{'ovs mm':>8}")
-    lines = [title, head, "-" * len(head)]
-    last = None
-    for s in summary:
-        if last is not None and s["group"] != last:
-            lines.append("")
-        last = s["group"]
+
+    def line(s):
         f = s["flags"]
         demo_wp = ("-" if s["demo_waypoint"] is None
                    else f"{s['demo_waypoint'][0]:.1f}/{s['demo_waypoint'][1]:.1f}")
         ok = s["n"] - s["failed"]
-        lines.append(
-            f"{s['group']:<11}{s['candidate']:<9}{s['n']:>4}"
-            f"{s['wins_linear']:>5}/{ok:<2}{s['wins_dtw']:>5}/{ok:<2}"
-            f"{_fmt(s['median_ratio_linear']):>10}{_fmt(s['median_ratio_dtw']):>10}"
-            f"{_fmt(s['waypoint_median'], '.1f'):>8}{_fmt(s['waypoint_max'], '.1f'):>8}"
-            f"{demo_wp:>11}  {f['loop']}/{f['kink']}/{f['jerk']}/{f['turning']:<14}"
-            f"{_fmt(s['median_wall_s'], '.2f'):>7}{_fmt(s.get('overshoot'), '.1f'):>8}"
-            + (f"  ({s['failed']} failed)" if s["failed"] else ""))
-    return "\n".join(lines)
+        return (f"{s['group']:<11}{s['candidate']:<9}{s['n']:>4}"
+                f"{s['wins_linear']:>5}/{ok:<2}{s['wins_dtw']:>5}/{ok:<2}"
+                f"{_fmt(s['median_ratio_linear']):>10}{_fmt(s['median_ratio_dtw']):>10}"
+                f"{_fmt(s['waypoint_median'], '.1f'):>8}{_fmt(s['waypoint_max'], '.1f'):>8}"
+                f"{demo_wp:>11}  {f['loop']}/{f['kink']}/{f['jerk']}/{f['turning']:<14}"
+                f"{_fmt(s['median_wall_s'], '.2f'):>7}{_fmt(s.get('overshoot'), '.1f'):>8}"
+                + (f"  ({s['failed']} failed)" if s["failed"] else ""))
+    return _table(summary, title, head, line)
 
 
 def format_manipulation(summary, title):
@@ -769,23 +776,19 @@ def format_manipulation(summary, title):
         return ""
     head = (f"{'group':<11}{'candidate':<9}{'rests kept':>11}{'stop/rest':>12}"
             f"{'hes stop s':>11}{'below mm':>9}{'demo':>6}{'clear mm':>9}{'demo':>6}")
-    lines = [title, head, "-" * len(head)]
-    last = None
-    for s in rows:
-        if last is not None and s["group"] != last:
-            lines.append("")
-        last = s["group"]
+
+    def line(s):
         kept = ("-" if not s.get("rests_total")
                 else f"{s['rests_kept']}/{s['rests_total']}")
         ratio = ("-" if s.get("rest_ratio") is None
                  else f"{s['rest_ratio'][0]:.2f}-{s['rest_ratio'][1]:.2f}")
-        lines.append(f"{s['group']:<11}{s['candidate']:<9}{kept:>11}{ratio:>12}"
-                     f"{_fmt(s.get('hesitation_stop'), '.2f'):>11}"
-                     f"{_fmt(s.get('contact_depth'), '.1f'):>9}"
-                     f"{_fmt(s.get('demo_contact_depth'), '.1f'):>6}"
-                     f"{_fmt(s.get('clearance'), '.0f'):>9}"
-                     f"{_fmt(s.get('demo_clearance'), '.0f'):>6}")
-    return "\n".join(lines)
+        return (f"{s['group']:<11}{s['candidate']:<9}{kept:>11}{ratio:>12}"
+                f"{_fmt(s.get('hesitation_stop'), '.2f'):>11}"
+                f"{_fmt(s.get('contact_depth'), '.1f'):>9}"
+                f"{_fmt(s.get('demo_contact_depth'), '.1f'):>6}"
+                f"{_fmt(s.get('clearance'), '.0f'):>9}"
+                f"{_fmt(s.get('demo_clearance'), '.0f'):>6}")
+    return _table(rows, title, head, line)
 
 
 def _machine():

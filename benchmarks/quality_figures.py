@@ -1,4 +1,4 @@
-"""Figures of the quality benchmark (docs/quality.md): the fill task and the LASA grid.
+"""Figures of the quality benchmark (docs/quality.md): fill, pick-and-place, LASA.
 
     python benchmarks/quality_figures.py [--candidates default,dba] [--seed 0]
                                          [--out docs/img/quality]
@@ -8,6 +8,9 @@ Writes, for the candidates named (``benchmarks/quality.py``'s ``CANDIDATES``):
 * ``fill_seed{S}.png``: the synthetic serpentine fill task seen from above, the
   demonstrations in grey, each candidate in its colour, the true waypoints as
   crosses;
+* ``pick_place_seed{S}.png``: the pick-and-place task from the side (x, z) with the
+  obstacle, and each candidate's speed over time (log scale) with the stops it
+  makes and the demonstrations' holds;
 * ``lasa_{candidate}.png``: a grid of LASA's 26 shapes, demonstrations in grey, the
   candidate's trajectory in colour.
 """
@@ -72,6 +75,44 @@ def fill_figure(candidates, seed, out):
     _save(fig, out / f"fill_seed{seed}.png")
 
 
+def pick_place_figure(candidates, seed, out):
+    """The pick-and-place from the side, and each candidate's speed over time."""
+    case = quality.load_cases(families=["pick_place"], seeds=[seed])[0]
+    rows = quality.evaluate_all({n: quality.CANDIDATES[n] for n in candidates}, case)
+    fig, (side, speed) = plt.subplots(2, 1, figsize=(10, 8.5))
+    for d in case.demos:
+        side.plot(d[:, 0], d[:, 2], color="0.7", lw=0.6)
+    lo, hi = case.truth["obstacle"]
+    side.add_patch(plt.Rectangle((lo[0], lo[2]), hi[0] - lo[0], hi[2] - lo[2],
+                                 color="0.85", zorder=0))
+    for row, colour in zip(rows, COLOURS):
+        name = row["candidate"]
+        if "error" in row:
+            continue
+        traj, t = case.cache["fitted"][name]
+        side.plot(traj[:, 0], traj[:, 2], color=colour, lw=1.2,
+                  label=f"{name}: {row['contact_depth'][0]:.1f} / "
+                        f"{row['contact_depth'][1]:.1f} mm below the contacts")
+        v = np.linalg.norm(np.gradient(traj[:, :3], t, axis=0), axis=1)
+        stops = ", ".join(f"{s:.2f}" for s in row["rest_stops"])
+        speed.semilogy(t, np.maximum(v, 1e-2), color=colour, lw=1.0,
+                       label=f"{name}: stops {stops} s")
+    speed.axhline(quality.STOP_SPEED, color="k", lw=0.6, ls=":")
+    holds = ", ".join(f"{r.median_duration:.2f}" for r in case.truth["rests"])
+    speed.set_title(f"speed (mm/s); a stop is below {quality.STOP_SPEED:g} mm/s (dotted); "
+                    f"the demonstrations' median holds: {holds} s", fontsize=9)
+    speed.set_xlabel("time (s)")
+    speed.legend(fontsize=8)
+    side.set_aspect("equal")
+    side.set_xlabel("x (mm)")
+    side.set_ylabel("z (mm)")
+    side.legend(fontsize=8, loc="upper left")
+    side.set_title(f"pick-and-place, seed {seed}: 12 demonstrations (grey), the obstacle "
+                   "(shaded)", fontsize=10)
+    fig.tight_layout()
+    _save(fig, out / f"pick_place_seed{seed}.png")
+
+
 def lasa_figure(candidate, out, colour="tab:red"):
     """The 26 LASA shapes in a grid: demonstrations grey, the candidate coloured."""
     cases = quality.load_cases(families=["lasa"])
@@ -104,7 +145,8 @@ def main(argv=None):
                     help="comma-separated, among " + ",".join(quality.CANDIDATES))
     ap.add_argument("--seed", type=int, default=0, help="seed of the fill task")
     ap.add_argument("--out", default=str(ROOT / "docs" / "img" / "quality"))
-    ap.add_argument("--no-lasa", action="store_true", help="only the fill figure")
+    ap.add_argument("--no-lasa", action="store_true",
+                    help="only the fill and pick-and-place figures")
     args = ap.parse_args(argv)
     names = [c.strip() for c in args.candidates.split(",") if c.strip()]
     unknown = [c for c in names if c not in quality.CANDIDATES]
@@ -112,6 +154,7 @@ def main(argv=None):
         ap.error(f"--candidates should be among {','.join(quality.CANDIDATES)}, got {unknown}")
     out = Path(args.out)
     fill_figure(names, args.seed, out)
+    pick_place_figure(names, args.seed, out)
     if not args.no_lasa:
         for name, colour in zip(names, COLOURS):
             lasa_figure(name, out, colour)

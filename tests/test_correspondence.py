@@ -379,3 +379,22 @@ def test_turning_frames_of_the_shortest_path_that_can_turn():
 def test_key_frames_fill_gaps_below_one_frame():
     frames = corr.select_key_frames([], [], 5, min_separation=1.0, max_gap=0.5)
     np.testing.assert_allclose(frames, np.arange(0.0, 4.01, 0.5))
+
+
+def test_with_clusters_replaces_and_orders_by_time():
+    x = np.arange(20.0)[:, None] * np.ones((1, 2))
+    c = corr.Correspondence(
+        reference_refined=x, refine_updates=0, stride=1, costs=np.zeros(1), paths=[],
+        state_key_times=np.zeros((1, 2)), key_frames=np.array([0.0, 5.0, 10.0, 19.0]),
+        turn_frames=np.zeros(0), frames=np.array([[0, 5, 10, 19]]),
+        points=x[[0, 5, 10, 19]][None], times=np.array([[0.0, 0.5, 1.0, 1.9]]),
+        progress=np.linspace(0, 1, 20), corners=np.array([False, True, False, False]))
+    out = corr.with_clusters(c, [x], np.array([[8, 3]]), np.array([8.0, 3.0]),
+                             np.array([0.8, 0.7]), np.array([False, False, True, False]))
+    # cluster 10 dropped; the new ones (times 0.7, 0.8) go in time order; a member never
+    # runs back behind the one before it (3 after 5 becomes 5)
+    np.testing.assert_allclose(out.times[0], [0.0, 0.5, 0.7, 0.8, 1.9])
+    assert out.frames.tolist() == [[0, 5, 5, 8, 19]]
+    assert out.key_frames.tolist() == [0.0, 5.0, 5.0, 8.0, 19.0]
+    assert out.corners.tolist() == [False, True, False, False, False]
+    np.testing.assert_array_equal(out.points[0], x[[0, 5, 5, 8, 19]])

@@ -231,12 +231,38 @@ def test_insert_rests_by_hand():
 
 def test_find_rests_with_no_rest_speed_finds_nothing():
     demos = _resting_demos(5)
-    out = find_rests(demos, [np.column_stack([np.arange(300)] * 2)] * 5, demos[0],
-                     np.linspace(0, 1, 300), np.array([0.0, 299.0]), np.array([0.0, 3.0]),
-                     dt=0.01, duration=3.0, position_columns=[0, 1], angle_columns=[2],
-                     rest_speed=0.0, min_duration=0.2, share=0.5)
-    assert out.rests == [] and out.duration == 3.0 and out.threshold == 0.0
+    path = np.column_stack([np.arange(300)] * 2)
+    out = find_rests(demos, [path] * 5, demos[0], dt=0.01, position_columns=[0, 1],
+                     angle_columns=[2], rest_speed=0.0, min_duration=0.2, share=0.5)
+    assert out.kept == [] and out.threshold == 0.0
     assert all(r.shape == (0, 2) for r in out.demonstration_rests)
+    # and with a rest speed, the rest 3 of 5 make (frames 100-160) is kept
+    three = _resting_demos(3)
+    out = find_rests(three, [path] * 5, three[0], dt=0.01, position_columns=[0, 1],
+                     angle_columns=[2], rest_speed=0.05, min_duration=0.2, share=0.5)
+    assert len(out.kept) == 1 and out.kept[0]["n"] == 3
+    assert sorted(out.kept[0]["spans"]) == [0, 1, 2]
+
+
+def test_approach_clusters_are_matched_by_the_time_to_the_rest():
+    # two demonstrations rest at frames 100-160 and 50-80; the clusters 0.1 and 0.2 s
+    # before and after take the frames 10 and 20 frames before and after each rest,
+    # at 0.1 and 0.2 s from the stop (1.0-1.5 s)
+    from keytraj.rests import Rest, approach_clusters
+    kept = [{"spans": {0: (100, 160), 1: (50, 80)}}]
+    rests = [Rest(1.0, 0.5, np.zeros(2), 2, np.ones(2, bool), (0.0, 1.0), np.zeros(2))]
+    u = [np.arange(300.0), np.arange(300.0)]
+    v = [np.arange(300.0), np.arange(300.0)]
+    frames, ref, times = approach_clusters(kept, rests, u, v, [300, 300], dt=0.01,
+                                           window=0.2, step=0.1)
+    assert frames.tolist() == [[80, 90, 169, 179], [30, 40, 89, 99]]
+    np.testing.assert_allclose(times, [0.8, 0.9, 1.6, 1.7])
+    np.testing.assert_allclose(ref, [55.0, 65.0, 129.0, 139.0])     # medians of u
+    # a third demonstration that does not rest takes its frame at the median reference
+    frames, _, _ = approach_clusters(kept, rests, u + [np.arange(300.0) / 2],
+                                     v + [np.arange(300.0) / 2], [300, 300, 300], dt=0.01,
+                                     window=0.2, step=0.1)
+    assert frames[2].tolist() == [28, 32, 64, 70]   # v = u / 2 at 55, 65, 129, 139 (rint)
 
 
 # ------------------------------------------------------------- the learner, end to end

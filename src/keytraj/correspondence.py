@@ -41,7 +41,7 @@ K the number of key-point clusters.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -57,7 +57,8 @@ __all__ = ["coarse_indices", "upsample_map", "map_to_path", "dba_update", "refin
            "matched_frames", "average_progress", "median_progress", "turning_frames",
            "group_turns", "select_key_frames", "fill_time_gaps", "thin_in_time",
            "cluster_members", "snap_to_places", "geometric_median", "alignment_scale",
-           "Correspondence", "correspond", "align_by_state", "state_key_times",
+           "Correspondence", "correspond", "with_clusters", "align_by_state",
+           "state_key_times",
            "cluster_centers", "TURN_TOLERANCE"]
 
 
@@ -961,6 +962,42 @@ def correspond(demonstrations, reference_warped, reference_key_times, state_key_
     return Correspondence(reference_refined, int(n_updates), stride, costs, paths, st,
                           key_frames, turns, frames, points,
                           np.broadcast_to(times, frames.shape).copy(), progress, corners)
+
+
+def with_clusters(c: Correspondence, demonstrations, frames, key_frames, times,
+                  drop) -> Correspondence:
+    """``c`` with the clusters marked in ``drop`` replaced by new ones, in time order.
+
+    Parameters
+    ----------
+    c : Correspondence
+    demonstrations : list of ndarray (N_m, D)
+    frames : ndarray (M, A) int
+        The new clusters' members.
+    key_frames, times : ndarray (A,)
+        Their reference frames and times (s).
+    drop : ndarray (K,) bool
+        The clusters of ``c`` to leave out.
+
+    Returns
+    -------
+    Correspondence
+        Members and key frames made non-decreasing along K (a new cluster's member
+        never runs back behind the one before it).
+    """
+    keep = ~np.asarray(drop, dtype=bool)
+    all_times = np.concatenate([c.times[0][keep], times])
+    order = np.argsort(all_times, kind="stable")
+    members = np.concatenate([c.frames[:, keep], frames], axis=1)[:, order]
+    members = np.maximum.accumulate(members, axis=1)
+    points = np.stack([x[f] for x, f in zip(demonstrations, members)])
+    all_times = all_times[order]
+    ref = np.maximum.accumulate(np.concatenate([c.key_frames[keep], key_frames])[order])
+    return replace(c, key_frames=ref,
+                   frames=members, points=points,
+                   times=np.broadcast_to(all_times, members.shape).copy(),
+                   corners=np.concatenate([c.corners[keep],
+                                           np.zeros(len(times), dtype=bool)])[order])
 
 
 def cluster_centers(points, position_columns) -> np.ndarray:

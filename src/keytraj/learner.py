@@ -16,10 +16,11 @@
    key-point clusters taken through that alignment (:mod:`keytraj.correspondence`)
    instead of by HMM state index;
 9. cluster RMSE and weights, eqs. (6)-(7);
-10. a weighted smoothing spline through all key points (Section IV-C).
+10. a weighted smoothing spline through all key points (Section IV-C); with the
+    default preset, stopped where most demonstrations rest (:mod:`keytraj.rests`).
 
 Each step is a function of its stage's module (``preprocessing``, ``lbg``,
-``keypoints``, ``hmm``, ``correspondence``, ``weighting``, ``spline``); the estimator
+``keypoints``, ``hmm``, ``correspondence``, ``rests``, ``weighting``, ``spline``); the estimator
 only validates its parameters, calls them in order and keeps every intermediate
 result as an attribute ending in ``_``, so that plots, reports and baselines read
 them instead of recomputing.
@@ -27,6 +28,7 @@ them instead of recomputing.
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 
 import numpy as np
 
@@ -68,7 +70,7 @@ PRESETS = {
     "keytraj": {"correspondence": "dtw", "refine_iter": 3, "turn_angle": 45.0,
                 "turn_radius": 0.01, "key_gap": 0.2, "timing": "median",
                 "angle_weight": 0.25, "alignment_band": 0.25, "alignment_frames": 1000,
-                "center": "median", "rest_speed": 0.03, "corner_weight": 10.0},
+                "center": "median", "rest_speed": 0.025, "corner_weight": 10.0},
     "paper": {"correspondence": "state", "refine_iter": 0, "turn_angle": 0.0,
               "turn_radius": 0.01, "key_gap": 0.0, "timing": "mean",
               "angle_weight": 1.0, "alignment_band": 0.1, "alignment_frames": 0,
@@ -694,29 +696,45 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.dtw_costs_ = c.costs
         self.dtw_paths_ = c.paths
         self.state_key_times_ = c.state_key_times
-        self.reference_key_frames_ = c.key_frames
         self.turn_frames_ = c.turn_frames
+        c, self._duration = self._find_rests(c)
+        self.reference_key_frames_ = c.key_frames
         self.key_point_frames_ = c.frames
         self.null_mask_ = np.zeros(c.frames.shape, dtype=bool)
         self.key_points_ = c.points
         self.aligned_key_times_ = c.times
         self.corner_clusters_ = c.corners
-        self._find_rests(c)
 
     def _find_rests(self, c):
-        """Shared rests (:mod:`keytraj.rests`): the key times make room for each stop."""
-        prm = self.params_
+        """Shared rests (:mod:`keytraj.rests`): key times that make room for each stop,
+        and clusters matched by the time to the rest along its approach and departure."""
         found = _rests.find_rests(
-            self.demonstrations_, c.paths, c.reference_refined, c.progress, c.key_frames,
-            c.times[0], dt=self.dt_, duration=(self.reference_length_ - 1) * self.dt_,
+            self.demonstrations_, c.paths, c.reference_refined, dt=self.dt_,
             position_columns=_prep.position_columns(self.columns_),
-            angle_columns=self.angle_columns_, rest_speed=prm["rest_speed"],
+            angle_columns=self.angle_columns_, rest_speed=self.params_["rest_speed"],
             min_duration=self.rest_duration, share=self.rest_share)
         self.demonstration_rests_ = found.demonstration_rests
         self.rest_threshold_ = found.threshold
-        self.rests_ = found.rests
-        self.aligned_key_times_ = np.broadcast_to(found.key_times, c.times.shape).copy()
-        self._duration = found.duration
+        self.rests_, times, total = _rests.place_rests(
+            found.kept, c.key_frames, c.times[0], c.progress,
+            (self.reference_length_ - 1) * self.dt_)
+        c = replace(c, times=np.broadcast_to(times, c.frames.shape).copy())
+        if self.rests_:
+            window = _rests.APPROACH_WINDOW
+            L = c.progress.size
+            near = np.zeros(times.size, dtype=bool)
+            for r in self.rests_:
+                near |= (times >= r.time - window) & (times <= r.end + window) & \
+                    ~((times > r.time) & (times < r.end))
+            drop = near & ~c.corners
+            frames, ref, new_times = _rests.approach_clusters(
+                found.kept, self.rests_, [_dtw.dtw_path_to_map(p, n) for p, n in
+                                          zip(c.paths, self.lengths_)],
+                [_corr.matched_frames(p, L) for p in c.paths], self.lengths_, dt=self.dt_,
+                window=window, step=0.5 * max(1.0, self.min_key_point_separation / 2)
+                * self.dt_, timing=(c.key_frames[~drop], times[~drop]))
+            c = _corr.with_clusters(c, self.demonstrations_, frames, ref, new_times, drop)
+        return c, total
 
     # Step 8: cluster RMSE and weights, eqs. (6)-(7) (Section IV-B) ---------------
     def _weight(self):
@@ -774,6 +792,11 @@ class TrajectoryLearner(TrajectoryEstimator):
             f"({self.time_[-1]:.2f} s); weights: {np.mean(self.weights_ > 0.5):.0%} of clusters "
             "above 0.5",
         ]
+        rests = getattr(self, "rests_", [])
+        if rests:
+            lines.append(f"stops: {len(rests)} (" + "; ".join(
+                f"{r.time:.2f} s for {r.duration:.2f} s, {r.n_demonstrations} of "
+                f"{len(self.lengths_)} demonstrations" for r in rests) + ")")
         return "\n".join(lines)
 
     # ------------------------------------------------------------- persistence

@@ -34,12 +34,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: Seconds before and after a stop over which clusters follow the demonstrations'
+#: deceleration into it and acceleration out of it (:func:`approach_frames`).
+APPROACH_WINDOW = 0.3
+
 #: Rests of two demonstrations are at the same place when their mean positions are
 #: closer than this fraction of the diagonal of the demonstrations' bounding box.
 PLACE_RADIUS = 0.02
 
 __all__ = ["Rest", "RestFit", "typical_speed", "frame_speed", "detect_rests",
-           "match_rests", "shared_rests", "insert_rests", "find_rests"]
+           "match_rests", "shared_rests", "insert_rests", "find_rests",
+           "place_rests", "approach_clusters", "PLACE_RADIUS", "APPROACH_WINDOW"]
 
 @dataclass(frozen=True)
 class Rest:
@@ -145,7 +150,7 @@ def detect_rests(x, dt: float, *, threshold: float, min_duration: float) -> np.n
        ``min_duration`` are dropped.
     3. Each rest is then measured: from the first to the last frame, within the
        run widened by ``min_duration / 2`` on both sides, whose frame-to-frame speed
-       (central differences) is below ``max(threshold / 3, 3 s_med)``, where
+       (central differences) is below ``max(threshold / 3, 2.5 s_med)``, where
        ``s_med`` is the median of that speed over the middle half of the run (the
        tremor of the tool held still).  The window of step 1 finds a rest; this step
        measures it where the tool is still, whatever its approach.
@@ -193,7 +198,7 @@ def detect_rests(x, dt: float, *, threshold: float, min_duration: float) -> np.n
     for r in out:
         lo, hi = max(0, r[0] - half), min(x.shape[0], r[1] + half)
         q = (r[1] - r[0]) // 4
-        limit = max(threshold / 3.0, 3.0 * float(np.median(speed[r[0] + q:r[1] - q])))
+        limit = max(threshold / 3.0, 2.5 * float(np.median(speed[r[0] + q:r[1] - q])))
         still = lo + np.flatnonzero(speed[lo:hi] < limit)
         if still.size:
             r[:] = still[0], still[-1] + 1
@@ -322,7 +327,8 @@ def shared_rests(groups, demonstrations, u_of_v, *, dt: float, n_demonstrations:
     -------
     list of dict
         ``{"duration", "position" (D,), "held" (D,) bool, "n", "durations",
-        "reference_frames" (u0, u1)}`` for every kept group, in reference order.
+        "reference_frames" (u0, u1), "spans" {m: (a, b)}}`` for every kept group, in
+        reference order.
     """
     D = demonstrations[0].shape[1]
     pos = np.asarray(position_columns, dtype=np.int64)
@@ -353,7 +359,7 @@ def shared_rests(groups, demonstrations, u_of_v, *, dt: float, n_demonstrations:
         u1 = float(np.median([u_of_v[m][b - 1] for m, _, b in spans]))
         kept.append({"duration": float(np.median(durations)), "position": position,
                      "held": held, "n": len(members), "durations": durations,
-                     "reference_frames": (u0, max(u0, u1))})
+                     "reference_frames": (u0, max(u0, u1)), "spans": dict(members)})
     return kept
 
 
@@ -443,26 +449,19 @@ class RestFit:
         ``[start, stop)`` frames of every rest of every demonstration.
     threshold : float
         The rest speed (units/s).
-    rests : list of Rest
-        The shared rests, in time order.
-    key_times : ndarray (K,)
-        The key-point times with the rests inserted.
-    duration : float
-        The generalized duration (s) with the rests inserted.
+    kept : list of dict
+        :func:`shared_rests`: the rests most demonstrations make, in order.
     """
 
     demonstration_rests: list
     threshold: float
-    rests: list
-    key_times: np.ndarray
-    duration: float
+    kept: list
 
 
-def find_rests(demonstrations, paths, reference, progress, key_frames, key_times, *,
-               dt: float, duration: float, position_columns, angle_columns,
-               rest_speed: float, min_duration: float, share: float,
+def find_rests(demonstrations, paths, reference, *, dt: float, position_columns,
+               angle_columns, rest_speed: float, min_duration: float, share: float,
                angle_tolerance: float = np.deg2rad(1.0)) -> RestFit:
-    """Steps 1-4 of the module notes, for the learner.
+    """Steps 1-3 of the module notes, for the learner.
 
     Parameters
     ----------
@@ -472,14 +471,8 @@ def find_rests(demonstrations, paths, reference, progress, key_frames, key_times
         Their warping paths against the correspondence reference.
     reference : ndarray (L, D)
         That reference (the DBA-refined X_y,warped), in data units.
-    progress : ndarray (L,)
-        Normalised generalized time of every reference frame.
-    key_frames, key_times : ndarray (K,)
-        The clusters' reference frames and generalized times (s).
     dt : float
         Seconds per frame.
-    duration : float
-        The generalized duration (s) before the rests are inserted.
     position_columns, angle_columns : ndarray of int
     rest_speed : float
         The rest speed as a fraction of :func:`typical_speed`; 0 finds no rests.
@@ -500,8 +493,7 @@ def find_rests(demonstrations, paths, reference, progress, key_frames, key_times
     X = [x[:, pos] for x in demonstrations]
     threshold = rest_speed * typical_speed(X, dt)
     if not threshold > 0:
-        return RestFit([np.zeros((0, 2), dtype=np.int64) for _ in X], 0.0, [],
-                       np.asarray(key_times, dtype=float), float(duration))
+        return RestFit([np.zeros((0, 2), dtype=np.int64) for _ in X], 0.0, [])
     found = [detect_rests(x, dt, threshold=threshold, min_duration=min_duration) for x in X]
     u_of_v = [_dtw.dtw_path_to_map(p, x.shape[0]) for p, x in zip(paths, demonstrations)]
     ref_rests = detect_rests(np.asarray(reference)[:, pos], dt, threshold=threshold,
@@ -517,7 +509,102 @@ def find_rests(demonstrations, paths, reference, progress, key_frames, key_times
                         n_demonstrations=len(demonstrations), share=share,
                         position_columns=pos, angle_columns=angle_columns,
                         angle_tolerance=angle_tolerance, threshold_ratio=rest_speed)
+    return RestFit(found, float(threshold), kept)
+
+
+def place_rests(kept, key_frames, key_times, progress, duration: float):
+    """Step 4: the stops in the generalized time (:func:`insert_rests`).
+
+    Returns
+    -------
+    rests : list of Rest
+    key_times : ndarray (K,)
+        The key-point times with the stops inserted.
+    total : float
+        The generalized duration (s) with the stops inserted.
+    """
     times, starts, total = insert_rests(key_frames, key_times, progress, duration, kept)
     rests = [Rest(float(t), r["duration"], r["position"], r["n"], r["held"],
                   r["reference_frames"], r["durations"]) for t, r in zip(starts, kept)]
-    return RestFit(found, float(threshold), rests, times, float(total))
+    return rests, times, total
+
+
+def approach_clusters(kept, rests, u_of_v, v_of_u, lengths, *, dt: float, window: float,
+                      step: float, timing=None):
+    """Clusters along the approach to every stop and the departure from it, matched by
+    the demonstrations' own time to their rest (step 5 of the module notes).
+
+    Cluster ``k`` before a stop has, for every demonstration m sharing the rest, the
+    frame ``k step`` seconds before m's own rest starts, and stands ``k step`` seconds
+    before the stop (``k = 1 .. window / step``); after the stop, the same from the
+    rest's end.  A demonstration that does not rest there gets the frame its warping
+    path matches to the median of the sharing members' reference frames.
+
+    Around a rest the DTW path is poorly determined (the tool creeps, every frame is
+    at almost the same place), so clusters matched through the reference mix
+    demonstrations that are a few millimetres and a tenth of a second apart in their
+    approach: the spline then reaches the stop late, at speed, and brakes harder than
+    any demonstration.  Matched by the time to the rest, the clusters are the
+    demonstrations' deceleration itself.
+
+    With ``timing``, the clusters' times are blended, linearly in ``lead / window``,
+    from their time to the stop (at the stop) to the time the key points beyond the
+    window give their reference frame (at the window's edge), so that the timing does
+    not jump where the clusters matched through the reference take over.
+
+    Parameters
+    ----------
+    kept : list of dict
+        :func:`shared_rests`, with ``spans``.
+    rests : list of Rest
+        :func:`place_rests` of them (their times in the generalized time).
+    u_of_v : list of ndarray (N_m,)
+        Reference frame of every demonstration frame.
+    v_of_u : list of ndarray (L,)
+        Demonstration frame matched to every reference frame
+        (:func:`keytraj.correspondence.matched_frames`).
+    lengths : array_like (M,)
+        N_m.
+    dt : float
+    window, step : float
+        Seconds.
+    timing : (ndarray (K,), ndarray (K,)), optional
+        Reference frames and generalized times (s) of the other key points, increasing.
+
+    Returns
+    -------
+    frames : ndarray (M, A) int
+        The members, in time order.
+    reference : ndarray (A,)
+        Each cluster's reference frame (the median of its sharing members').
+    times : ndarray (A,)
+        Seconds, increasing.
+    """
+    M = len(lengths)
+    lengths = np.asarray(lengths, dtype=np.int64)
+    leads = np.arange(1, int(round(window / step)) + 1) * step
+    cols, refs, times = [], [], []
+    for r, rest in zip(kept, rests):
+        ms = np.array(sorted(r["spans"]))
+        for sign, edge, origin in ((-1, 0, rest.time), (1, 1, rest.end)):
+            for lead in (leads[::-1] if sign < 0 else leads):
+                col = np.empty(M, dtype=np.int64)
+                own = np.array([r["spans"][m][edge] - edge for m in ms]) + sign * lead / dt
+                col[ms] = np.clip(np.rint(own), 0, lengths[ms] - 1)
+                u = float(np.median([u_of_v[m][col[m]] for m in ms]))
+                grid = np.arange(v_of_u[0].size, dtype=float)
+                for m in np.setdiff1d(np.arange(M), ms):
+                    col[m] = int(np.clip(np.rint(np.interp(u, grid, v_of_u[m])), 0,
+                                         lengths[m] - 1))
+                cols.append(col)
+                refs.append(u)
+                own_time = origin + sign * lead
+                if timing is not None:
+                    edge_time = float(np.interp(u, *timing))
+                    own_time += lead / window * (edge_time - own_time)
+                times.append(own_time)
+    if not cols:
+        return np.zeros((M, 0), dtype=np.int64), np.zeros(0), np.zeros(0)
+    order = np.argsort(times, kind="stable")
+    return (np.stack(cols, axis=1)[:, order], np.asarray(refs)[order],
+            np.asarray(times)[order])

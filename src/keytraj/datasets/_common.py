@@ -13,7 +13,7 @@ import numpy as np
 from scipy import signal
 
 from .._runtime.files import atomic_write
-from .._validation import InputError
+from .._validation import InputError, check_float
 
 __all__ = ["SyntheticSet", "save_csv_set", "COLUMNS", "STANDOFF"]
 
@@ -149,6 +149,18 @@ def _band_limited_noise(rng, n, n_dims, std, cutoff, rate):
     scale = noise.std(axis=0)
     scale[scale == 0.0] = 1.0
     return noise * (np.asarray(std, dtype=float) / scale)
+
+def _check_speeds(speeds):
+    try:
+        values = [check_float(s, "speeds[...]", min_value=0.0, min_inclusive=False)
+                  for s in speeds]
+    except TypeError as exc:
+        raise TypeError(f"speeds should be a sequence of positive speeds (mm/s), got "
+                        f"{speeds!r}.") from exc
+    if not values:
+        raise ValueError("speeds should hold at least one subject's speed, got ().")
+    return values
+
 
 def _wrap_angle(angle):
     """Wrap angles into ``(-pi, pi]`` (``-pi`` maps to ``+pi``)."""

@@ -41,6 +41,7 @@ from ._common import (
     COLUMNS,
     SyntheticSet,
     _band_limited_noise,
+    _check_speeds,
     _clip_norm,
     _root_seed,
     _stream,
@@ -220,18 +221,6 @@ def _tremble(rng, t, holding, style, rate):
                               3.0, rate)
     ang = _band_limited_noise(rng, n, 3, np.deg2rad(0.3), 3.0, rate)
     return pos * envelope[:, None], ang * envelope[:, None]
-
-
-def _check_speeds(speeds):
-    try:
-        values = [check_float(s, "speeds[...]", min_value=0.0, min_inclusive=False)
-                  for s in speeds]
-    except TypeError as exc:
-        raise TypeError(f"speeds should be a sequence of positive speeds (mm/s), got "
-                        f"{speeds!r}.") from exc
-    if not values:
-        raise ValueError("speeds should hold at least one subject's speed, got ().")
-    return values
 
 
 def _check_range(value, name, *, low=0.0):

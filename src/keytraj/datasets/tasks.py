@@ -24,6 +24,7 @@ from ._common import (
     STANDOFF,
     SyntheticSet,
     _band_limited_noise,
+    _check_speeds,
     _clip_norm,
     _min_jerk_path,
     _root_seed,
@@ -148,17 +149,6 @@ def _task_orientation(rng, position, t, progress, style, yaw_sweep=0.0):
     angles = angles + _band_limited_noise(rng, len(t), 3, np.deg2rad(0.3), 3.0, rate=1.0
                                           / float(t[1] - t[0]))
     return _wrap_angle(angles)
-
-def _check_speeds(speeds):
-    try:
-        values = [check_float(s, "speeds[...]", min_value=0.0, min_inclusive=False)
-                  for s in speeds]
-    except TypeError as exc:
-        raise TypeError(f"speeds should be a sequence of positive speeds (mm/s), got "
-                        f"{speeds!r}.") from exc
-    if not values:
-        raise ValueError("speeds should hold at least one subject's speed, got ().")
-    return values
 
 def _make_family(name, task, *, speeds, demos_per_subject, rate, random_state, dims=3,
                  orientation=False, yaw_sweep=0.0, dwell_range=(1.0, 1.0),
