@@ -14,6 +14,7 @@ import numpy as np
 __all__ = [
     "InputError",
     "KeytrajWarning",
+    "GimbalLockWarning",
     "check_int",
     "check_float",
     "check_array",
@@ -42,6 +43,10 @@ class InputError(ValueError):
 
 class KeytrajWarning(UserWarning):
     """A default was adapted to the data (for example, fewer clusters than asked)."""
+
+
+class GimbalLockWarning(KeytrajWarning):
+    """Roll-pitch-yaw angles read from quaternions come close to gimbal lock."""
 
 
 def check_int(value, name: str, *, min_value: int | None = None,

@@ -8,7 +8,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 
-__all__ = ["InputOptions", "load_inputs", "select_columns"]
+__all__ = ["InputOptions", "load_inputs", "select_columns", "check_paths"]
 
 
 @dataclass(frozen=True)
@@ -49,12 +49,11 @@ class InputOptions:
     max_frames: int | None = None
 
     def read(self, files):
-        """Read ``files`` (:func:`load_inputs`), then keep ``columns``."""
-        demos = load_inputs(files, rate=self.rate, fmt=self.fmt, markers=self.markers,
-                            topic=self.topic, frame=self.frame,
-                            orientation=self.orientation, units=self.units,
-                            input_units=self.input_units, max_frames=self.max_frames)
-        return select_columns(demos, self.columns)
+        """Read ``files`` with these options (:func:`load_inputs`)."""
+        return load_inputs(files, rate=self.rate, fmt=self.fmt, markers=self.markers,
+                           topic=self.topic, frame=self.frame, orientation=self.orientation,
+                           units=self.units, input_units=self.input_units,
+                           max_frames=self.max_frames, columns=self.columns)
 
     def to_dict(self) -> dict:
         """The options as a plain dict (for a content hash or a summary)."""
@@ -63,8 +62,31 @@ class InputOptions:
         return asdict(self)
 
 
+def check_paths(files) -> None:
+    """Refuse, one by one, input paths that cannot be demonstrations.
+
+    A path that does not exist (a shell pattern that matched nothing reaches the
+    command unexpanded, ``nothere/*.csv``), and a folder that is not a ROS 2 bag, each
+    get their own message naming the path, before anything is read.
+    """
+    from pathlib import Path
+
+    from ._validation import InputError
+
+    for f in files:
+        p = Path(f)
+        if not p.exists():
+            if any(ch in str(f) for ch in "*?["):
+                raise InputError("matches no file (the shell passed the pattern on "
+                                 "unexpanded)", path=str(f))
+            raise InputError("no such file", path=str(f))
+        if p.is_dir() and not (p / "metadata.yaml").is_file():
+            raise InputError("is a directory, expected a demonstration file (or a ROS 2 bag "
+                             "folder with metadata.yaml)", path=str(f))
+
+
 def load_inputs(files, *, rate, fmt, markers, topic, frame, orientation, units,
-                input_units=None, max_frames=None):
+                input_units=None, max_frames=None, columns=None):
     """Read the demonstration FILES; positions end up in ``units`` when it is given.
 
     A file that states its units (C3D ``POINT:UNITS``, ROS bags, the tool-pose text
@@ -72,16 +94,29 @@ def load_inputs(files, *, rate, fmt, markers, topic, frame, orientation, units,
     ``input_units`` and is then converted.  With neither, ``units`` can only label
     the numbers, which is said in a warning rather than done silently.
     ``max_frames``: the bound on frames (:func:`keytraj.io.load_demonstrations`).
+    ``columns`` (``"x,y,z"``): keep only these (:func:`select_columns`); a warning
+    about columns that are not kept (gimbal lock of roll-pitch-yaw angles read from
+    quaternions) is then not shown.
     """
     from dataclasses import replace
 
-    from ._validation import KeytrajWarning
+    from ._validation import GimbalLockWarning, KeytrajWarning
     from .io import convert_units, load_demonstrations
 
-    demos = load_demonstrations(
-        [str(f) for f in files], format=fmt, rate=rate, max_frames=max_frames,
-        markers=None if markers is None else [m.strip() for m in markers.split(",") if m.strip()],
-        topic=topic, frame=frame, orientation=orientation, units=None)
+    check_paths(files)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        demos = load_demonstrations(
+            [str(f) for f in files], format=fmt, rate=rate, max_frames=max_frames,
+            markers=None if markers is None else [m.strip() for m in markers.split(",")
+                                                  if m.strip()],
+            topic=topic, frame=frame, orientation=orientation, units=None)
+    demos = select_columns(demos, columns)
+    angles_kept = any(c.lower() in ("roll", "pitch", "yaw") for c in demos[0].columns)
+    for w in caught:
+        if issubclass(w.category, GimbalLockWarning) and not angles_kept:
+            continue
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     out, unlabelled = [], []
     for d in demos:
         if d.units is None and input_units is not None:

@@ -28,7 +28,7 @@ Where ``|pitch|`` is near ``pi/2`` the x and z axes line up and only
 ``roll - yaw`` (pitch = +pi/2) or ``roll + yaw`` (pitch = -pi/2) is defined;
 roll and yaw on their own are not unique, and tiny changes of the rotation can
 move them by large amounts.  keytraj does not try to repair this.
-:func:`quaternion_to_rpy` warns with a :class:`~keytraj._validation.KeytrajWarning`
+:func:`quaternion_to_rpy` warns with a :class:`~keytraj._validation.GimbalLockWarning`
 when any ``|pitch|`` exceeds :data:`GIMBAL_LOCK_PITCH` (85 degrees) and suggests
 learning the quaternion components instead (``orientation="quat"`` in
 :func:`keytraj.io.load_demonstration`, ``--orientation quat`` on the command
@@ -42,7 +42,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import InputError, KeytrajWarning, check_array
+from ._validation import GimbalLockWarning, InputError, check_array
 
 __all__ = [
     "GIMBAL_LOCK_PITCH",
@@ -297,7 +297,7 @@ def quaternion_to_rpy(q: ArrayLike, *, unwrap: bool = True, warn: bool = True,
     unwrap : bool, default True
         Unwrap roll and yaw (and pitch) along time with :func:`unwrap_angles`.
     warn : bool, default True
-        Warn with :class:`KeytrajWarning` when ``|pitch| > 85 deg`` somewhere
+        Warn with :class:`~keytraj._validation.GimbalLockWarning` when ``|pitch| > 85 deg`` somewhere
         (gimbal lock: see the module docstring).
     source : str, optional
         Named in the warning (loaders pass the file path).
@@ -329,7 +329,7 @@ def quaternion_to_rpy(q: ArrayLike, *, unwrap: bool = True, warn: bool = True,
             warnings.warn(
                 f"{where}|pitch| reaches {np.rad2deg(worst):.1f} deg (> 85 deg) in {n_bad} "
                 "samples: near gimbal lock roll and yaw are not unique; consider "
-                "orientation='quat' (--orientation quat)", KeytrajWarning, stacklevel=2)
+                "orientation='quat' (--orientation quat)", GimbalLockWarning, stacklevel=2)
     if unwrap:
         out = _unwrap_kernel(out)
     return out

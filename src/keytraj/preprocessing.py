@@ -794,6 +794,56 @@ def median_rate(raw):
     return rate
 
 
+#: Recordings whose own rates differ by more than this factor get a warning: one output
+#: rate then misrepresents some of them.
+RATE_SPREAD = 2.0
+
+
+def recording_rate(raw) -> tuple[float, str | None]:
+    """The recordings' own rate (Hz): their samples over their duration, all together.
+
+    ``sum_m (n_m - 1) / sum_m (t_m,last - t_m,first)`` over the distinct finite time
+    stamps of every recording.  Unlike ``1 / median step``, this is the rate at which
+    the recordings actually deliver samples when the steps are irregular: a tracker
+    that sends bursts 0.3 ms apart every 4.6 ms has a median step of 0.3 ms (3333 Hz)
+    but delivers 585 samples per second.  Rounded to an integer when within 0.01 % of
+    one (a tracker's 100 Hz comes out as 100.0000000002 from its float time stamps);
+    100 Hz without usable time stamps.
+
+    Parameters
+    ----------
+    raw : list
+        Objects with a ``time`` array and a ``source`` (:func:`as_demonstration_arrays`).
+
+    Returns
+    -------
+    rate : float
+    message : str or None
+        A warning when the recordings' own rates differ by more than a factor of
+        :data:`RATE_SPREAD` (one output rate then misrepresents some of them).
+    """
+    samples, spans, rates = 0, 0.0, []
+    for m, r in enumerate(raw):
+        t = np.unique(np.asarray(r.time, dtype=float))
+        t = t[np.isfinite(t)]
+        if t.size >= 2 and t[-1] > t[0]:
+            samples += t.size - 1
+            spans += float(t[-1] - t[0])
+            name = r.source if r.source is not None else f"demonstrations[{m}]"
+            rates.append(((t.size - 1) / float(t[-1] - t[0]), name))
+    rate = samples / spans if spans > 0 else 100.0
+    if abs(rate - round(rate)) < 1e-4 * rate:
+        rate = float(round(rate))
+    message = None
+    if rates:
+        (lo, slow), (hi, fast) = min(rates), max(rates)
+        if hi > RATE_SPREAD * lo:
+            message = (f"the recordings' rates differ by more than {RATE_SPREAD:g}x "
+                       f"({lo:.4g} Hz in {slow}, {hi:.4g} Hz in {fast}); the result is "
+                       f"sampled at {rate:.4g} Hz (--rate to choose)")
+    return rate, message
+
+
 def preprocess_demonstrations(raw, *, rate=None, smoothing_window=10):
     """Step 1 of Fig. 1: unwrapping, uniform resampling, dropout filling, smoothing.
 
@@ -874,7 +924,7 @@ def _longest_gap(x):
     return int((np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).max())
 
 __all__ += ["as_demonstration_arrays", "preprocess_demonstrations", "median_rate",
-            "LONG_DROPOUT"]
+            "recording_rate", "LONG_DROPOUT", "RATE_SPREAD"]
 
 
 def angle_columns(columns) -> np.ndarray:

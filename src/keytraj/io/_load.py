@@ -155,7 +155,11 @@ def load_demonstrations(paths, **kwargs) -> list[Demonstration]:
         total += demos[-1].n_samples
         check_frames(total, max_frames, os.fspath(p), "frames in this and the files before it")
     first = demos[0]
-    for d in demos[1:]:
+    for m, d in enumerate(demos[1:], start=1):
+        if d.columns != first.columns and sorted(d.columns) == sorted(first.columns):
+            # the same columns in another order: matched by name
+            order = [d.columns.index(c) for c in first.columns]
+            d = demos[m] = replace(d, data=d.data[:, order], columns=first.columns)
         if d.columns != first.columns:
             raise InputError(f"columns ({', '.join(d.columns)}) differ from those of "
                              f"{first.source} ({', '.join(first.columns)})", path=d.source)
