@@ -587,3 +587,99 @@ def test_alignment_scale_shares_one_position_scale_and_weights_angles(small_mode
     np.testing.assert_allclose(mean, X.mean(axis=0))
     np.testing.assert_allclose(scale[:3], np.sqrt(np.mean(std[:3] ** 2)))
     np.testing.assert_allclose(scale[3:], std[3:] / 0.25)
+
+
+# ----------------------------------------------------------------------- parameters
+def test_get_params_is_the_init_signature_and_set_params_round_trips():
+    import inspect
+
+    names = [p for p in inspect.signature(TrajectoryLearner.__init__).parameters
+             if p not in ("self", "deprecated")]
+    m = TrajectoryLearner(n_clusters=32, smooth=0.9)
+    assert list(m.get_params()) == names
+    assert m.get_params()["n_clusters"] == 32 and m.get_params()["smooth"] == 0.9
+    clone = TrajectoryLearner(**m.get_params())
+    assert clone.get_params() == m.get_params()
+    assert clone.set_params(n_clusters=16) is clone and clone.n_clusters == 16
+    with pytest.raises(ValueError, match=r"'n_cluster' is not a parameter of "
+                                         r"TrajectoryLearner; the parameters are preset, "):
+        clone.set_params(n_cluster=16)
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("n_clusters", 1, r"n_clusters=1 should be >= 2\."),
+    ("n_clusters", 2.5, r"n_clusters should be an integer, got 2\.5 of type float\."),
+    ("smooth", 0.0, r"smooth=0\.0 should be > 0\.0\."),
+    ("smooth", 1.5, r"smooth=1\.5 should be <= 1\.0\."),
+    ("delay", 0, r"delay=0 should be >= 1\."),
+    ("delay", "fast", r"delay should be 'auto' or an integer >= 1, got 'fast'\."),
+    ("n_symbols", "many", r"n_symbols should be 'auto' or an integer >= 2, got 'many'\."),
+    ("band", "wide", r"band should be 'auto' or a real number >= 0\.0, got 'wide'\."),
+    ("band", -0.1, r"band=-0\.1 should be >= 0\.0\."),
+    ("preset", "fast", r"preset should be one of 'keytraj', 'paper', got 'fast'\."),
+    ("correspondence", "index", r"correspondence should be one of 'dtw', 'state', got "),
+    ("min_weight", 1.01, r"min_weight=1\.01 should be <= 1\.0\."),
+    ("turn_angle", 181, r"turn_angle=181\.0 should be <= 180\.0\."),
+    ("max_states", 1, r"max_states=1 should be >= 2\."),
+    ("lbg_perturbation", 0, r"lbg_perturbation=0\.0 should be > 0\.0\."),
+])
+def test_every_parameter_is_checked_against_its_declared_constraint(name, value, message):
+    demos = [np.c_[np.sin(np.linspace(0, 3, 300) + k), np.linspace(0, 1, 300)]
+             for k in range(3)]
+    with pytest.raises((TypeError, ValueError), match=message):
+        TrajectoryLearner(**{name: value}).fit(demos)
+
+
+def test_bounds_are_inclusive_where_declared():
+    m = TrajectoryLearner(smooth=1.0, min_weight=1.0, turn_angle=180.0, n_clusters=2,
+                          delay=1, band=0.0, max_states=2)
+    m._validate_params()      # every value at its (inclusive) bound is accepted
+    with pytest.raises(ValueError, match=r"epsilon_high=0\.4 should be >= epsilon_low=0\.5"):
+        TrajectoryLearner(epsilon_high=0.4)._validate_params()
+    TrajectoryLearner(epsilon_high=0.5)._validate_params()      # equal is allowed
+
+
+def test_the_old_parameter_names_still_work_with_a_deprecation_warning():
+    with pytest.warns(FutureWarning, match=r"eps_low=\.\.\.\) is deprecated; use "
+                                           r"epsilon_low="):
+        m = TrajectoryLearner(eps_low=0.25)
+    assert m.epsilon_low == 0.25 and "eps_low" not in m.get_params()
+    with pytest.warns(FutureWarning, match="lbg_perturbation"):
+        assert TrajectoryLearner(lbg_epsilon=0.02).lbg_perturbation == 0.02
+    with pytest.raises(TypeError, match="unexpected keyword argument 'epsilon'"):
+        TrajectoryLearner(epsilon=1)
+
+
+def test_a_model_file_with_the_old_parameter_names_loads(small_model, tmp_path):
+    import json
+    import zipfile
+
+    path = tmp_path / "m.npz"
+    small_model.save(path)
+    # rewrite the metadata as keytraj 0.2 wrote it: eps_low, eps_high, lbg_epsilon
+    with zipfile.ZipFile(path) as zf:
+        members = {n: zf.read(n) for n in zf.namelist()}
+    meta_name = next(n for n in members if n.startswith("__meta__"))
+    arr = np.load(path, allow_pickle=False)["__meta__"]
+    meta = json.loads(str(arr))
+    p = meta["params"]
+    p["eps_low"], p["eps_high"] = p.pop("epsilon_low"), p.pop("epsilon_high")
+    p["lbg_epsilon"] = p.pop("lbg_perturbation")
+    p["n_symbols"], p["delay"], p["band"] = 256, 20, 0.1
+    old = tmp_path / "old.npz"
+    data = {k: v for k, v in np.load(path, allow_pickle=False).items()}
+    data["__meta__"] = np.array(json.dumps(meta))
+    np.savez(old, **data)
+    assert meta_name
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = TrajectoryLearner.load(old)
+    assert m.epsilon_low == small_model.epsilon_low and m.lbg_perturbation == 0.01
+    np.testing.assert_array_equal(m.trajectory_, small_model.trajectory_)
+    p["no_such_parameter"] = 1
+    data["__meta__"] = np.array(json.dumps(meta))
+    np.savez(old, **data)
+    from keytraj import InputError
+
+    with pytest.raises(InputError, match=r"unknown parameter\(s\) 'no_such_parameter'"):
+        TrajectoryLearner.load(old)

@@ -127,11 +127,18 @@ class Interval:
         return check_float(value, name, min_value=self.low, max_value=self.high,
                            min_inclusive=not self.low_open, max_inclusive=not self.high_open)
 
-    def __repr__(self):
-        lo = "(" if self.low_open else "["
-        hi = ")" if self.high_open else "]"
-        return (f"{self.kind.__name__} in {lo}{'-inf' if self.low is None else self.low}, "
-                f"{'inf' if self.high is None else self.high}{hi}")
+    def describe(self) -> str:
+        """In words: ``an integer >= 2``, ``a real number in (0.0, 1.0]``."""
+        what = "an integer" if self.kind is int else "a real number"
+        if self.low is not None and self.high is not None:
+            lo = "(" if self.low_open else "["
+            hi = ")" if self.high_open else "]"
+            return f"{what} in {lo}{self.low}, {self.high}{hi}"
+        if self.low is not None:
+            return f"{what} {'>' if self.low_open else '>='} {self.low}"
+        if self.high is not None:
+            return f"{what} {'<' if self.high_open else '<='} {self.high}"
+        return what
 
 
 class Options:
@@ -147,8 +154,10 @@ class Options:
         shown = ", ".join(repr(v) for v in self.values)
         raise ValueError(f"{name} should be one of {shown}, got {value!r}.")
 
-    def __repr__(self):
-        return "one of " + ", ".join(repr(v) for v in self.values)
+    def describe(self) -> str:
+        """In words: ``'auto'`` or ``one of 'dtw', 'state'``."""
+        shown = ", ".join(repr(v) for v in self.values)
+        return shown if len(self.values) == 1 else f"one of {shown}"
 
 
 def validate_params(params: dict, constraints: dict) -> dict:
@@ -173,7 +182,7 @@ def validate_params(params: dict, constraints: dict) -> dict:
     TypeError, ValueError
         From the last constraint tried, when none is satisfied; for a value that fits
         neither an :class:`Options` nor an :class:`Interval` of the list, the message
-        names both (``band should be 'auto' or a real number in [0, inf], got 'x'.``).
+        names both (``band should be 'auto' or a real number >= 0.0, got 'x'.``).
     """
     out = dict(params)
     for name, allowed in constraints.items():
@@ -198,7 +207,7 @@ def validate_params(params: dict, constraints: dict) -> dict:
             kinds = [c for c in checks if isinstance(c, Interval)]
             if kinds and not isinstance(value, str):
                 raise errors[checks.index(kinds[0])]
-            raise ValueError(f"{name} should be " + " or ".join(repr(c) for c in checks)
+            raise ValueError(f"{name} should be " + " or ".join(c.describe() for c in checks)
                              + f", got {value!r}.")
     return out
 
