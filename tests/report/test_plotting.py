@@ -5,7 +5,8 @@ import warnings
 import numpy as np
 import pytest
 
-from keytraj import KeytrajWarning, plotting
+from keytraj import KeytrajWarning
+from keytraj.report import plotting
 from keytraj.learner import TrajectoryLearner
 from keytraj.screening import screen
 from keytraj.datasets import painting_panel
