@@ -84,8 +84,9 @@ def loaded(browser, report_case):
 def test_report_is_one_file_under_10_mb(report_case):
     text = report_case["html"].read_text(encoding="utf-8")
     assert report_case["html"].stat().st_size < 10e6
-    # everything inline: no external script, style sheet or image
-    assert not re.search(r"<(script|img|link)[^>]+(src|href)=", text)
+    # everything inline: no external script, style sheet or image (images are data URIs)
+    assert not re.search(r"<(script|img|link)[^>]+(src|href)=(?![\"']data:)", text)
+    assert re.search(r"<img [^>]*src=\"data:image/png;base64,", text)
     assert "<section id=\"summary\">" in text and text.index("id=\"summary\"") < text.index(
         "id=\"trajectory\"") < text.index("id=\"screening\"") < text.index(
         "id=\"learned\"") < text.index("id=\"comparison\"") < text.index(
@@ -121,13 +122,16 @@ def _values(page, table_id):
     return page.eval_on_selector_all(
         f"#{table_id} tbody tr",
         "rows => rows.map(r => Array.from(r.cells).map(c => "
-        "c.dataset.value !== undefined ? Number(c.dataset.value) : c.textContent))")
+        "c.dataset.value !== undefined ? Number(c.dataset.value) : (c.title || c.textContent)))")
 
 
 def test_screening_table_matches_screen_json(loaded, report_case):
     rows = _values(loaded["page"], "screening-table")
     js = report_case["screen"]
-    assert [r[0] for r in rows] == report_case["files"]
+    assert [r[0] for r in rows] == report_case["files"]  # the path, in the cell's title
+    shown = loaded["page"].eval_on_selector_all("#screening-table tbody tr td:first-child",
+                                                "cells => cells.map(c => c.textContent)")
+    assert shown == [Path(f).name for f in report_case["files"]]
     crit = js["rule"]["criteria"]
     for r in rows:
         st = js["statistics"][r[0]]["position"]

@@ -29,18 +29,63 @@ def position_columns(model) -> tuple[list, list]:
     return list(pos), list(ang)
 
 
-def aligned_band(model):
-    """Every demonstration warped onto X_y,warped's time by its DTW path (Section IV-A).
+def generalized_times(model) -> np.ndarray:
+    """The time (s) on X_gen's axis of every frame u of the DTW reference.
+
+    The spline of Section IV-C puts key-point cluster j at the time of its frame
+    on the reference, so this is the one map that puts the demonstrations and
+    X_gen on the same time axis.
+
+    - ``correspondence="state"`` (the paper, Section IV-A): the reference is
+      X_y,warped, re-timed by eq. (5) to the mean duration; frame u is at ``u * dt_``.
+    - ``correspondence="dtw"``: the refined reference's frame u is at the timing of
+      the demonstrations there (:func:`keytraj.correspondence.median_progress`, or
+      :func:`~keytraj.correspondence.average_progress` with ``timing="mean"``)
+      times the mean duration ``(L - 1) * dt_``.  The learner times its key-point
+      clusters by the same map (``aligned_key_times_`` is this function at
+      ``reference_key_frames_``).
 
     Parameters
     ----------
     model : TrajectoryLearner
-        Fitted; reads ``demonstrations_``, ``dtw_paths_``, ``reference_length_``, ``dt_``.
+        Fitted; reads ``reference_length_``, ``dt_``, ``params_`` and, for ``"dtw"``,
+        ``dtw_paths_`` and ``lengths_``.  A model without ``params_`` (written before
+        the presets) used the state correspondence.
+
+    Returns
+    -------
+    ndarray (L,)
+        Non-decreasing, from 0 to ``(L - 1) * dt_``.
+    """
+    from .. import correspondence as corr
+
+    L = int(model.reference_length_)
+    dt = float(model.dt_)
+    params = getattr(model, "params_", None) or {}
+    if params.get("correspondence", "state") != "dtw":
+        return np.arange(L) * dt
+    if params.get("timing") == "median":
+        progress = corr.median_progress(model.dtw_paths_, model.lengths_, L)
+    else:
+        progress = corr.average_progress([corr.matched_frames(p, L) for p in model.dtw_paths_],
+                                         model.lengths_)
+    return progress * ((L - 1) * dt)
+
+
+def aligned_band(model):
+    """Every demonstration warped onto X_gen's time by its DTW path (Section IV-A).
+
+    Parameters
+    ----------
+    model : TrajectoryLearner
+        Fitted; reads ``demonstrations_``, ``dtw_paths_``, ``reference_length_``,
+        ``dt_`` (and what :func:`generalized_times` reads).
 
     Returns
     -------
     t : ndarray (L,)
-        Reference time ``u * dt_`` (s), the time axis of X_gen.
+        The time of every reference frame u on X_gen's axis
+        (:func:`generalized_times`).
     aligned : ndarray (M, L, D)
         Row u of demonstration m: the mean of its samples the path matches to u.
     """
@@ -49,14 +94,80 @@ def aligned_band(model):
     L = int(model.reference_length_)
     aligned = np.stack([warp_onto_reference(X, p, L)
                         for X, p in zip(model.demonstrations_, model.dtw_paths_)])
-    return np.arange(L) * float(model.dt_), aligned
+    return generalized_times(model), aligned
 
 
-def demo_labels(model) -> list[str]:
-    """``"X<m> (<file name>)"`` for every demonstration of the model."""
-    srcs = getattr(model, "sources_", None) or []
-    out = []
-    for m in range(len(model.demonstrations_)):
-        s = srcs[m] if m < len(srcs) and srcs[m] else None
-        out.append(f"X{m + 1}" + (f" ({Path(str(s)).name})" if s else ""))
-    return out
+def demonstration_times(model, m: int) -> np.ndarray:
+    """The time on X_gen's axis of every frame of demonstration m, through its DTW path.
+
+    Frame v is matched to the reference frames ``u_of_v(v)``
+    (:func:`keytraj.dtw.dtw_path_to_map`) and put at their time,
+    :func:`generalized_times`.
+
+    Returns
+    -------
+    ndarray (N_m,)
+        Non-decreasing.
+    """
+    from ..dtw import dtw_path_to_map
+
+    n = int(np.asarray(model.demonstrations_[m]).shape[0])
+    u = dtw_path_to_map(np.asarray(model.dtw_paths_[m]), n)
+    t = generalized_times(model)
+    return np.interp(u, np.arange(t.size, dtype=float), t)
+
+
+def short_names(paths) -> list[str]:
+    """Each path shortened to its last components, as few as keep the names distinct.
+
+    A name is its file name, unless another path has the same one: then the
+    parent folders are added, one at a time, until it is unique (or whole).
+
+    Parameters
+    ----------
+    paths : sequence of str or path-like
+
+    Returns
+    -------
+    list of str
+        With ``/`` between the components kept.
+
+    Examples
+    --------
+    >>> short_names(["/data/a/x.csv", "/data/b/x.csv", "/data/b/y.csv"])
+    ['a/x.csv', 'b/x.csv', 'y.csv']
+    """
+    parts = [Path(str(p)).parts or (str(p),) for p in paths]
+    depth = [1] * len(parts)
+    while True:
+        names = ["/".join(q[-k:]) for q, k in zip(parts, depth)]
+        seen = {}
+        for i, n in enumerate(names):
+            seen.setdefault(n, []).append(i)
+        grow = [i for same in seen.values() if len(same) > 1 for i in same
+                if depth[i] < len(parts[i])]
+        if not grow:
+            return [n[1:] if n.startswith("//") else n for n in names]
+        for i in grow:
+            depth[i] += 1
+
+
+def demo_labels(model, names=None) -> list[str]:
+    """``"X<m> (<short name>)"`` for every demonstration the model learned from.
+
+    Parameters
+    ----------
+    model : TrajectoryLearner
+        Fitted; reads ``demonstrations_`` and ``sources_``.
+    names : dict of str -> str, optional
+        The short name of each source (default: :func:`short_names` of the model's
+        sources).  A demonstration given as an array is ``X<m>`` alone.
+    """
+    n = len(model.demonstrations_)
+    srcs = list(getattr(model, "sources_", None) or [])[:n]
+    srcs += [None] * (n - len(srcs))
+    given = [str(s) for s in srcs if s]
+    if names is None:
+        names = dict(zip(given, short_names(given)))
+    return [f"X{m + 1}" + (f" ({names.get(str(s), str(s))})" if s else "")
+            for m, s in enumerate(srcs)]

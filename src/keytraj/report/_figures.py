@@ -1,44 +1,69 @@
 """The report's plotly figures, one function each, drawn from a fitted learner.
 
 Every function returns a :class:`plotly.graph_objects.Figure`; :class:`Figures`
-turns it into a ``<div>`` with a fixed id (no random uuid, so a report is
-reproducible) that calls the plotly.js the page inlines once.
+turns it into a :class:`Figure`: the ``<div>`` with a fixed id (no random uuid,
+so a report is reproducible) that calls the plotly.js the page inlines once, its
+title, and optionally a static PNG shown instead when JavaScript is off.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-from ._common import aligned_band, demo_labels, f32, position_columns, thin
+from ._common import aligned_band, f32, position_columns, thin
 
 PLOTLY_CONFIG = {"displaylogo": False, "responsive": True,
                  "toImageButtonOptions": {"format": "png"}}
 
 
+class Figure(NamedTuple):
+    """One figure of the page: plotly's ``<div>``, its title, a static PNG or None."""
+
+    html: str
+    title: str
+    image: bytes | None = None
+
+
 class Figures:
-    """Turns plotly figures into ``<div>`` snippets with fixed ids (no random uuids)."""
+    """Turns plotly figures into :class:`Figure` snippets with fixed ids (no random uuids)."""
 
     def __init__(self):
         self.count = 0
 
-    def html(self, fig, fig_id: str, height: int = 480) -> str:
-        """The ``<div class="figure">`` of ``fig``, ``height`` pixels high."""
+    def make(self, fig, fig_id: str, height: int = 480, image: bytes | None = None) -> Figure:
+        """The :class:`Figure` of ``fig``, ``height`` pixels high.
+
+        Parameters
+        ----------
+        fig : plotly.graph_objects.Figure
+        fig_id : str
+            The ``id`` of its ``<div>``.
+        height : int
+            Pixels.
+        image : bytes, optional
+            A PNG of the same content, shown when JavaScript is off.
+        """
+        from markupsafe import Markup
+
         fig.update_layout(template="plotly_white", height=height,
                           margin=dict(l=60, r=20, t=50, b=50))
         self.count += 1
-        return ('<div class="figure">' + fig.to_html(
-            full_html=False, include_plotlyjs=False, div_id=fig_id, config=PLOTLY_CONFIG,
-            default_height=f"{height}px", default_width="100%") + "</div>")
+        div = fig.to_html(full_html=False, include_plotlyjs=False, div_id=fig_id,
+                          config=PLOTLY_CONFIG, default_height=f"{height}px",
+                          default_width="100%")
+        return Figure(Markup(div), str(fig.layout.title.text or fig_id), image)
 
 
 def _has(obj, *names):
     return obj is not None and all(hasattr(obj, n) for n in names)
 
 
-def trajectory_3d(model, result):
+def trajectory_3d(model, result, labels):
     """The demonstrations, X_gen (``result``: the trajectory written) and the key points.
 
     3-D with three position columns, x-y with two; the key points are coloured by
-    their cluster's weight w_j (eq. 7).
+    their cluster's weight w_j (eq. 7); ``labels`` name the demonstrations.
     """
     import plotly.graph_objects as go
 
@@ -46,7 +71,6 @@ def trajectory_3d(model, result):
     dims = pos[:3]
     names = [model.columns_[i] for i in dims]
     kind = go.Scatter3d if len(dims) == 3 else go.Scatter
-    labels = demo_labels(model)
 
     def xyz(X):
         keys = ("x", "y", "z")
@@ -84,8 +108,20 @@ def trajectory_3d(model, result):
     return fig
 
 
+#: What the per-dimension figure shows, for its caption and its static image.
+DIMENSIONS_CAPTION = (
+    "The demonstrations are warped onto X_gen's time axis: each is aligned by its DTW "
+    "path to the reference, and reference frame u is drawn at the time the learner gives "
+    "it (the time of the key-point clusters there, through which the spline X_gen "
+    "passes). X_gen is drawn as it was learned, before any re-timing.")
+
+
 def dimensions(model):
-    """Each dimension against time: X_gen and the band of the DTW-aligned demonstrations."""
+    """Each dimension against X_gen's time: X_gen and the band of the aligned demonstrations.
+
+    The band is :func:`~._common.aligned_band`: the demonstrations warped by their
+    DTW paths onto the reference, whose frames are put on X_gen's time axis.
+    """
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
@@ -118,10 +154,9 @@ def dimensions(model):
                                  line=dict(color="black", width=2), name="X_gen",
                                  legendgroup="gen", showlegend=first), row=r, col=1)
         fig.update_yaxes(title_text=name, row=r, col=1)
-    fig.update_xaxes(title_text="t (s), time of the DTW reference X_y,warped", row=len(cols),
-                     col=1)
+    fig.update_xaxes(title_text="t (s), time of X_gen", row=len(cols), col=1)
     fig.update_layout(title="Each dimension against time, with the band of the "
-                            "demonstrations aligned by DTW")
+                            "demonstrations warped onto X_gen's time by DTW")
     return fig
 
 
@@ -138,15 +173,18 @@ def _box_stats(x):
     return q1, med, q3, lo, hi
 
 
-def screening_boxes(res, model):
-    """Figs. 5 and 10: speed, acceleration and jerk per unit, with X_gen's when known."""
+def screening_boxes(res, model, labels):
+    """Figs. 5 and 10: speed, acceleration and jerk per unit, with X_gen's when known.
+
+    ``labels`` name the units (``res.units``) on the axis.
+    """
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
     from ..screening import QUANTITIES
     from .plotting import generalized_motion
 
-    units = [str(u) for u in res.units]
+    units = list(labels)
     data = {q: [res.pooled(u, q) for u in res.units] for q in QUANTITIES}
     flags = [u in res.flagged for u in res.units]
     try:
@@ -254,8 +292,11 @@ def baum_welch(history):
     return fig
 
 
-def dtw_paths(model):
-    """Fig. 12: the warping path of every demonstration onto the reference."""
+def dtw_paths(model, labels):
+    """Fig. 12: the warping path of every demonstration onto the reference.
+
+    ``labels`` name the demonstrations.
+    """
     import plotly.graph_objects as go
 
     fig = go.Figure()
@@ -263,7 +304,7 @@ def dtw_paths(model):
     for m, p in enumerate(model.dtw_paths_):
         p = np.asarray(p)
         idx = thin(p.shape[0])
-        label = f"X{m + 1}" + ("" if costs is None else f" (cost {float(costs[m]):.4g})")
+        label = labels[m] + ("" if costs is None else f", cost {float(costs[m]):.4g}")
         fig.add_trace(go.Scatter(x=p[idx, 1].astype(np.int32), y=p[idx, 0].astype(np.int32),
                                  mode="lines", name=label))
     fig.update_layout(title="Fig. 12: DTW warping paths of each demonstration onto "

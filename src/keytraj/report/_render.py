@@ -18,9 +18,13 @@ def _environment():
     """The Jinja2 environment of the package's templates (every value escaped once)."""
     import jinja2
 
-    return jinja2.Environment(loader=jinja2.PackageLoader("keytraj.report", "templates"),
-                              autoescape=jinja2.select_autoescape(["html"]),
-                              undefined=jinja2.StrictUndefined)
+    import base64
+
+    env = jinja2.Environment(loader=jinja2.PackageLoader("keytraj.report", "templates"),
+                             autoescape=jinja2.select_autoescape(["html"]),
+                             undefined=jinja2.StrictUndefined)
+    env.filters["b64"] = lambda data: base64.b64encode(data).decode("ascii")
+    return env
 
 
 def render_report(rec: RunRecord) -> str:
@@ -56,7 +60,7 @@ def render_report(rec: RunRecord) -> str:
         "summary": _sections.summary(rec),
         "trajectory": _sections.trajectory(figs, rec),
         "screening": _sections.screening(figs, rec),
-        "learned": _sections.learned(figs, rec.model),
+        "learned": _sections.learned(figs, rec),
         "comparison": _sections.comparison(figs, rec),
         "limits": _sections.limits(figs, rec),
         "timings": _sections.timings(rec),

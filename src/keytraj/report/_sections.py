@@ -3,22 +3,20 @@
 Each function reads a :class:`~keytraj.report.RunRecord` (and the fitted learner in
 it) and returns a dict that ``templates/report.html`` lays out.  Text is given as
 it should read; the template escapes it once.  A table is :class:`Table`, a cell
-with a number :class:`Num`; a figure is the ``<div>`` of :class:`~._figures.Figures`
-or, when the learner lacks an attribute it needs, a :class:`Skip`.
+with a number :class:`Num`, a file :class:`Name` (its short name, the path in its
+``title``); a figure is a :class:`~._figures.Figure` or, when the learner lacks an
+attribute it needs, a :class:`Skip`.
 """
 from __future__ import annotations
 
 import datetime as _dt
-import html
 import json
 from typing import NamedTuple
 
 import numpy as np
-from markupsafe import Markup
-
 from .._runtime.timings import format_timings
 from . import _figures
-from ._common import position_columns
+from ._common import demo_labels, position_columns, short_names
 
 
 class Num(NamedTuple):
@@ -26,6 +24,13 @@ class Num(NamedTuple):
 
     text: str
     value: str
+
+
+class Name(NamedTuple):
+    """A table cell naming a file: its short name shown, its ``path`` as the ``title``."""
+
+    text: str
+    path: str
 
 
 class Table(NamedTuple):
@@ -70,6 +75,22 @@ def _missing(obj, *names):
     return [n for n in names if not hasattr(obj, n)]
 
 
+def file_names(rec) -> dict:
+    """The short name (:func:`~._common.short_names`) of every input file of ``rec``."""
+    sources = [str(d.source) for d in rec.demos]
+    return dict(zip(sources, short_names(sources)))
+
+
+def static_image(draw, *args, **kwargs) -> bytes | None:
+    """The PNG of the matplotlib figure ``draw(*args, **kwargs)``; None if it cannot be drawn."""
+    from .plotting import png_bytes
+
+    try:
+        return png_bytes(draw(*args, **kwargs))
+    except (ValueError, AttributeError, IndexError):
+        return None
+
+
 def result_of(rec):
     """(time, trajectory) written: the record's, else its estimator's (or the model's)."""
     est = rec.estimator if rec.estimator is not None else rec.model
@@ -86,13 +107,14 @@ def summary(rec) -> dict:
     model = rec.model
     t, X = result_of(rec)
     kept = set(range(len(rec.demos)) if rec.kept is None else rec.kept)
+    names = file_names(rec)
     rows = []
     for i, d in enumerate(rec.demos):
         time = np.asarray(d.time, dtype=float)
         n = time.size
         dur = float(time[-1] - time[0]) if n > 1 else 0.0
         rate = (n - 1) / dur if dur > 0 else float("nan")
-        rows.append([str(d.source), num(n), num(rate), num(dur),
+        rows.append([Name(names[str(d.source)], str(d.source)), num(n), num(rate), num(dur),
                      str(getattr(d, "units", None) or "not stated"), ", ".join(d.columns),
                      "learned from" if i in kept else "dropped by screening"])
     inputs = Table(["file", "samples", "rate (Hz)", "duration (s)", "units", "columns",
@@ -113,6 +135,8 @@ def summary(rec) -> dict:
 
 def trajectory(figs, rec) -> dict:
     """Section 2: the path view and every dimension against time."""
+    from . import plotting
+
     model = rec.model
     need = _missing(model, "demonstrations_", "trajectory_", "columns_")
     if need:
@@ -120,31 +144,43 @@ def trajectory(figs, rec) -> dict:
     elif len(position_columns(model)[0]) < 2:
         view = None
     else:
-        view = Markup(figs.html(_figures.trajectory_3d(model, result_of(rec)),
-                                "fig-trajectory-3d", height=640))
+        labels = demo_labels(model, file_names(rec))
+        view = figs.make(_figures.trajectory_3d(model, result_of(rec), labels),
+                         "fig-trajectory-3d", height=640,
+                         image=static_image(plotting.generalized_figure, model))
     need = _missing(model, "demonstrations_", "dtw_paths_", "reference_length_", "dt_",
                     "time_", "trajectory_", "columns_")
     if need:
         dims = Skip("Per-dimension plots", need)
     else:
-        dims = Markup(figs.html(_figures.dimensions(model), "fig-dimensions",
-                                height=max(420, 190 * len(model.columns_))))
-    return {"view": view, "dimensions": dims}
+        dims = figs.make(_figures.dimensions(model), "fig-dimensions",
+                         height=max(420, 190 * len(model.columns_)),
+                         image=static_image(plotting.dimensions_figure, model))
+    return {"view": view, "dimensions": dims, "caption": _figures.DIMENSIONS_CAPTION}
 
 
 def screening(figs, rec) -> dict | None:
-    """Section 3: the screening table, its rule, what was dropped, the box plots."""
+    """Section 3: the screening table, its rule, what it flagged, what was dropped, the boxes.
+
+    What the screening flagged and what was left out of learning (``rec.kept``,
+    the inputs table's "used" column) are separate: without ``--drop-outliers``
+    a flagged demonstration is still learned from.
+    """
+    from . import plotting
+
     res = rec.screening
     if res is None:
         return None
+    names = file_names(rec)
+    units = [Name(names[str(u)], str(u)) if str(u) in names else str(u) for u in res.units]
     reasons = getattr(res, "reasons", None) or {}
     if isinstance(reasons, (list, tuple)) and len(reasons) == len(res.units):
         reasons = dict(zip(res.units, reasons))
     crit = list(res.rule.get("criteria", ()))
     rows = []
-    for u in res.units:
+    for u, label in zip(res.units, units):
         st = res.statistics[u]["position"]
-        row = [str(u), num(res.statistics[u]["n_demos"])]
+        row = [label, num(res.statistics[u]["n_demos"])]
         for q in ("speed", "acceleration", "jerk"):
             row.append(num(st[q]["median"]) if q in st else "-")
         row.append(num(st["roughness"]) if "roughness" in st else "-")
@@ -162,22 +198,35 @@ def screening(figs, rec) -> dict | None:
     table = Table(["unit", "demos", "speed median", "acceleration median", "jerk median",
                    "roughness"] + [f"z {c}" for c in crit] + ["flag", "reasons"], rows,
                   "screening-table")
+    kept = set(range(len(rec.demos)) if rec.kept is None else rec.kept)
+    dropped = [names[str(d.source)] for i, d in enumerate(rec.demos) if i not in kept]
+    labels = [u.text if isinstance(u, Name) else u for u in units]
+    try:
+        extra = {"X_gen": plotting.generalized_motion(rec.model)}
+    except (ValueError, AttributeError):
+        extra = None
+    image = static_image(plotting.screening_figure, res, extra=extra)
     return {"table": table, "criteria": crit, "threshold": res.rule.get("threshold"),
             "min_ratio": res.rule.get("min_ratio"),
-            "outliers": ", ".join(res.outliers) or "none",
-            "boxes": Markup(figs.html(_figures.screening_boxes(res, rec.model),
-                                      "fig-screening", height=720))}
+            "flagged": [names.get(str(s), str(s)) for s in res.outliers],
+            "flagged_units": ([str(u) for u in res.flagged] if res.groups is not None
+                              else None),
+            "dropped": dropped, "n_inputs": len(rec.demos),
+            "boxes": figs.make(_figures.screening_boxes(res, rec.model, labels),
+                               "fig-screening", height=720, image=image)}
 
 
-def learned(figs, model) -> dict:
+def learned(figs, rec) -> dict:
     """Section 4: key points, aligned clusters, the HMM, the DTW paths and the weights."""
+    model = rec.model
+    labels = demo_labels(model, file_names(rec)) if hasattr(model, "demonstrations_") else []
     out = {}
     need = _missing(model, "demonstrations_", "candidate_key_points_", "delta_",
                     "delta_key_points_", "columns_")
     if need:
         out["key_points"] = Skip("Key points", need)
     else:
-        out["key_points"] = Markup(figs.html(_figures.key_points(model), "fig-key-points"))
+        out["key_points"] = figs.make(_figures.key_points(model), "fig-key-points")
         out["delta"] = int(model.delta_) + 1
         out["n_candidates"] = ", ".join(str(len(c)) for c in model.candidate_key_points_)
     need = _missing(model, "aligned_key_times_", "key_points_", "weights_", "time_",
@@ -186,19 +235,19 @@ def learned(figs, model) -> dict:
         out["clusters"] = Skip("Fig. 7", need)
     else:
         dims = position_columns(model)[0] or model.columns_
-        out["clusters"] = Markup(figs.html(_figures.clusters(model), "fig-clusters",
-                                           height=max(400, 210 * len(dims))))
-    out.update(_hmm(figs, model))
+        out["clusters"] = figs.make(_figures.clusters(model), "fig-clusters",
+                                    height=max(400, 210 * len(dims)))
+    out.update(_hmm(figs, model, labels))
     need = _missing(model, "dtw_paths_")
     out["dtw"] = (Skip("DTW", need) if need else
-                  Markup(figs.html(_figures.dtw_paths(model), "fig-dtw", height=460)))
+                  figs.make(_figures.dtw_paths(model, labels), "fig-dtw", height=460))
     need = _missing(model, "weights_")
     out["weights"] = (Skip("Weights", need) if need else
-                      Markup(figs.html(_figures.weights(model), "fig-weights", height=520)))
+                      figs.make(_figures.weights(model), "fig-weights", height=520))
     return out
 
 
-def _hmm(figs, model) -> dict:
+def _hmm(figs, model, labels) -> dict:
     rows = []
     for label, attr in (("states N_s", "n_states_"), ("symbols Q", "n_symbols_")):
         if hasattr(model, attr):
@@ -215,12 +264,12 @@ def _hmm(figs, model) -> dict:
     if hasattr(model, "log_likelihoods_"):
         ll = np.asarray(model.log_likelihoods_, dtype=float)
         out["log_likelihoods"] = Table(["demonstration", "log-likelihood"],
-                                       [[f"X{m + 1}", num(v, 8)] for m, v in enumerate(ll)],
+                                       [[labels[m] if m < len(labels) else f"X{m + 1}",
+                                         num(v, 8)] for m, v in enumerate(ll)],
                                        "loglik-table")
     hist = getattr(hmm, "log_likelihood_history_", None) if hmm is not None else None
     if hist is not None and len(hist):
-        out["baum_welch"] = Markup(figs.html(_figures.baum_welch(hist), "fig-baum-welch",
-                                             height=340))
+        out["baum_welch"] = figs.make(_figures.baum_welch(hist), "fig-baum-welch", height=340)
     return out
 
 
@@ -233,11 +282,10 @@ def comparison(figs, rec) -> dict | None:
     rows = [[n] + [num(r.cumulative[i], 6) for r in results] for i, n in enumerate(names)]
     return {"table": Table(["trajectory"] + [r.label for r in results], rows,
                            "comparison-table"),
-            "heatmap": Markup(figs.html(_figures.comparison_heatmap(results[0]),
-                                        "fig-comparison-heatmap", height=560)),
-            "bars": Markup(figs.html(_figures.comparison_bars(results),
-                                     "fig-comparison-cumulative",
-                                     height=max(360, 220 * len(results))))}
+            "heatmap": figs.make(_figures.comparison_heatmap(results[0]),
+                                 "fig-comparison-heatmap", height=560),
+            "bars": figs.make(_figures.comparison_bars(results), "fig-comparison-cumulative",
+                              height=max(360, 220 * len(results)))}
 
 
 def limits(figs, rec) -> dict:
@@ -262,8 +310,8 @@ def limits(figs, rec) -> dict:
         t, _ = result_of(rec)
         out["durations"] = (f"{float(t[-1] - t[0]):.2f}",
                             f"{float(est.time_[-1] - est.time_[0]):.2f}")
-    out["figure"] = Markup(figs.html(_figures.limits(curves, lim, cols, unit), "fig-limits",
-                                     height=520))
+    out["figure"] = figs.make(_figures.limits(curves, lim, cols, unit), "fig-limits",
+                              height=520)
     return out
 
 
@@ -288,8 +336,8 @@ def timings(rec) -> dict:
                        "table": Table(["step", "CPU s", "wall s"], rows,
                                       "timings-table" if i == 0 else f"timings-table-{i}")})
     params = model.get_params() if hasattr(model, "get_params") else {}
-    prow = [[k, html.escape(json.dumps(v, default=str))] for k, v in sorted(params.items())]
-    orow = [[k, html.escape(json.dumps(v, default=str))] for k, v in sorted(rec.options.items())]
+    prow = [[k, json.dumps(v, default=str)] for k, v in sorted(params.items())]
+    orow = [[k, json.dumps(v, default=str)] for k, v in sorted(rec.options.items())]
     fitted = []
     for label, attr in (("rate of the result (Hz)", "rate_"),
                         ("learning rate (Hz)", "learning_rate_"),

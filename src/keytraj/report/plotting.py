@@ -4,7 +4,8 @@ Every function reads the attributes a fit left behind (``candidate_key_points_``
 ``key_points_``, ``weights_``, ``trajectory_``, ...) and never reruns any step of
 the pipeline.  Each writes one PNG and returns its path; the file is written to a
 temporary name in the same folder and moved into place with :func:`os.replace`,
-so a reader never sees half a figure.  Figures are drawn on
+so a reader never sees half a figure (``*_figure`` returns the Figure instead,
+for the HTML report's static images).  Figures are drawn on
 :class:`matplotlib.figure.Figure` with the Agg canvas: no window opens and the
 global pyplot state is left alone.  matplotlib is imported inside the functions
 so that ``import keytraj`` stays light.
@@ -16,6 +17,7 @@ function                           paper
 :func:`plot_delta_key_points`      Fig. 6, key points of X_delta
 :func:`plot_aligned_clusters`      Fig. 7, aligned key points and weights
 :func:`plot_generalized`           Figs. 8 and 12, X_gen
+:func:`plot_dimensions`            X_gen in the band of the demonstrations
 :func:`plot_orientation`           Fig. 9, roll/pitch/yaw generalization
 :func:`plot_screening`             Figs. 5 and 10, box plots
 :func:`plot_comparison_heatmap`    Fig. 14, RMS differences
@@ -39,6 +41,7 @@ __all__ = [
     "plot_delta_key_points",
     "plot_aligned_clusters",
     "plot_generalized",
+    "plot_dimensions",
     "plot_orientation",
     "plot_screening",
     "plot_comparison_heatmap",
@@ -77,6 +80,15 @@ def _save(fig, path) -> Path:
                                 f"(no folder {str(folder)!r}).")
     atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=_DPI))
     return path
+
+
+def png_bytes(fig) -> bytes:
+    """``fig`` as the bytes of a PNG file (the report embeds them as data URIs)."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=_DPI)
+    return buf.getvalue()
 
 
 def _check_model(model, *attrs):
@@ -246,30 +258,42 @@ def plot_generalized(model, path) -> Path:
     """Figs. 8 and 12: the generalized trajectory X_gen over the demonstrations.
 
     3-D with ``x, y, z`` (three position columns), 2-D with two, and value
-    against time with one.
+    against time with one; then the demonstrations are drawn on X_gen's time
+    axis, each frame at the time its DTW path gives it
+    (:func:`keytraj.report._common.demonstration_times`).
 
     Parameters
     ----------
     model : TrajectoryLearner
-        Fitted; reads ``trajectory_``, ``demonstrations_``, ``time_``.
+        Fitted; reads ``trajectory_``, ``demonstrations_``, ``time_`` (and, with one
+        position column, ``dtw_paths_``).
     path : str or path-like
 
     Returns
     -------
     pathlib.Path
     """
+    return _save(generalized_figure(model), path)
+
+
+def generalized_figure(model):
+    """The :class:`~matplotlib.figure.Figure` of :func:`plot_generalized`."""
+    from ._common import demonstration_times
+
     _check_model(model, "trajectory_", "time_", "demonstrations_", "columns_")
     pos, _ = _blocks(model)
     if pos.size == 0:
         raise ValueError(f"model should have position columns to plot, got columns "
                          f"{list(model.columns_)}.")
+    if pos.size == 1:
+        _check_model(model, "dtw_paths_", "reference_length_", "dt_")
     fig = _figure((6.8, 5.6))
     ax, dims = _axes_for_path(fig, model, pos)
     for m, X in enumerate(model.demonstrations_):
         if dims == 1:
-            t = np.arange(X.shape[0]) * model.dt_
-            ax.plot(t, X[:, pos[0]], color="0.7", lw=0.7,
-                    label="demonstrations" if m == 0 else None)
+            ax.plot(demonstration_times(model, m), X[:, pos[0]], color="0.7", lw=0.7,
+                    label="demonstrations (DTW-warped onto X_gen's time)" if m == 0
+                    else None)
         else:
             _track(ax, X, pos, dims, color="0.7", lw=0.7,
                    label="demonstrations" if m == 0 else None)
@@ -280,7 +304,57 @@ def plot_generalized(model, path) -> Path:
         _track(ax, model.trajectory_, pos, dims, color="tab:blue", lw=2.0, label="X_gen")
     ax.set_title("Generalized trajectory")
     ax.legend(loc="best", fontsize="small")
-    return _save(fig, path)
+    return fig
+
+
+def plot_dimensions(model, path) -> Path:
+    """Each dimension against time: X_gen in the band of the demonstrations.
+
+    The demonstrations are warped onto X_gen's time axis
+    (:func:`keytraj.report.aligned_band`): each is aligned by its DTW path to the
+    reference, and reference frame u is put at the time the learner gives it, the
+    time of its key-point clusters.  Drawn: the min-max band and mean +- 1 SD of
+    the warped demonstrations, their mean (dotted) and X_gen (black).
+
+    Parameters
+    ----------
+    model : TrajectoryLearner
+        Fitted; reads ``demonstrations_``, ``dtw_paths_``, ``reference_length_``,
+        ``dt_``, ``time_``, ``trajectory_``, ``columns_``.
+    path : str or path-like
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return _save(dimensions_figure(model), path)
+
+
+def dimensions_figure(model):
+    """The :class:`~matplotlib.figure.Figure` of :func:`plot_dimensions`."""
+    from ._common import aligned_band
+
+    _check_model(model, "demonstrations_", "dtw_paths_", "reference_length_", "dt_",
+                 "time_", "trajectory_", "columns_")
+    t, aligned = aligned_band(model)
+    mean, sd = aligned.mean(axis=0), aligned.std(axis=0)
+    lo, hi = aligned.min(axis=0), aligned.max(axis=0)
+    cols = list(model.columns_)
+    fig = _figure((9.0, 1.7 * len(cols) + 0.9))
+    axes = fig.subplots(len(cols), 1, sharex=True, squeeze=False)[:, 0]
+    for d, (ax, name) in enumerate(zip(axes, cols)):
+        ax.fill_between(t, lo[:, d], hi[:, d], color="tab:blue", alpha=0.15, lw=0,
+                        label="min-max of the warped demonstrations")
+        ax.fill_between(t, mean[:, d] - sd[:, d], mean[:, d] + sd[:, d], color="tab:blue",
+                        alpha=0.3, lw=0, label="mean +- 1 SD")
+        ax.plot(t, mean[:, d], color="tab:blue", lw=0.8, ls=":", label="mean")
+        ax.plot(model.time_, model.trajectory_[:, d], color="k", lw=1.4, label="X_gen")
+        ax.set_ylabel(name)
+    axes[0].set_title("Each dimension against X_gen's time, in the band of the "
+                      "demonstrations warped by DTW")
+    axes[0].legend(loc="best", fontsize="x-small", ncol=4)
+    axes[-1].set_xlabel("t (s), time of X_gen")
+    return fig
 
 
 def plot_orientation(model, path) -> Path:
@@ -359,13 +433,21 @@ def plot_screening(result, path, *, extra=None, block: str = "position",
         Draw the points beyond the whiskers (many thousands for long recordings).
         Boxes span the quartiles; whiskers reach the 1st and 99th percentiles, so
         intermittent jerks or glitches show as long upper whiskers; flagged units
-        (``result.flagged``) are red.
+        (``result.flagged``) are red.  Units are labelled by their short names
+        (:func:`keytraj.report._common.short_names`).
 
     Returns
     -------
     pathlib.Path
     """
+    return _save(screening_figure(result, extra=extra, block=block, showfliers=showfliers),
+                 path)
+
+
+def screening_figure(result, *, extra=None, block: str = "position", showfliers: bool = False):
+    """The :class:`~matplotlib.figure.Figure` of :func:`plot_screening`."""
     from ..screening import QUANTITIES
+    from ._common import short_names
 
     if block not in ("position", "orientation"):
         raise ValueError(f"block should be 'position' or 'orientation', got {block!r}.")
@@ -374,7 +456,7 @@ def plot_screening(result, path, *, extra=None, block: str = "position",
     if block == "orientation" and result.samples[0].orientation is None:
         raise ValueError("block='orientation' needs roll/pitch/yaw columns; the screened "
                          "demonstrations have none.")
-    labels = [str(u) for u in result.units]
+    labels = short_names(result.units)
     data = {q: [result.pooled(u, q, block) for u in result.units] for q in QUANTITIES}
     colors = ["tab:red" if u in result.flagged else "tab:blue" for u in result.units]
     for name, motion in (extra or {}).items():
@@ -404,9 +486,10 @@ def plot_screening(result, path, *, extra=None, block: str = "position",
                         rotation=45 if len(labels) > 8 else 0, ha="right"
                         if len(labels) > 8 else "center")
     what = "groups" if result.groups is not None else "demonstrations"
-    axes[0].set_title(f"Distributions per {what[:-1]} ({block}); red: flagged; "
-                      "whiskers p1-p99")
-    return _save(fig, path)
+    # two lines: one would be clipped at the width of a few boxes
+    axes[0].set_title(f"Distributions per {what[:-1]} ({block})\nred: flagged; "
+                      "whiskers p1-p99", fontsize="medium")
+    return fig
 
 
 def plot_comparison_heatmap(names, matrix, path, *, title="RMS differences") -> Path:
