@@ -150,3 +150,59 @@ def test_fewer_position_columns(model, tmp_path, columns):
     check_png(plotting.plot_candidate_key_points(m, tmp_path / "c.png"))
     with pytest.raises(ValueError, match="roll/pitch/yaw"):
         plotting.plot_orientation(m, tmp_path / "o.png")
+
+
+def test_plot_dimensions_draws_x_gen_in_the_band_on_its_time(model, tmp_path, no_refit):
+    from keytraj.report import aligned_band
+
+    check_png(plotting.plot_dimensions(model, tmp_path / "dims.png"))
+    fig = plotting.dimensions_figure(model)
+    axes = [ax for ax in fig.axes if ax.get_ylabel()]
+    assert [ax.get_ylabel() for ax in axes] == list(model.columns_)
+    t, aligned = aligned_band(model)
+    for d, ax in enumerate(axes):
+        gen = next(line for line in ax.get_lines() if line.get_label() == "X_gen")
+        np.testing.assert_array_equal(gen.get_xdata(), model.time_)
+        np.testing.assert_array_equal(gen.get_ydata(), model.trajectory_[:, d])
+        band = ax.collections[0].get_paths()[0].vertices  # the min-max fill
+        assert band[:, 0].min() == 0.0 and band[:, 0].max() == pytest.approx(t[-1])
+        assert band[:, 1].min() == pytest.approx(aligned[..., d].min())
+        assert band[:, 1].max() == pytest.approx(aligned[..., d].max())
+
+
+def test_one_dimension_draws_the_demonstrations_on_x_gens_time(model):
+    """Fig. 8 with one position column: value against time, every demonstration warped
+    onto X_gen's time by its DTW path, so that all end where X_gen ends."""
+    import copy
+
+    m = copy.copy(model)
+    m.columns_ = ("x",)
+    m.demonstrations_ = [x[:, :1] for x in model.demonstrations_]
+    m.trajectory_ = model.trajectory_[:, :1]
+    ax = plotting.generalized_figure(m).axes[0]
+    lines = ax.get_lines()
+    demos, gen = lines[:-1], lines[-1]
+    assert len(demos) == len(m.demonstrations_) and gen.get_label() == "X_gen"
+    lengths = {x.shape[0] for x in m.demonstrations_}
+    assert len(lengths) > 1  # on their own time they would end apart
+    end = m.time_[-1]
+    for line, X in zip(demos, m.demonstrations_):
+        t = np.asarray(line.get_xdata())
+        assert t.shape == (X.shape[0],) and t[0] == 0.0 and np.all(np.diff(t) >= 0)
+        assert abs(t[-1] - end) <= 0.5 / m.rate_ + 1e-9
+        np.testing.assert_array_equal(line.get_ydata(), X[:, 0])
+
+
+def test_screening_units_are_labelled_by_their_short_names(tmp_path):
+    from keytraj.io import Demonstration
+
+    s = painting_panel(n_subjects=2, duration_scale=0.3, random_state=0)
+    paths = [f"/data/{'ab'[m % 2]}/demo{m // 2}.csv" for m in range(len(s.demonstrations))]
+    demos = [Demonstration(time=t, data=X, columns=tuple(s.columns), source=p, units="mm")
+             for t, X, p in zip(s.times, s.demonstrations, paths)]
+    res = screen(demos)
+    fig = plotting.screening_figure(res)
+    labels = [t.get_text() for t in fig.axes[-1].get_xticklabels()]
+    assert labels == [p.removeprefix("/data/") for p in paths]  # a/demo0.csv, b/demo0.csv
+    title = fig.axes[0].get_title()
+    assert "\n" in title  # two lines: one would be clipped at a few boxes' width

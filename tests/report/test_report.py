@@ -6,7 +6,6 @@ Playwright (pointed at the system browser, never a browser build of its own).
 """
 import json
 import re
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +14,6 @@ from click.testing import CliRunner
 
 from keytraj.cli import cli
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 METHODS = "keytraj,calinon"
 
 
@@ -39,19 +37,6 @@ def report_case(tmp_path_factory):
     screen_json = json.loads(_run(["screen", *files, "--json"]).stdout)
     compare_json = json.loads(_run(["compare", *files, "--json", "--methods", METHODS]).stdout)
     return {"files": files, "html": html_path, "screen": screen_json, "compare": compare_json}
-
-
-@pytest.fixture(scope="session")
-def browser():
-    if CHROMIUM is None:
-        pytest.skip("no chromium on PATH (.ci/run installs Debian's chromium)")
-    sync_api = pytest.importorskip("playwright.sync_api",
-                                   reason="playwright is in the test extra")
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=[
-            "--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"])
-        yield b
-        b.close()
 
 
 @pytest.fixture(scope="session")

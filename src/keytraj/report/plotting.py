@@ -314,7 +314,8 @@ def plot_dimensions(model, path) -> Path:
     (:func:`keytraj.report.aligned_band`): each is aligned by its DTW path to the
     reference, and reference frame u is put at the time the learner gives it, the
     time of its key-point clusters.  Drawn: the min-max band and mean +- 1 SD of
-    the warped demonstrations, their mean (dotted) and X_gen (black).
+    the warped demonstrations, their mean (dotted) and X_gen (black); the band at
+    most :data:`keytraj.report.MAX_DISPLAY_POINTS` reference frames.
 
     Parameters
     ----------
@@ -332,11 +333,13 @@ def plot_dimensions(model, path) -> Path:
 
 def dimensions_figure(model):
     """The :class:`~matplotlib.figure.Figure` of :func:`plot_dimensions`."""
-    from ._common import aligned_band
+    from ._common import aligned_band, thin
 
     _check_model(model, "demonstrations_", "dtw_paths_", "reference_length_", "dt_",
                  "time_", "trajectory_", "columns_")
     t, aligned = aligned_band(model)
+    idx = thin(t.size)  # more points than pixels draw nothing more, slowly
+    t, aligned = t[idx], aligned[:, idx]
     mean, sd = aligned.mean(axis=0), aligned.std(axis=0)
     lo, hi = aligned.min(axis=0), aligned.max(axis=0)
     cols = list(model.columns_)
