@@ -25,6 +25,7 @@ TOOL_DEMOS = Path(__file__).resolve().parents[2] / "shared" / "data" / "tool-dem
 
 
 def sets():
+    """``{png name: (files, options of keytraj report)}`` of the two screenshots."""
     contour = Path(os.environ.get("KEYTRAJ_CONTOUR_DATA", TOOL_DEMOS / "contour"))
     peg = Path(os.environ.get("KEYTRAJ_PEG_DATA", TOOL_DEMOS / "peg"))
     return {
@@ -37,6 +38,7 @@ def sets():
 
 
 def screenshot(html: Path, png: Path, chromium: str) -> None:
+    """Save the per-dimension figure of the report ``html`` as ``png``."""
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
@@ -52,6 +54,7 @@ def screenshot(html: Path, png: Path, chromium: str) -> None:
 
 
 def main(argv=None):
+    """Write both screenshots into ``--out``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs/img"))
     args = parser.parse_args(argv)

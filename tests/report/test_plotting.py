@@ -153,21 +153,25 @@ def test_fewer_position_columns(model, tmp_path, columns):
 
 
 def test_plot_dimensions_draws_x_gen_in_the_band_on_its_time(model, tmp_path, no_refit):
-    from keytraj.report import aligned_band
+    from keytraj.report import MAX_DISPLAY_POINTS, aligned_band
 
     check_png(plotting.plot_dimensions(model, tmp_path / "dims.png"))
     fig = plotting.dimensions_figure(model)
     axes = [ax for ax in fig.axes if ax.get_ylabel()]
     assert [ax.get_ylabel() for ax in axes] == list(model.columns_)
     t, aligned = aligned_band(model)
+    # the band at MAX_DISPLAY_POINTS evenly spread reference frames, first and last kept
+    keep = np.unique(np.linspace(0, t.size - 1, MAX_DISPLAY_POINTS).round().astype(int))
+    assert t.size > MAX_DISPLAY_POINTS
+    t, aligned = t[keep], aligned[:, keep]
     for d, ax in enumerate(axes):
         gen = next(line for line in ax.get_lines() if line.get_label() == "X_gen")
         np.testing.assert_array_equal(gen.get_xdata(), model.time_)
         np.testing.assert_array_equal(gen.get_ydata(), model.trajectory_[:, d])
         band = ax.collections[0].get_paths()[0].vertices  # the min-max fill
         assert band[:, 0].min() == 0.0 and band[:, 0].max() == pytest.approx(t[-1])
-        assert band[:, 1].min() == pytest.approx(aligned[..., d].min())
-        assert band[:, 1].max() == pytest.approx(aligned[..., d].max())
+        assert band[:, 1].min() == aligned[..., d].min()
+        assert band[:, 1].max() == aligned[..., d].max()
 
 
 def test_one_dimension_draws_the_demonstrations_on_x_gens_time(model):
@@ -206,3 +210,21 @@ def test_screening_units_are_labelled_by_their_short_names(tmp_path):
     assert labels == [p.removeprefix("/data/") for p in paths]  # a/demo0.csv, b/demo0.csv
     title = fig.axes[0].get_title()
     assert "\n" in title  # two lines: one would be clipped at a few boxes' width
+
+
+def test_the_old_module_path_is_the_same_module(monkeypatch):
+    import keytraj.plotting as old
+
+    assert old.plot_all is plotting.plot_all and "plot_dimensions" in dir(old)
+    from keytraj.plotting import plot_all, plot_comparison  # the names cli and demo import
+
+    assert (plot_all, plot_comparison) == (plotting.plot_all, plotting.plot_comparison)
+
+    def replaced(model, path):
+        return "replaced"
+
+    monkeypatch.setattr(old, "plot_generalized", replaced)  # patched through the old path
+    assert plotting.plot_generalized is replaced            # is what plot_all calls
+    monkeypatch.undo()
+    assert plotting.plot_generalized is not replaced and old.plot_generalized is \
+        plotting.plot_generalized

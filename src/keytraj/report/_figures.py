@@ -314,7 +314,7 @@ def dtw_paths(model, labels):
 
 
 def weights(model):
-    """eqs. (6)-(7): the weight w_j and the RMSE of every key-point cluster."""
+    """Eqs. (6)-(7): the weight w_j and the RMSE of every key-point cluster."""
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 

@@ -16,9 +16,9 @@ NAV = (("summary", "Summary"), ("trajectory", "Trajectory"), ("screening", "Scre
 @lru_cache(maxsize=1)
 def _environment():
     """The Jinja2 environment of the package's templates (every value escaped once)."""
-    import jinja2
-
     import base64
+
+    import jinja2
 
     env = jinja2.Environment(loader=jinja2.PackageLoader("keytraj.report", "templates"),
                              autoescape=jinja2.select_autoescape(["html"]),

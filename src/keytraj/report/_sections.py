@@ -14,6 +14,7 @@ import json
 from typing import NamedTuple
 
 import numpy as np
+
 from .._runtime.timings import format_timings
 from . import _figures
 from ._common import demo_labels, position_columns, short_names
