@@ -36,7 +36,7 @@ template.  The plots are plotly figures (:mod:`._figures`); plotly.js is inlined
 once, so the file opens without a network connection.  Arrays are stored as
 float32 (plotly's base64 typed arrays) and the demonstrations are thinned for
 display to :data:`MAX_DISPLAY_POINTS` samples each, which keeps a report at the
-paper's size (12 demonstrations of 5500 samples) near 6 MB.  Each panel reads the
+paper's size (12 demonstrations of 5500 samples) under 8 MB.  Each panel reads the
 learner's attributes and is left out, with a note, when one is missing.  Without
 JavaScript the plots are hidden and in their place stand static PNGs (data URIs,
 drawn by :mod:`keytraj.report.plotting`) of the 3-D view, the per-dimension band and
