@@ -355,19 +355,9 @@ def _write_report(path, run):
     from .report import RunRecord, write_report
 
     ctx = click.get_current_context()
-    options = {k: (str(v) if isinstance(v, Path) else
-                   [str(x) for x in v] if isinstance(v, tuple) else v)
-               for k, v in ctx.params.items() if k != "files"}
-    lim = run.limits
-    limits = {"max_speed": lim.max_speed, "max_acc": lim.max_acc, "unit": lim.unit,
-              "violations": lim.violations, "retimed": lim.retimed}
-    rec = RunRecord(model=run.model, demos=run.demonstrations, command=command_line(ctx),
-                    kept=run.kept, screening=run.screening, method=run.method,
-                    estimator=run.estimator, result_time=run.time,
-                    result_trajectory=run.trajectory, limits=limits,
-                    comparison=run.comparison,
-                    warnings=list(ctx.meta.get("keytraj.warnings", [])), options=options)
-    write_report(path, rec)
+    write_report(path, RunRecord.from_run(
+        run, command=command_line(ctx), warnings=ctx.meta.get("keytraj.warnings", []),
+        options={k: v for k, v in ctx.params.items() if k != "files"}))
 
 
 def _echo_run(run, quiet):
@@ -488,7 +478,7 @@ def learn(files, output, output_format, method, gmr_components, model_path, drop
         if model_path is not None:
             run.model.save(model_path)
         if plot_dir is not None:
-            from .plotting import plot_all
+            from .report.plotting import plot_all
 
             plot_all(run.model, plot_dir, screening=run.screening if drop_outliers else None)
     if not quiet:
@@ -533,7 +523,7 @@ def screen(files, group_regex, as_json, plot_path, smoothing_window, inputs):
     else:
         click.echo(result.format_table())
     if plot_path is not None:
-        from .plotting import plot_screening
+        from .report.plotting import plot_screening
 
         plot_screening(result, plot_path)
 
@@ -587,7 +577,7 @@ def compare(files, methods, refs, gmr_components, as_json, plot_dir, timings, in
     else:
         click.echo(format_comparison(report, timings=timings))
     if plot_dir is not None:
-        from .plotting import plot_comparison
+        from .report.plotting import plot_comparison
 
         with staged_outputs(new_folders=[plot_dir]):
             Path(plot_dir).mkdir(parents=True, exist_ok=True)
@@ -615,7 +605,7 @@ def plot(files, model_path, out, group_regex, inputs, params):
     from ._runtime.files import staged_outputs
     from .learner import TrajectoryLearner
     from .model_io import model_file_errors
-    from .plotting import plot_all
+    from .report.plotting import plot_all
 
     if (model_path is None) == (not files):
         raise click.UsageError("give either demonstration FILES or --model, not both")

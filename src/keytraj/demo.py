@@ -127,7 +127,7 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
         echo(f"(learning and comparing took {elapsed:.1f} s)")
         echo("")
         if plot_dir is not None:
-            from .plotting import plot_all, plot_comparison
+            from .report.plotting import plot_all, plot_comparison
 
             plot_all(model, Path(plot_dir) / name, screening=screening)
             plot_comparison(report["results"], Path(plot_dir) / name)

@@ -10,7 +10,7 @@ generalized trajectory is compared with the demonstrations the same way
 This module computes those distributions (:func:`motion_statistics`), their
 summary statistics and an automatic, documented outlier rule (:func:`screen`),
 and groups files by subject from their names (:func:`group_labels`).  The box
-plots are :func:`keytraj.plotting.plot_screening`.
+plots are :func:`keytraj.report.plotting.plot_screening`.
 
 Beyond the paper, :func:`screen` also runs consistency checks (:data:`CHECKS`)
 for what a person sees in the recordings: intermittent jerks, tracking glitches

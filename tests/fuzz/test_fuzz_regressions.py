@@ -357,7 +357,7 @@ def test_model_with_more_trajectory_frames_than_the_limit(corpus, tmp_path, monk
 
 def test_failed_plot_leaves_no_figure_behind(corpus, tmp_path, monkeypatch):
     """Was: 9 failed plot runs left 1-4 finished PNGs behind."""
-    from keytraj import plotting
+    from keytraj.report import plotting
 
     def boom(model, path):
         raise ValueError("x and y must have same first dimension")
@@ -464,7 +464,7 @@ def test_read_only_target_is_refused_before_the_output_is_replaced(corpus, tmp_p
 
 def test_late_write_failure_leaves_every_output_untouched(corpus, tmp_path, monkeypatch):
     """The model or a figure failing after the trajectory was written: nothing replaced."""
-    from keytraj import plotting
+    from keytraj.report import plotting
 
     out, model = tmp_path / "out.csv", tmp_path / "model.npz"
 

@@ -1,4 +1,4 @@
-"""Tests for keytraj.plotting: every figure is a valid, non-blank PNG drawn from a fitted model."""
+"""Tests for keytraj.report.plotting: every figure is a valid, non-blank PNG drawn from a fitted model."""
 import os
 import warnings
 
@@ -211,20 +211,3 @@ def test_screening_units_are_labelled_by_their_short_names(tmp_path):
     title = fig.axes[0].get_title()
     assert "\n" in title  # two lines: one would be clipped at a few boxes' width
 
-
-def test_the_old_module_path_is_the_same_module(monkeypatch):
-    import keytraj.plotting as old
-
-    assert old.plot_all is plotting.plot_all and "plot_dimensions" in dir(old)
-    from keytraj.plotting import plot_all, plot_comparison  # the names cli and demo import
-
-    assert (plot_all, plot_comparison) == (plotting.plot_all, plotting.plot_comparison)
-
-    def replaced(model, path):
-        return "replaced"
-
-    monkeypatch.setattr(old, "plot_generalized", replaced)  # patched through the old path
-    assert plotting.plot_generalized is replaced            # is what plot_all calls
-    monkeypatch.undo()
-    assert plotting.plot_generalized is not replaced and old.plot_generalized is \
-        plotting.plot_generalized
