@@ -5,14 +5,16 @@
 #   e.g.  benchmarks/mutation.sh weighting spline
 #         benchmarks/mutation.sh -n 120 -b 1800 learner
 #
-# MODULE is a file name under src/keytraj without ".py" (learner, weighting, spline,
-# lbg, preprocessing, correspondence, or any new module). Each module is mutated in a throw-away
-# copy of the repository (the worktree is never touched) and every mutant runs a fast,
-# targeted subset of the tests (TESTS_<module> below, or the environment variable
-# MUTATION_TESTS_<module> to override: pytest arguments, shell-quoted). -n samples that many mutants at random
-# (seed -s, default 0; 0 = all), -b caps each module's run time in seconds (mutants
-# not reached are reported as "not run"). Scores go to OUT_DIR/scores.tsv and the
-# survivors, with their source lines, to OUT_DIR/<module>-survivors.txt.
+# MODULE is a path under src/keytraj without ".py" (learner, limits, io/_npzsafe,
+# _runtime/files, ...), or a package (io, _runtime): each of its modules in turn.
+# Each module is mutated in a throw-away copy of the repository (the worktree is never
+# touched) and every mutant runs a fast, targeted subset of the tests (TESTS_<name>
+# below, <name> the path with "/" as "_", e.g. TESTS_io__npzsafe; or the environment
+# variable MUTATION_TESTS_<name> to override: pytest arguments, shell-quoted). -n samples
+# that many mutants at random (seed -s, default 0; 0 = all), -b caps each module's run
+# time in seconds (mutants not reached are reported as "not run"). Scores go to
+# OUT_DIR/scores.tsv and the survivors, with their source lines, to
+# OUT_DIR/<name>-survivors.txt (<name> with "/" as ".").
 #
 # Needs the `mutation` extra: pip install -e '.[mutation]'.
 set -euo pipefail
@@ -28,11 +30,11 @@ while getopts "n:s:b:o:h" opt; do
         s) seed="$OPTARG" ;;
         b) budget="$OPTARG" ;;
         o) out="$OPTARG" ;;
-        *) sed -n '2,17p' "$0"; exit 2 ;;
+        *) sed -n '2,19p' "$0"; exit 2 ;;
     esac
 done
 shift $((OPTIND - 1))
-[ $# -ge 1 ] || { sed -n '2,17p' "$0"; exit 2; }
+[ $# -ge 1 ] || { sed -n '2,19p' "$0"; exit 2; }
 mkdir -p "$out"
 out="$(cd "$out" && pwd)"
 
@@ -45,23 +47,52 @@ TESTS_preprocessing="tests/test_preprocessing.py"
 # panel fit and its DTW-scaled eq. (8) take minutes on a loaded machine)
 TESTS_correspondence="tests/test_correspondence.py tests/test_learner_units.py"
 TESTS_learner="tests/test_learner_units.py tests/test_learner.py -k 'not (corners or eq8 or length_is or yaw_is or starts_and_ends or intermediate or scattered)'"
+TESTS_limits="tests/test_limits.py"
+# batch: the serial paths and the hash first (-x stops at the first failure), then the
+# tests on a 2-worker LocalCluster
+TESTS_batch="tests/test_batch_serial.py tests/test_batch.py"
+TESTS__runtime_files="tests/_runtime/test_files.py tests/_runtime/test_files_cli.py"
+TESTS_io__npzsafe="tests/io/test_npzsafe.py tests/io/test_npz.py"
+TESTS_io__npz="tests/io/test_npz.py tests/io/test_npzsafe.py"
+TESTS_io__c3d="tests/io/test_c3d.py tests/io/test_c3d_regressions.py"
+TESTS_io__rosbag="tests/io/test_rosbag.py"
+TESTS_io__writers="tests/io/test_writers.py tests/io/test_rosbag.py"
+TESTS_io__table="tests/io/test_tables.py tests/io/test_table_fuzz.py"
+TESTS_io__columns="tests/io/test_tables.py tests/io/test_npz.py"
+TESTS_io__demonstration="tests/io/test_tables.py tests/io/test_npz.py"
+TESTS_io__load="tests/io/test_tables.py tests/io/test_npz.py"
 
 # Operators left out: replacements by bit or identity operators and %, which make
 # mostly type errors on floats; random variable insertion (not deterministic); and the
 # removal of decorators (removing numba.njit only makes a kernel slower).
 exclude='[".*_(RShift|LShift|BitOr|BitAnd|BitXor|Mod|Is|IsNot)$", "core/VariableReplacer", "core/VariableInserter", "core/RemoveDecorator"]'
 
+modules=()
 for module in "$@"; do
+    module="${module%.py}"
+    module="${module%/}"
+    if [ -d "$here/src/keytraj/$module" ]; then     # a package: each of its modules
+        for f in "$here/src/keytraj/$module"/*.py; do
+            [ "$(basename "$f")" = "__init__.py" ] || modules+=("$module/$(basename "$f" .py)")
+        done
+    else
+        modules+=("$module")
+    fi
+done
+
+for module in "${modules[@]}"; do
     src="$here/src/keytraj/$module.py"
     [ -f "$src" ] || { echo "mutation.sh: error: $src: no such module" >&2; exit 2; }
-    var="MUTATION_TESTS_$module"
+    name="${module//\//_}"                        # io/_npzsafe -> io__npzsafe
+    label="${module//\//.}"                       # io/_npzsafe -> io._npzsafe
+    var="MUTATION_TESTS_$name"
     tests="${!var:-}"
     if [ -z "$tests" ]; then
-        var="TESTS_$module"
+        var="TESTS_$name"
         tests="${!var:-}"
     fi
-    [ -n "$tests" ] || tests="tests/test_$module.py"
-    work="$(mktemp -d "${TMPDIR:-/tmp}/keytraj-mutation-$module.XXXXXX")"
+    [ -n "$tests" ] || tests="tests/test_$name.py"
+    work="$(mktemp -d "${TMPDIR:-/tmp}/keytraj-mutation-$name.XXXXXX")"
     trap 'rm -rf "$work"' EXIT
     cp -r "$here/src" "$here/tests" "$here/pyproject.toml" "$work/"
     cd "$work"
@@ -95,9 +126,9 @@ EOF
     else
         cosmic-ray exec "$work/cr.toml" "$work/session.sqlite"
     fi
-    python "$here/benchmarks/mutation_tools.py" report "$work/session.sqlite" "$module" \
+    python "$here/benchmarks/mutation_tools.py" report "$work/session.sqlite" "$label" \
         "$src" "$out"
-    cp "$work/session.sqlite" "$out/$module-session.sqlite"
+    cp "$work/session.sqlite" "$out/$label-session.sqlite"
     cd "$here"
     rm -rf "$work"
     trap - EXIT

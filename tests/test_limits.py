@@ -172,3 +172,158 @@ def test_retime_errors():
         retime(t, X)
     with pytest.raises(ValueError, match="max_acc=0.0 should be > 0"):
         retime(t, X, max_acc=0.0)
+
+
+# ----------------------------------------------------------------- exact boundaries
+def _parabola(a=2.0, n=201, dt=DT):
+    """x = a t^2 / 2 along x: constant acceleration a; np.gradient is exact inside."""
+    t = np.arange(n) * dt
+    return t, np.c_[0.5 * a * t ** 2, np.zeros(n)]
+
+
+def test_acceleration_scale_is_the_square_root_of_the_excess():
+    """4x over the acceleration limit: slowed 2x (accelerations fall as s^2), not 4x."""
+    t, X = _parabola(a=2.0)
+    _, acc = speed_and_acceleration(t, X)
+    assert acc.max() == pytest.approx(2.0, rel=1e-9)
+    assert required_time_scale(t, X, max_acc=0.5) == pytest.approx(2.0, rel=1e-9)
+    assert required_time_scale(t, X, max_acc=2.0 / 9) == pytest.approx(3.0, rel=1e-9)
+    new_t, Y = retime(t, X, max_acc=0.5)
+    # exactly twice as long: 2 (n - 1) steps of the same dt, same path
+    assert len(new_t) == 2 * (len(t) - 1) + 1
+    assert new_t[-1] - new_t[0] == pytest.approx(2 * (t[-1] - t[0]), rel=1e-12)
+    np.testing.assert_allclose(Y[:, 0], 0.5 * 0.5 * new_t ** 2, rtol=1e-9, atol=1e-12)
+    _, acc2 = speed_and_acceleration(new_t, Y)
+    assert acc2.max() == pytest.approx(0.5, rel=1e-6)
+
+
+def test_speed_scale_is_the_ratio_and_the_larger_factor_wins():
+    t = np.arange(0.0, 1.0 + DT / 2, DT)
+    X = np.c_[100.0 * t]                               # 100 /s, no acceleration
+    assert required_time_scale(t, X, max_speed=25.0) == pytest.approx(4.0, rel=1e-12)
+    t2, P = _parabola(a=2.0)                           # speed up to 4 /s, acceleration 2
+    v, _ = speed_and_acceleration(t2, P)
+    assert v.max() == pytest.approx(2.0 * t2[-1] - DT, rel=1e-9)   # one-sided at the end
+    s_v, s_a = v.max() / 1.0, np.sqrt(2.0 / 0.02)                   # 3.99 and 10
+    assert required_time_scale(t2, P, max_speed=1.0, max_acc=0.02) == pytest.approx(s_a)
+    assert required_time_scale(t2, P, max_speed=0.1, max_acc=0.02) == pytest.approx(
+        v.max() / 0.1)
+    assert s_v < s_a
+    assert required_time_scale(t2, P) == 1.0
+    assert required_time_scale(t2, P, max_speed=1e3, max_acc=1e3) == 1.0
+
+
+def test_value_at_the_limit_is_within_it():
+    t = np.arange(0.0, 1.0 + DT / 2, DT)
+    X = np.c_[50.0 * t, np.zeros_like(t)]              # speed exactly 50 everywhere
+    assert check_limits(t, X, max_speed=50.0) == []
+    assert check_limits(t, X, max_speed=50.0 * (1 - 5e-10)) == []      # within round-off
+    over = check_limits(t, X, max_speed=50.0 * (1 - 2e-9))
+    assert len(over) == 1 and (over[0].start, over[0].end) == (t[0], t[-1])
+
+
+def test_intervals_are_the_runs_above_the_limit():
+    from keytraj.limits import _runs
+
+    assert _runs(np.array([False, True, True, False, True])) == [(1, 2), (4, 4)]
+    assert _runs(np.array([True, False, False, True])) == [(0, 0), (3, 3)]
+    assert _runs(np.array([True, True])) == [(0, 1)]
+    assert _runs(np.array([False, False])) == []
+
+
+def test_violation_reports_the_first_and_last_sample_and_the_peak():
+    # speed 1 except samples 10-14 (speeds 3, 4, 5, 4, 3) by construction of the steps
+    speeds = np.ones(40)
+    speeds[10:15] = [3, 4, 5, 4, 3]
+    t = np.arange(41) * 0.1
+    x = np.concatenate([[0.0], np.cumsum(speeds * 0.1)])
+    v, _ = speed_and_acceleration(t, x[:, None])
+    viol = check_limits(t, x[:, None], max_speed=2.9)
+    above = np.flatnonzero(v > 2.9)
+    assert len(viol) == 1
+    assert viol[0].start == t[above[0]] and viol[0].end == t[above[-1]]
+    assert viol[0].peak == v.max() and viol[0].peak_time == t[np.argmax(v)]
+    assert viol[0].limit == 2.9 and viol[0].unit == "mm"
+    assert check_limits(t, x[:, None], max_speed=2.9, unit="m")[0].unit == "m"
+
+
+def test_position_columns():
+    from keytraj.limits import _position_indices
+
+    assert list(_position_indices(None, 4)) == [0, 1, 2, 3]
+    assert list(_position_indices(("yaw", "X", "force", "z"), 4)) == [1, 3]
+    assert list(_position_indices(("roll", "a", "pitch", "b"), 4)) == [1, 3]
+    with pytest.raises(ValueError, match=r"should name the 2 columns of trajectory, got 3: "
+                                         r"\['x', 'y', 'z'\]"):
+        _position_indices(("x", "y", "z"), 2)
+
+
+def test_shapes_at_the_minimum():
+    t = np.array([0.0, 0.1, 0.2])
+    assert check_limits(t, np.array([0.0, 1.0, 2.0]), max_speed=10.0) == []   # 1-D, 3 rows
+    with pytest.raises(ValueError, match="at least 3"):
+        check_limits(t[:2], np.zeros(2), max_speed=1.0)
+    with pytest.raises(ValueError, match=r"strictly increasing, got time\[1\]=0.1 and "
+                                         r"time\[2\]=0.05"):
+        check_limits(np.array([0.0, 0.1, 0.05]), np.zeros(3), max_speed=1.0)
+
+
+def test_limits_must_be_positive():
+    t, X = _parabola()
+    assert required_time_scale(t, X, max_acc=1e-300) > 1.0
+    for bad in (0.0, -1.0):
+        with pytest.raises(ValueError, match=rf"max_speed={bad} should be > 0"):
+            required_time_scale(t, X, max_speed=bad)
+    with pytest.raises(ValueError, match="max_iter=0 should be >= 1"):
+        retime(t, X, max_acc=0.5, max_iter=0)
+
+
+def test_retime_never_shortens_and_keeps_at_least_the_samples():
+    from keytraj.limits import _resample_scaled
+    from scipy.interpolate import CubicSpline
+
+    t, X = _parabola(n=11)
+    spline = CubicSpline(t, X, axis=0)
+    new_t, Y, s = _resample_scaled(t, X, spline, 0.5, DT)      # a scale < 1: never faster
+    assert len(new_t) == len(t) and s == pytest.approx(1.0)
+    new_t, Y, s = _resample_scaled(t, X, spline, 1.05, DT)     # rounded up to whole steps
+    assert len(new_t) == 12 and s == pytest.approx(1.1)
+    np.testing.assert_array_equal(Y[[0, -1]], X[[0, -1]])
+    new_t, Y, s = _resample_scaled(t, X, spline, 1.0 + 1e-9, DT)   # round-off: no extra step
+    assert len(new_t) == 11
+
+
+def test_retime_gives_up_after_max_iter(monkeypatch):
+    from keytraj import limits
+
+    t, X = _parabola()
+    real = limits.required_time_scale
+    calls = []
+
+    def never_enough(*args, **kwargs):
+        calls.append(1)
+        return max(real(*args, **kwargs), 1.5)
+
+    monkeypatch.setattr(limits, "required_time_scale", never_enough)
+    with pytest.raises(RuntimeError, match="after max_iter=3 rounds"):
+        retime(t, X, max_acc=0.5, max_iter=3)
+    assert len(calls) == 1 + 3
+
+
+def test_apply_limits():
+    from keytraj.limits import apply_limits
+
+    t, X = _parabola(a=2.0)
+    cols = ("x", "y")
+    free = apply_limits(t, X, cols)
+    assert free.time is t and free.trajectory is X and free.violations == [] \
+        and not free.retimed
+    inside = apply_limits(t, X, cols, max_acc=2.0, retime=True, unit="m")
+    assert inside.time is t and inside.violations == [] and not inside.retimed
+    seen = apply_limits(t, X, cols, max_acc=0.5, unit="m")
+    assert seen.time is t and not seen.retimed
+    assert [v.quantity for v in seen.violations] == ["acceleration"]
+    assert (seen.max_speed, seen.max_acc, seen.unit) == (None, 0.5, "m")
+    slowed = apply_limits(t, X, cols, max_acc=0.5, retime=True, unit="m")
+    assert slowed.retimed and len(slowed.time) == 2 * (len(t) - 1) + 1
+    assert slowed.violations == seen.violations        # those of the result as learned

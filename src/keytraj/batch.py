@@ -76,7 +76,7 @@ class TaskSpec:
 
 
 def task_files(task_dir) -> list[Path]:
-    """The demonstration files of a task folder, sorted by name.
+    """Return the demonstration files of a task folder, sorted by name.
 
     Files with one of :data:`DEMO_EXTENSIONS` and ROS 2 bag folders directly in
     ``task_dir`` (not in sub-folders); hidden files are ignored.
@@ -136,7 +136,7 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _load(files, load_options):
-    """The demonstrations of a task, read as ``keytraj learn`` reads them."""
+    """Read the demonstrations of a task as ``keytraj learn`` reads them."""
     from .inputs import load_inputs, select_columns
 
     opts = dict(load_options)
@@ -146,7 +146,7 @@ def _load(files, load_options):
 
 
 def _previous(out: Path, digest: str):
-    """The summary of an earlier successful run with the same hash, else None."""
+    """Return the summary of an earlier successful run with the same hash, else None."""
     try:
         prev = json.loads((out / _SUMMARY).read_text())
     except (OSError, ValueError):
@@ -345,8 +345,7 @@ def learn_many(tasks, client=None, *, out_dir=None, rate=None, load_options=None
 
             n = n_workers or os.cpu_count() or 1
             # no dashboard, so nothing reads the workers' sampling profiler (a thread
-            # that takes the GIL every 10 ms): off, 100 LASA-sized tasks took 13.4 s
-            # instead of 14.3 (medians of 3, benchmarks/bench_batch.py's tasks)
+            # that takes the GIL every 10 ms): off (gain in benchmarks/README.md)
             with dask.config.set({"distributed.worker.profile.enabled": False}):
                 own_cluster = LocalCluster(n_workers=n, threads_per_worker=1,
                                            processes=True, dashboard_address=None,
@@ -386,7 +385,7 @@ def learn_many(tasks, client=None, *, out_dir=None, rate=None, load_options=None
 
 
 def format_table(rows) -> str:
-    """The final table of ``keytraj batch``: one line per task."""
+    """Return the final table of ``keytraj batch``: one line per task."""
     head = f"{'task':<24}{'status':<9}{'frames':>9}{'seconds':>9}  warnings / error"
     lines = [head]
     for r in rows:

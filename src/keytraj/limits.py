@@ -72,6 +72,7 @@ class Violation:
     unit: str = "mm"
 
     def __str__(self) -> str:
+        """One line: ``speed 812 mm/s > 500 mm/s from 3.20 s to 3.45 s``."""
         u = f"{self.unit}/s" if self.quantity == "speed" else f"{self.unit}/s^2"
         return (f"{self.quantity} {self.peak:.0f} {u} > {self.limit:.0f} {u} "
                 f"from {self.start:.2f} s to {self.end:.2f} s")
@@ -209,7 +210,7 @@ def format_violations(violations) -> str:
 
 def required_time_scale(time, trajectory, columns=None, *, max_speed=None,
                         max_acc=None) -> float:
-    """The uniform time-scaling factor s >= 1 that brings the trajectory within limits.
+    """Return the uniform time-scaling factor s >= 1 that brings the trajectory within limits.
 
     Stretching time by s (``t' = s t``) divides speeds by s and accelerations by
     s^2, so ``s = max(1, v_peak / max_speed, sqrt(a_peak / max_acc))``.
@@ -237,7 +238,7 @@ def required_time_scale(time, trajectory, columns=None, *, max_speed=None,
 
 
 def _resample_scaled(t, X, spline, scale, dt):
-    """Samples at period ``dt`` of X(t0 + (t' - t0) / scale), with both ends hit exactly.
+    """Sample X(t0 + (t' - t0) / scale) at period ``dt``, with both ends hit exactly.
 
     The scale is rounded up so that the new duration is a whole number of ``dt``.
     """

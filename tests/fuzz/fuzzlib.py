@@ -713,3 +713,40 @@ def env_has(module):
 
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+# ------------------------------------------------------- helpers of the regression tests
+SRC = str(Path(__file__).resolve().parents[2] / "src")  # for subprocesses
+
+
+def outcome(argv, outputs, inputs, names=None):
+    """Run ``keytraj argv`` in-process; return ``(outcome, reason, stderr)``."""
+    before = [_digest(p) for p in outputs]
+    inputs_before = [_digest(p) for p in inputs]
+    code, out, err, exc = invoke([str(a) for a in argv])
+    names = [str(p) for p in (names or list(inputs) + list(outputs))]
+    got, reason = classify(code, out, err, exc, outputs, before, inputs, inputs_before, names)
+    return got, reason, err
+
+
+def learn(corpus, bad, tmp_path, fmt="csv", extra=()):
+    """``keytraj learn`` on a seed of ``fmt`` and ``bad``, outputs pre-filled; see outcome."""
+    out, model = tmp_path / "out.csv", tmp_path / "model.npz"
+    out.write_bytes(SENTINEL)
+    model.write_bytes(SENTINEL)
+    argv = ["learn", corpus[fmt][0], bad, "-o", out, "--model", model, "-q", *extra]
+    return outcome(argv, [out, model], [corpus[fmt][0], bad])
+
+
+def assert_clean(result, match=None):
+    """The run is a clean error (one ``keytraj: error:`` line naming a file), with ``match``."""
+    got, reason, err = result
+    assert got == "clean", f"{reason}\n{err}"
+    if match is not None:
+        assert match in err, err
+
+
+def assert_ok(result):
+    """The run succeeded and wrote its outputs."""
+    got, reason, err = result
+    assert got == "ok", f"{reason}\n{err}"

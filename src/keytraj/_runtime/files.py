@@ -50,7 +50,7 @@ def os_error_message(err: OSError) -> str:
 
 
 def _target_error(err: OSError, target) -> OSError:
-    """The same OSError, but naming the user's ``target`` instead of a temporary file."""
+    """Return the same OSError, naming the user's ``target`` instead of a temporary file."""
     new = OSError(err.errno, os_error_message(err))
     new.filename = os.fspath(target)
     return new

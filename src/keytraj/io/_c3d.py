@@ -187,7 +187,7 @@ def check_parameters(path):
 
 
 def _check_description(section, at, nxt, name, bad, pos):
-    """The int8 description length at ``at`` must be >= 0 and the text inside the record."""
+    """Refuse a description whose int8 length at ``at`` is < 0 or runs past the record."""
     n = section[at] - 256 if section[at] > 127 else section[at]
     if n < 0 or at + 1 + n > nxt:
         raise bad(f"record {name!r} with a description of {n} bytes", pos)

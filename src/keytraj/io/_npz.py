@@ -52,7 +52,7 @@ def read_npz(path, *, rate=None, orientation="rpy", max_frames=None):
 
 
 def _as_float64(a, path, name):
-    """``a`` as float64; a finite value too large for it (float128) is an error."""
+    """Return ``a`` as float64; a finite value too large for it (float128) is an error."""
     with np.errstate(over="ignore", invalid="ignore"):
         out = np.asarray(a, dtype=float)
     if a.dtype.kind == "f" and a.dtype.itemsize > 8:

@@ -26,7 +26,7 @@ __all__ = ["read_npz_arrays", "default_max_bytes"]
 
 
 def default_max_bytes() -> int:
-    """A quarter of the machine's physical memory."""
+    """Return a quarter of the machine's physical memory, in bytes."""
     return _physical_memory() // 4
 
 

@@ -1,4 +1,4 @@
-"""Readers for delimited text: CSV (``.csv``) and whitespace-separated text (``.dat``, ``.txt``).
+r"""Readers for delimited text: CSV (``.csv``) and whitespace-separated text (``.dat``, ``.txt``).
 
 Both formats have one header line naming the columns, then one row per sample.
 Blank lines and lines starting with ``#`` are skipped; lines may end in ``\n``,
@@ -118,12 +118,11 @@ def _to_float(names, rows, numbers, path):
 
 
 def _fast_table(text, kind):
-    """The common case, parsed by NumPy's C reader: ``(names, table, line_numbers)``.
+    """Parse the common case with NumPy's C reader: ``(names, table, line_numbers)``.
 
     Taken only for a header on the first line and a body without blank lines,
     comments or empty cells; anything else (and every error) goes through the
-    slow path, which knows how to say where the problem is.  Parsing the 12
-    experiment-1 files this way takes 0.05 s instead of 0.45 s.
+    slow path, which knows how to say where the problem is; both give the same table.
     """
     head, sep, body = text.partition("\n")
     if not sep or not body.strip() or "#" in text or "\n\n" in body.rstrip("\n") \

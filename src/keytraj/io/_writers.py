@@ -75,11 +75,7 @@ def _json_default(obj):
     raise TypeError(f"metadata values should be JSON-serialisable, got {type(obj).__name__}")
 
 
-def _atomic_file(target: Path, write):
-    atomic_write(target, write)
-
-
-def _write_csv(fh, time, data, columns, metadata):
+def _write_csv(fh, time, data, columns):
     buf = _io.StringIO()
     buf.write(",".join(["t", *columns]) + "\n")
     for t, row in zip(time, data):
@@ -235,8 +231,11 @@ def write_trajectory(path, time, data, columns, *, format=None, metadata=None) -
     if format == "rosbag2":
         _atomic_bag(target, time, data, columns, metadata)
     else:
-        writer = {"csv": _write_csv, "json": _write_json, "npz": _write_npz}[format]
         # serialise metadata first so a bad value fails before any file is touched
         json.dumps(metadata, default=_json_default)
-        _atomic_file(target, lambda fh: writer(fh, time, data, columns, metadata))
+        if format == "csv":  # CSV has no place for metadata (module docstring)
+            atomic_write(target, lambda fh: _write_csv(fh, time, data, columns))
+        else:
+            writer = {"json": _write_json, "npz": _write_npz}[format]
+            atomic_write(target, lambda fh: writer(fh, time, data, columns, metadata))
     return target

@@ -1,5 +1,4 @@
-"""Tests for keytraj.io: CSV/text/NPZ readers, errors, writers, units, real tool demos."""
-import json
+"""keytraj.io: the CSV and text readers, the set loader, units, and the real tool demos."""
 import os
 from pathlib import Path
 
@@ -8,10 +7,11 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from keytraj._validation import InputError, KeytrajWarning
-from keytraj.io import (Demonstration, convert_units, load_demonstration, load_demonstrations,
-                        write_trajectory)
+from keytraj.io import Demonstration, convert_units, load_demonstration, load_demonstrations
 
-TOOL_DEMOS = Path(__file__).resolve().parents[2] / "shared" / "data" / "tool-demos" / "contour"
+TOOL_DEMOS = Path(os.environ.get(
+    "KEYTRAJ_CONTOUR_DATA",
+    Path(__file__).resolve().parents[3] / "shared" / "data" / "tool-demos" / "contour"))
 
 
 def _csv(tmp_path, text, name="d.csv"):
@@ -84,52 +84,6 @@ def test_tool_pose_layout_keeps_only_pose(tmp_path):
     assert d.columns == ("x", "y", "z", "roll", "pitch", "yaw") and d.units == "m"
     np.testing.assert_allclose(d.data[:, 3:], 0, atol=1e-12)
     assert load_demonstration(p, units="mm").data[5, 0] == pytest.approx(5000)
-
-
-def test_npz_round_trip_through_writer(tmp_path):
-    t = np.cumsum(np.random.default_rng(1).uniform(0.001, 0.005, 40))
-    data = np.random.default_rng(2).normal(size=(40, 3))
-    data[7] = np.nan
-    out = write_trajectory(tmp_path / "o.npz", t, data, ("x", "y", "z"), metadata={"k": 3})
-    d = load_demonstration(out)
-    np.testing.assert_array_equal(d.time, t)
-    np.testing.assert_array_equal(d.data, data)
-    with np.load(out) as npz:
-        meta = json.loads(str(npz["metadata"]))
-    assert meta["k"] == 3 and "keytraj_version" in meta
-
-
-def test_csv_and_json_writers(tmp_path):
-    t = np.linspace(0, 1, 12)
-    data = np.column_stack([np.sin(t), np.cos(t)])
-    out = write_trajectory(tmp_path / "o.csv", t, data, ["x", "y"])
-    d = load_demonstration(out)
-    np.testing.assert_array_equal(d.data, data)
-    np.testing.assert_array_equal(d.time, t)
-    assert out.read_text().splitlines()[0] == "t,x,y"
-    data[3, 1] = np.nan
-    js = write_trajectory(tmp_path / "o.json", t, data, ["x", "y"],
-                          metadata={"sources": ["a.csv"], "k": np.int64(4)})
-    doc = json.loads(js.read_text())
-    assert doc["columns"] == ["t", "x", "y"] and doc["metadata"]["k"] == 4
-    assert doc["samples"][3]["y"] is None and doc["samples"][2]["x"] == data[2, 0]
-
-
-def test_write_is_atomic_and_leaves_old_file_on_failure(tmp_path):
-    target = tmp_path / "o.json"
-    target.write_text("old")
-    with pytest.raises(TypeError, match="JSON-serialisable"):
-        write_trajectory(target, np.arange(3.0), np.zeros((3, 1)), ["x"],
-                         metadata={"bad": object()})
-    assert target.read_text() == "old"
-    assert sorted(os.listdir(tmp_path)) == ["o.json"]  # no temporary left behind
-
-
-def test_writer_argument_errors(tmp_path):
-    with pytest.raises(ValueError, match="cannot tell the output format"):
-        write_trajectory(tmp_path / "o.xyz", np.arange(3.0), np.zeros((3, 1)), ["x"])
-    with pytest.raises(ValueError, match=r"data should have shape .* \(3, 2\)"):
-        write_trajectory(tmp_path / "o.csv", np.arange(3.0), np.zeros((3, 1)), ["x", "y"])
 
 
 def test_convert_units(tmp_path):
@@ -206,7 +160,9 @@ def test_argument_errors(tmp_path):
 
 
 # ----------------------------------------------------------------- real data
-@pytest.mark.skipif(not TOOL_DEMOS.is_dir(), reason="tool-demos data folder not available")
+@pytest.mark.skipif(not TOOL_DEMOS.is_dir(),
+                    reason=f"real contour demonstrations not found in {TOOL_DEMOS} (set "
+                           "KEYTRAJ_CONTOUR_DATA to the folder holding data_demo_*.dat)")
 def test_real_contour_demos_load_irregular_and_continuous():
     paths = [TOOL_DEMOS / f"data_demo_{c}_{i}.dat" for c in "cdef" for i in (1, 2)]
     # d_* and f_* hold the tool near pitch = +-90 deg: the gimbal-lock warning is expected
