@@ -57,7 +57,7 @@ def main():
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--repeat", type=int, default=2, help="runs of each, the best is kept")
     args = ap.parse_args()
-    from keytraj.batch import learn_many
+    from keytraj.batch import learn_many, local_cluster
 
     rng = np.random.default_rng(0)
     with tempfile.TemporaryDirectory() as tmp:
@@ -80,13 +80,10 @@ def main():
                                                      out_dir=tmp / f"serial{k}"))
         t_batch, batch = best(lambda k: learn_many(dirs, client=None, out_dir=tmp / f"batch{k}",
                                                    n_workers=args.workers))
-        import logging
+        from distributed import Client
 
-        from distributed import Client, LocalCluster
-
-        with LocalCluster(n_workers=args.workers or os.cpu_count(), threads_per_worker=1,
-                          processes=True, dashboard_address=None,
-                          silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        # keytraj's own cluster (free ports, no profiler), started before the timing
+        with local_cluster(args.workers) as cluster, Client(cluster) as client:
             learn_many(dirs[:2 * (args.workers or os.cpu_count())], client=client,
                        out_dir=tmp / "warmup")
             t_warm, warm = best(lambda k: learn_many(dirs, client=client,

@@ -2,8 +2,13 @@
 import json
 import os
 import signal
+import socket
+import subprocess
+import sys
+import textwrap
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +17,8 @@ from click.testing import CliRunner
 distributed = pytest.importorskip("distributed", reason="keytraj[batch] (dask.distributed) "
                                                         "is not installed")
 
-from keytraj.batch import learn_many, task_files, task_hash  # noqa: E402
+from keytraj.batch import (exit_status, format_table, learn_many, local_cluster,  # noqa: E402
+                           task_files, task_hash)
 from keytraj.cli import cli  # noqa: E402
 
 
@@ -43,11 +49,10 @@ def tasks(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def client():
-    from distributed import Client, LocalCluster
-    import logging
+    """keytraj's own cluster (free ports only), 2 workers."""
+    from distributed import Client
 
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.CRITICAL)
+    cluster = local_cluster(2)
     c = Client(cluster)
     yield c
     c.close()
@@ -80,6 +85,9 @@ def test_batch_matches_serial_learn_and_records_the_broken_task(tasks, client, t
     table = json.loads((out / "batch.json").read_text())["tasks"]
     assert [t["status"] for t in table] == ["ok", "ok", "failed"]
     assert table[2]["error"] == err
+    assert exit_status(rows) == 1 and exit_status(rows[:2]) == 0
+    assert format_table(rows).splitlines()[-1] == (
+        "FAILED: 1 of 3 tasks (broken); the errors are in each task's summary.json")
 
 
 def test_rerun_skips_unchanged_tasks(tasks, client, tmp_path):
@@ -143,7 +151,7 @@ def test_cli_batch_serial_writes_the_layout(tasks, tmp_path):
     out = tmp_path / "out"
     res = CliRunner().invoke(cli, ["batch", str(good[0]), str(bad), "-o", str(out), "--serial"],
                              catch_exceptions=False)
-    assert res.exit_code == 0, res.output
+    assert res.exit_code in (0, 1), res.output    # 1 for the failed task: test_batch_cli.py
     assert "task0" in res.output and "failed" in res.output
     assert "1 learned, 0 skipped (unchanged), 1 failed" in res.output
     for name in ("trajectory.csv", "model.npz", "summary.json"):
@@ -153,3 +161,119 @@ def test_cli_batch_serial_writes_the_layout(tasks, tmp_path):
     res = CliRunner().invoke(cli, ["batch", str(good[0]), "-o", str(out), "--serial"],
                              catch_exceptions=False)
     assert "0 learned, 1 skipped" in res.output
+
+
+def _listening_ports(cluster):
+    """The TCP ports the cluster's scheduler listens on (its comm and its HTTP server)."""
+    ports = {int(cluster.scheduler_address.rsplit(":", 1)[1])}
+    ports.add(cluster.scheduler.http_server.port)
+    return ports
+
+
+def test_two_clusters_side_by_side_use_no_fixed_port():
+    """8787 (the dashboard's default) held here: keytraj's clusters must not even try it
+    (dask warns "Port 8787 is already in use" otherwise, an error under pytest)."""
+    holder = socket.socket()
+    try:
+        holder.bind(("127.0.0.1", 8787))
+        holder.listen()
+    except OSError:       # already held by another process: just as good for this test
+        pass
+    try:
+        from distributed import Client
+
+        a = local_cluster(1)
+        b = local_cluster(1)
+        try:
+            pa, pb = _listening_ports(a), _listening_ports(b)
+            assert 8787 not in pa | pb and not pa & pb
+            with Client(a) as ca, Client(b) as cb:
+                fa, fb = ca.submit(sum, [1, 2]), cb.submit(sum, [3, 4])
+                assert (fa.result(), fb.result()) == (3, 7)
+        finally:
+            b.close()
+            a.close()
+    finally:
+        holder.close()
+
+
+DRIVER = textwrap.dedent("""
+    import sys
+
+    from keytraj.batch import BatchInterrupted, format_table, learn_many
+
+
+    def main():
+        *tasks, out = sys.argv[1:]
+        try:
+            learn_many(tasks, None, out_dir=out, n_workers=2)
+        except BatchInterrupted as stop:       # what keytraj batch does on Ctrl-C
+            print(format_table(stop.rows))
+            sys.exit(130)
+        sys.exit(0)
+
+
+    if __name__ == "__main__":
+        main()
+""")
+
+
+def _live_members(pgid):
+    """Processes of the process group ``pgid`` that are alive (not zombies)."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            fields = stat.rsplit(")", 1)[1].split()
+            if int(fields[2]) == pgid and fields[0] != "Z":
+                out.append(int(d.name))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="needs /proc (Linux)")
+def test_ctrl_c_stops_the_cluster_and_keeps_the_finished_tasks(tasks, tmp_path):
+    """A real SIGINT to the whole process group, as a terminal's Ctrl-C, once a task is done."""
+    good, _ = tasks
+    many = []
+    for k in range(8):        # enough tasks that some are still to run
+        d = tmp_path / "tasks" / f"t{k}"
+        d.mkdir(parents=True)
+        for f in task_files(good[k % len(good)]):
+            (d / f.name).write_bytes(f.read_bytes())
+        many.append(d)
+    out = tmp_path / "out"
+    script = tmp_path / "driver.py"
+    script.write_text(DRIVER)
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
+    proc = subprocess.Popen([sys.executable, str(script), *map(str, many), str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, start_new_session=True)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        if any((out / d.name / "summary.json").is_file() for d in many):
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.communicate()
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
+    assert len(stderr.splitlines()) <= 2, stderr
+    table = json.loads((out / "batch.json").read_text())["tasks"]
+    assert [t["task"] for t in table] == [d.name for d in many]
+    done = [t for t in table if t["status"] == "ok"]
+    assert done, table
+    assert {t["status"] for t in table} <= {"ok", "interrupted"}
+    assert any(t["status"] == "interrupted" for t in table), table
+    for t in done:                    # finished tasks keep their outputs
+        assert (out / t["task"] / "trajectory.csv").is_file()
+        assert (out / t["task"] / "model.npz").is_file()
+    assert "not run (interrupted)" in stdout
+    # the worker processes are gone with the cluster
+    deadline = time.monotonic() + 30
+    while _live_members(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert _live_members(proc.pid) == []

@@ -240,9 +240,29 @@ def test_format_table():
          "error": "c/x.csv: bad"},
     ]
     assert format_table(rows).splitlines() == [
-        "task                    status      frames  seconds  warnings / error",
-        "aaaaaaaaaaaaaaaaaaaaaaa ok            1234     1.23  ",
-        "b                       skipped          7     0.00  2 warning(s): w1",
-        "c                       failed           0     0.50  c/x.csv: bad",
+        "task                    status         frames  seconds  warnings / error",
+        "aaaaaaaaaaaaaaaaaaaaaaa ok               1234     1.23",
+        "b                       skipped             7     0.00  2 warning(s): w1",
+        "c                       failed              0     0.50  c/x.csv: bad",
         "3 tasks: 1 learned, 1 skipped (unchanged), 1 failed",
+        "FAILED: 1 of 3 tasks (c); the errors are in each task's summary.json",
     ]
+    assert format_table(rows[:2]).splitlines()[-1] == \
+        "2 tasks: 1 learned, 1 skipped (unchanged), 0 failed"
+    many = [dict(rows[2], task=f"t{k}") for k in range(12)]
+    assert format_table(many).splitlines()[-1] == (
+        "FAILED: 12 of 12 tasks (t0, t1, t2, t3, t4, t5, t6, t7, t8, t9 and 2 more); the "
+        "errors are in each task's summary.json")
+    stopped = [rows[0], dict(rows[1], status="interrupted", frames=0)]
+    assert format_table(stopped).splitlines()[-1] == (
+        "2 tasks: 1 learned, 0 skipped (unchanged), 0 failed, 1 not run (interrupted)")
+
+
+def test_exit_status():
+    from keytraj.batch import exit_status
+
+    assert exit_status([]) == 0
+    assert exit_status([{"status": "ok"}, {"status": "skipped"}]) == 0
+    assert exit_status([{"status": "ok"}, {"status": "failed"}]) == 1
+    assert exit_status([{"status": "failed"}] * 3) == 1
+    assert exit_status([{"status": "interrupted"}]) == 0

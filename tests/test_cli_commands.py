@@ -626,15 +626,16 @@ def test_missing_ezc3d_says_how_to_install(formats, monkeypatch, tmp_path):
     res = invoke(["learn", *formats[1]["c3d"], "--markers", "A,B,C", "-o", tmp_path / "g.csv"])
     assert res.exit_code == 2
     assert res.stderr.strip().splitlines() == [
-        f"keytraj: error: {formats[1]['c3d'][0]}: reading .c3d files needs the ezc3d package: "
-        "pip install keytraj[c3d]"]
+        f"keytraj: error: {formats[1]['c3d'][0]}: reading .c3d files needs the c3d extra (ezc3d "
+        "is not installed): pip install 'keytraj[c3d]' (from a clone of the source: pip "
+        "install '.[c3d]')"]
 
 
 def test_missing_rosbags_says_how_to_install(formats, small, monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "rosbags.highlevel", None)
     monkeypatch.setitem(sys.modules, "rosbags.rosbag2", None)
     res = invoke(["learn", *formats[1]["bag"], "-o", tmp_path / "g.csv"])
-    assert res.exit_code == 2 and "pip install keytraj[ros]" in res.stderr
+    assert res.exit_code == 2 and "pip install 'keytraj[ros]'" in res.stderr
     res = invoke(["learn", *small[1], "-o", tmp_path / "b", "--output-format", "rosbag2"])
     assert res.exit_code == 2 and "pip install keytraj[ros]" in res.stderr
     assert res.stdout == ""  # said before fitting

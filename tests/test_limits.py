@@ -327,3 +327,104 @@ def test_apply_limits():
     slowed = apply_limits(t, X, cols, max_acc=0.5, retime=True, unit="m")
     assert slowed.retimed and len(slowed.time) == 2 * (len(t) - 1) + 1
     assert slowed.violations == seen.violations        # those of the result as learned
+
+
+# ----------------------------------------------------------------- messages
+@pytest.mark.parametrize("value, digits, text", [
+    (812.4, 3, "812"), (2500.4, 3, "2500"), (1234567.8, 3, "1234568"), (99.96, 3, "100"),
+    (12.0, 3, "12"), (12.34, 3, "12.3"), (0.1634, 3, "0.163"), (0.1, 3, "0.1"),
+    (0.09996, 3, "0.1"), (0.5, 3, "0.5"), (-0.25, 3, "-0.25"), (1e-4, 3, "0.0001"),
+    (1.234e-4, 3, "0.000123"), (9.99e-5, 3, "9.99e-05"), (3.2e-6, 3, "3.2e-06"),
+    (0.0, 3, "0"), (0.10004, 5, "0.10004"), (0.10004, 4, "0.1"), (2.5, 1, "2"),
+    (float("inf"), 3, "inf"),
+])
+def test_format_value(value, digits, text):
+    from keytraj.limits import format_value
+
+    assert format_value(value, digits) == text
+
+
+def test_violation_in_metres_reads_its_values():
+    """Was ``speed 0 m/s > 0 m/s``: values below 1 rounded to integers."""
+    v = Violation("speed", 1.63, 5.1, 0.1634, 3.0, 0.1, unit="m")
+    assert str(v) == "speed 0.163 m/s > 0.1 m/s from 1.63 s to 5.10 s"
+    a = Violation("acceleration", 0.5, 0.75, 0.7123, 0.6, 0.5, unit="m")
+    assert str(a) == "acceleration 0.712 m/s^2 > 0.5 m/s^2 from 0.50 s to 0.75 s"
+    # a peak just above its limit gets the digits that tell them apart
+    assert str(Violation("speed", 0, 1, 0.10004, 0.5, 0.1, "m")).startswith(
+        "speed 0.10004 m/s > 0.1 m/s")
+    assert str(Violation("speed", 0, 1, 500.2, 0.5, 500.0)).startswith(
+        "speed 500.2 mm/s > 500 mm/s")
+    assert str(Violation("speed", 0, 1, 0.5000001, 0.5, 0.5, "m")).startswith(
+        "speed 0.5000001 m/s > 0.5 m/s")
+
+
+def test_warn_violations_one_warning_each():
+    from keytraj._validation import KeytrajWarning
+    from keytraj.limits import warn_violations
+
+    vs = [Violation("speed", 1.63, 5.1, 0.1634, 3.0, 0.1, unit="m"),
+          Violation("acceleration", 0.5, 0.75, 0.7123, 0.6, 0.5, unit="m")]
+    with pytest.warns(KeytrajWarning) as record:
+        warn_violations(vs)
+    assert [str(w.message) for w in record] == [
+        "limit exceeded: speed 0.163 m/s > 0.1 m/s from 1.63 s to 5.10 s",
+        "limit exceeded: acceleration 0.712 m/s^2 > 0.5 m/s^2 from 0.50 s to 0.75 s"]
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warn_violations([])                           # nothing to say: no warning
+
+
+def test_learn_in_metres_prints_the_limits_in_metres(tmp_path):
+    """``keytraj learn --columns x,y,z --max-speed 0.1 --max-acc 0.5 --retime`` on metre
+    data: the violation lines give the values in m/s and m/s^2, not rounded to 0."""
+    import re
+
+    from click.testing import CliRunner
+
+    from keytraj.cli import cli
+    from keytraj.datasets import painting_panel
+
+    s = painting_panel(n_subjects=1, demos_per_subject=3, duration_scale=0.25, random_state=5)
+    files = []
+    for k, (X, t) in enumerate(zip(s.demonstrations, s.times)):
+        p = tmp_path / f"d{k}.csv"
+        rows = np.column_stack([t, X[:, :3] / 1000.0])           # mm -> m
+        p.write_text("t,x,y,z\n" + "".join(",".join(repr(float(v)) for v in r) + "\n"
+                                           for r in rows))
+        files.append(str(p))
+    res = CliRunner().invoke(cli, ["learn", *files, "-o", str(tmp_path / "o.csv"), "-q",
+                                   "--units", "m", "--columns", "x,y,z", "--max-speed", "0.1",
+                                   "--max-acc", "0.5", "--retime"], catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+    lines = [ln for ln in res.output.splitlines() if "m/s" in ln]
+    assert lines, res.output
+    for ln in lines:
+        m = re.search(r"(speed|acceleration) (\S+) m/s(\^2)? > (\S+) m/s", ln)
+        assert m, ln
+        peak, limit = float(m[2]), float(m[4])
+        assert limit in (0.1, 0.5) and peak > limit, ln
+        assert " 0 m/s" not in ln
+
+
+def test_retime_enlarges_the_scale_by_the_remaining_excess(monkeypatch):
+    """When the resampled trajectory still exceeds (finer differences), s grows by that
+    excess (times 1 + 1e-9), and the result has exactly the samples of the new s."""
+    from keytraj import limits
+
+    t, X = _parabola(a=2.0)                             # 2 s; first scale 2
+    real = limits.required_time_scale
+    answers = iter([None, 1.5, 1.0])
+
+    def second_round(*args, **kwargs):
+        got = next(answers)
+        return real(*args, **kwargs) if got is None else got
+
+    monkeypatch.setattr(limits, "required_time_scale", second_round)
+    new_t, Y = retime(t, X, max_acc=0.5)
+    # s = 2 * 1.5 * (1 + 1e-9): 600 steps of dt (not 601: the 1e-9 is round-off slack)
+    assert len(new_t) == 601
+    assert new_t[-1] == pytest.approx(6.0, rel=1e-12)
+    np.testing.assert_array_equal(Y[[0, -1]], X[[0, -1]])

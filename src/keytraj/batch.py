@@ -30,17 +30,30 @@ Failures and re-runs
   recorded as failed.
 * A task whose ``summary.json`` records success with the same content hash (the
   bytes of every input file, their names, the options and the keytraj version) is
-  skipped (``status = "skipped"``); ``force=True`` re-learns it.
+  skipped (``status = "skipped"``); ``force=True`` re-learns it.  A failed task is
+  always re-learned.
+* Ctrl-C (``KeyboardInterrupt``) cancels the tasks not yet finished, closes the
+  cluster (its worker processes ignore the terminal's SIGINT, so that only this
+  process handles it), writes ``batch.json`` with the finished tasks and the others
+  as ``"interrupted"``, and raises :class:`BatchInterrupted` carrying those rows.
+* :func:`exit_status` is 1 when any task failed: ``keytraj batch`` exits with it.
+
+Without the ``batch`` extra (dask.distributed) only the serial path
+(``client=False``, ``keytraj batch --serial``) runs; asking for a cluster raises
+:class:`keytraj._runtime.extras.MissingExtraError` naming the install command.
 
 The library entry point is :func:`learn_many`; :func:`learn_task` runs one task in
 the calling process (the serial path, and what every worker runs).
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
 import os
+import signal
+import threading
 import time as _time
 import traceback
 import uuid
@@ -49,7 +62,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["learn_many", "learn_task", "task_files", "task_hash", "TaskSpec", "ROW_FIELDS",
-           "DEMO_EXTENSIONS"]
+           "DEMO_EXTENSIONS", "STATUSES", "BatchInterrupted", "exit_status", "format_table"]
 
 #: Extensions of demonstration files picked up in a task folder (any case); a
 #: sub-folder with a ``metadata.yaml`` (a ROS 2 bag) counts too.
@@ -58,6 +71,10 @@ DEMO_EXTENSIONS = (".csv", ".txt", ".dat", ".npz", ".c3d", ".bag")
 #: The fields of one row of ``batch.json`` (and of ``summary.json``).
 ROW_FIELDS = ("task", "status", "frames", "n_demonstrations", "seconds", "warnings", "error",
               "hash", "source")
+
+#: The statuses of a row: learned, skipped (unchanged since a successful run), failed,
+#: and not run because the batch was interrupted.
+STATUSES = ("ok", "skipped", "failed", "interrupted")
 
 _SUMMARY = "summary.json"
 _TRAJECTORY = "trajectory.csv"
@@ -196,9 +213,7 @@ def learn_task(spec: TaskSpec, out_dir=None, *, load_options=None, params=None,
 
     params = dict(params or {})
     load_options = dict(load_options or {})
-    row = {"task": spec.name, "status": "failed", "frames": 0,
-           "n_demonstrations": len(spec.files), "seconds": 0.0, "warnings": [],
-           "error": None, "hash": spec.hash, "source": spec.source}
+    row = _row(spec, "failed")
     out = None if out_dir is None else Path(out_dir) / spec.name
     if out is not None and not force:
         prev = _previous(out, spec.hash)
@@ -273,11 +288,29 @@ def _specs(tasks, load_options, params, rate):
     return specs
 
 
-def _killed_row(spec, exc):
-    return {"task": spec.name, "status": "failed", "frames": 0,
+def _row(spec, status, error=None):
+    """Return a row of ``spec`` for a task that produced none itself."""
+    return {"task": spec.name, "status": status, "frames": 0,
             "n_demonstrations": len(spec.files), "seconds": 0.0, "warnings": [],
-            "error": f"worker died running this task ({type(exc).__name__}; out of "
-                     "memory?)", "hash": spec.hash, "source": spec.source}
+            "error": error, "hash": spec.hash, "source": spec.source}
+
+
+def _killed_row(spec, exc):
+    return _row(spec, "failed", f"worker died running this task ({type(exc).__name__}; "
+                                "out of memory?)")
+
+
+class BatchInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`learn_many`; ``rows`` holds every task's row.
+
+    The finished tasks have their rows (and their outputs); the others have
+    ``status = "interrupted"``.  ``batch.json`` was written with these rows.
+    """
+
+    def __init__(self, rows):
+        super().__init__(f"interrupted: {sum(r['status'] == 'interrupted' for r in rows)} of "
+                         f"{len(rows)} tasks not run")
+        self.rows = rows
 
 
 def learn_many(tasks, client=None, *, out_dir=None, rate=None, load_options=None,
@@ -317,7 +350,16 @@ def learn_many(tasks, client=None, *, out_dir=None, rate=None, load_options=None
     Returns
     -------
     list of dict
-        One row per task, in the order of ``tasks`` (fields :data:`ROW_FIELDS`).
+        One row per task, in the order of ``tasks`` (fields :data:`ROW_FIELDS`);
+        :func:`exit_status` tells whether any failed.
+
+    Raises
+    ------
+    BatchInterrupted
+        On Ctrl-C, once the cluster is closed and ``batch.json`` written; its
+        ``rows`` are the finished tasks' and ``"interrupted"`` ones.
+    keytraj._runtime.extras.MissingExtraError
+        When ``client`` is not False and dask.distributed is not installed.
     """
     opts = {"fmt": None, "markers": None, "topic": None, "frame": None,
             "orientation": "rpy", "units": None, "input_units": None, "columns": None}
@@ -327,73 +369,187 @@ def learn_many(tasks, client=None, *, out_dir=None, rate=None, load_options=None
         Path(out_dir).mkdir(parents=True, exist_ok=True)
     kwargs = dict(load_options=opts, params=params, rate=rate, force=force)
     rows = [None] * len(specs)
+    started = _time.time()
 
     def done(i, row):
         rows[i] = row
         if on_result is not None:
             on_result(row)
 
-    if client is False:
-        for i, spec in enumerate(specs):
-            done(i, learn_task(spec, out_dir, **kwargs))
-    else:
-        from distributed import Client, LocalCluster, as_completed
+    try:
+        if client is False:
+            for i, spec in enumerate(specs):
+                done(i, learn_task(spec, out_dir, **kwargs))
+        else:
+            _learn_on_dask(specs, client, out_dir, kwargs, n_workers, retries, done)
+    except KeyboardInterrupt:
+        with _sigint_ignored():  # a second Ctrl-C must not break the cleanup either
+            rows = [r if r is not None else _finished_meanwhile(spec, out_dir, started)
+                    for r, spec in zip(rows, specs)]
+            _write_batch_json(out_dir, rows)
+        raise BatchInterrupted(rows) from None
+    _write_batch_json(out_dir, rows)
+    return rows
 
-        own_cluster = own_client = None
+
+def _finished_meanwhile(spec, out_dir, started):
+    """Return the row of a task whose worker finished it while the batch was interrupted.
+
+    Its ``summary.json`` was written during this batch, with this task's hash; any
+    other task gets an ``"interrupted"`` row.
+    """
+    if out_dir is not None:
+        path = Path(out_dir) / spec.name / _SUMMARY
+        try:
+            if path.stat().st_mtime >= started:
+                prev = json.loads(path.read_text())
+                if prev.get("hash") == spec.hash and prev.get("status") in ("ok", "failed"):
+                    return {k: prev.get(k) for k in ROW_FIELDS}
+        except (OSError, ValueError):
+            pass
+    return _row(spec, "interrupted")
+
+
+def _write_batch_json(out_dir, rows):
+    if out_dir is not None:
+        table = [{k: r.get(k) for k in ROW_FIELDS} for r in rows]
+        _write_json(Path(out_dir) / "batch.json", {"tasks": table})
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """Ignore SIGINT inside the block (in the main thread; elsewhere do nothing).
+
+    Processes started inside it inherit the ignored signal (an ignored signal stays
+    ignored across ``exec``, and Python keeps it so), which is how the worker
+    processes of :func:`local_cluster` leave Ctrl-C to the process that owns them.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def local_cluster(n_workers=None):
+    """Start the cluster of :func:`learn_many`: single-threaded worker processes.
+
+    Parameters
+    ----------
+    n_workers : int, optional
+        Worker processes; default one per core.
+
+    Returns
+    -------
+    distributed.LocalCluster
+        No fixed port: the scheduler, the workers and the scheduler's HTTP server
+        (its dashboard is off) listen on free ports of 127.0.0.1 chosen by the
+        system, so that several batches (or test runs) can run side by side.  The
+        workers' sampling profiler is off (nothing reads it without a dashboard)
+        and they ignore SIGINT (Ctrl-C is the owner's to handle).
+
+    Raises
+    ------
+    keytraj._runtime.extras.MissingExtraError
+        Without the ``batch`` extra.
+    """
+    dask = _require_distributed()
+    from distributed import LocalCluster
+
+    n = n_workers or os.cpu_count() or 1
+    with dask.config.set({"distributed.worker.profile.enabled": False}), _sigint_ignored():
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                            host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                            scheduler_kwargs={"dashboard": False},
+                            silence_logs=logging.ERROR)
+
+
+def _require_distributed():
+    """Return the ``dask`` module once ``distributed`` is known to import."""
+    from ._runtime.extras import require
+
+    what = "learning tasks on a Dask cluster (keytraj batch)"
+    alternative = ("learn them one after another in this process: keytraj batch --serial "
+                   "(client=False)")
+    dask = require("dask", "batch", what, alternative=alternative)
+    require("distributed", "batch", what, alternative=alternative)
+    return dask
+
+
+def _learn_on_dask(specs, client, out_dir, kwargs, n_workers, retries, done):
+    """Run every task on ``client`` (None: a :func:`local_cluster`), ``done(i, row)`` each."""
+    _require_distributed()
+    from distributed import Client, as_completed
+
+    own_cluster = own_client = futures = None
+    try:
         if client is None:
-            import dask
-
-            n = n_workers or os.cpu_count() or 1
-            # no dashboard, so nothing reads the workers' sampling profiler (a thread
-            # that takes the GIL every 10 ms): off (gain in benchmarks/README.md)
-            with dask.config.set({"distributed.worker.profile.enabled": False}):
-                own_cluster = LocalCluster(n_workers=n, threads_per_worker=1,
-                                           processes=True, dashboard_address=None,
-                                           silence_logs=logging.ERROR)
+            own_cluster = local_cluster(n_workers)
             client = own_client = Client(own_cluster)
         elif isinstance(client, str):
             client = own_client = Client(client)
-        try:
-            futures = {}
-            for i, spec in enumerate(specs):
-                # a fresh key per run: a finished key still known to the scheduler
-                # would hand back the previous run's row
-                fut = client.submit(learn_task, spec, out_dir, **kwargs, pure=False,
-                                    retries=retries,
-                                    key=f"keytraj-{spec.name}-{uuid.uuid4().hex[:12]}")
-                futures[fut] = i
-            for fut in as_completed(futures):
-                i = futures[fut]
-                try:
-                    row = fut.result()
-                except Exception as exc:  # KilledWorker and other scheduler failures
-                    row = _killed_row(specs[i], exc)
-                    if out_dir is not None:
-                        out = Path(out_dir) / specs[i].name
-                        out.mkdir(parents=True, exist_ok=True)
-                        _write_json(out / _SUMMARY, row)
-                done(i, row)
-        finally:
+        futures = {}
+        for i, spec in enumerate(specs):
+            # a fresh key per run: a finished key still known to the scheduler
+            # would hand back the previous run's row
+            fut = client.submit(learn_task, spec, out_dir, **kwargs, pure=False,
+                                retries=retries,
+                                key=f"keytraj-{spec.name}-{uuid.uuid4().hex[:12]}")
+            futures[fut] = i
+        for fut in as_completed(futures):
+            i = futures[fut]
+            try:
+                row = fut.result()
+            except Exception as exc:  # KilledWorker and other scheduler failures
+                row = _killed_row(specs[i], exc)
+                if out_dir is not None:
+                    out = Path(out_dir) / specs[i].name
+                    out.mkdir(parents=True, exist_ok=True)
+                    _write_json(out / _SUMMARY, row)
+            done(i, row)
+    finally:
+        with _sigint_ignored():
+            if futures and client is not None:
+                with contextlib.suppress(Exception):
+                    client.cancel(list(futures))
             if own_client is not None:
                 own_client.close()
             if own_cluster is not None:
                 own_cluster.close()
-    if out_dir is not None:
-        table = [{k: r.get(k) for k in ROW_FIELDS} for r in rows]
-        _write_json(Path(out_dir) / "batch.json", {"tasks": table})
-    return rows
+
+
+def exit_status(rows) -> int:
+    """Return the exit status of ``keytraj batch`` for ``rows``: 1 if any task failed, else 0."""
+    return int(any(r["status"] == "failed" for r in rows))
 
 
 def format_table(rows) -> str:
-    """Return the final table of ``keytraj batch``: one line per task."""
-    head = f"{'task':<24}{'status':<9}{'frames':>9}{'seconds':>9}  warnings / error"
+    """Return the final table of ``keytraj batch``: one line per task, then the counts.
+
+    The last line names the failed tasks when there are any (``keytraj batch``
+    then exits with status 1, :func:`exit_status`), and says how many were not run
+    when the batch was interrupted.
+    """
+    head = f"{'task':<24}{'status':<12}{'frames':>9}{'seconds':>9}  warnings / error"
     lines = [head]
     for r in rows:
         note = r.get("error") or (f"{len(r['warnings'])} warning(s): {r['warnings'][0]}"
                                   if r.get("warnings") else "")
-        lines.append(f"{r['task'][:23]:<24}{r['status']:<9}{r['frames']:>9}"
-                     f"{r['seconds']:>9.2f}  {note}")
-    n = {s: sum(r["status"] == s for r in rows) for s in ("ok", "skipped", "failed")}
-    lines.append(f"{len(rows)} tasks: {n['ok']} learned, {n['skipped']} skipped (unchanged), "
-                 f"{n['failed']} failed")
+        lines.append(f"{r['task'][:23]:<24}{r['status']:<12}{r['frames']:>9}"
+                     f"{r['seconds']:>9.2f}  {note}".rstrip())
+    n = {s: sum(r["status"] == s for r in rows) for s in STATUSES}
+    counts = (f"{len(rows)} tasks: {n['ok']} learned, {n['skipped']} skipped (unchanged), "
+              f"{n['failed']} failed")
+    if n["interrupted"]:
+        counts += f", {n['interrupted']} not run (interrupted)"
+    lines.append(counts)
+    failed = [r["task"] for r in rows if r["status"] == "failed"]
+    if failed:
+        shown = ", ".join(failed[:10]) + (f" and {len(failed) - 10} more" if len(failed) > 10
+                                          else "")
+        lines.append(f"FAILED: {len(failed)} of {len(rows)} tasks ({shown}); the errors are in "
+                     "each task's summary.json")
     return "\n".join(lines)

@@ -20,9 +20,14 @@ Conventions
   :func:`keytraj.screening.derivative_magnitudes`.
 * Units are the trajectory's: with positions in mm, ``max_speed`` is in mm/s
   and ``max_acc`` in mm/s^2.
+* Messages give values to 3 significant digits in those units (never fewer digits
+  than the integer part: ``812 mm/s``, ``0.163 m/s``), and a peak with as many more
+  digits (up to 10) as it takes to tell it from its limit (:func:`format_value`).
 """
 from __future__ import annotations
 
+import math
+import warnings
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -35,6 +40,8 @@ _RTOL = 1e-9
 
 __all__ = [
     "Violation",
+    "format_value",
+    "warn_violations",
     "speed_and_acceleration",
     "check_limits",
     "format_violations",
@@ -74,8 +81,56 @@ class Violation:
     def __str__(self) -> str:
         """One line: ``speed 812 mm/s > 500 mm/s from 3.20 s to 3.45 s``."""
         u = f"{self.unit}/s" if self.quantity == "speed" else f"{self.unit}/s^2"
-        return (f"{self.quantity} {self.peak:.0f} {u} > {self.limit:.0f} {u} "
+        for digits in range(3, 11):    # enough digits to tell the peak from the limit
+            peak, limit = format_value(self.peak, digits), format_value(self.limit, digits)
+            if peak != limit:
+                break
+        return (f"{self.quantity} {peak} {u} > {limit} {u} "
                 f"from {self.start:.2f} s to {self.end:.2f} s")
+
+
+def format_value(value: float, digits: int = 3) -> str:
+    """Return ``value`` with ``digits`` significant digits, and never fewer than its integer part.
+
+    Fixed notation without trailing zeros for magnitudes from 1e-4 on; below that,
+    scientific notation.
+
+    Examples
+    --------
+    >>> [format_value(v) for v in (812.4, 2500.4, 0.1634, 0.1, 0.5, 12.0, 0.0)]
+    ['812', '2500', '0.163', '0.1', '0.5', '12', '0']
+    >>> format_value(0.10004, 5), format_value(3.2e-6)
+    ('0.10004', '3.2e-06')
+    """
+    value = float(value)
+    if value == 0.0 or not math.isfinite(value):
+        return f"{value:g}"
+    exponent = math.floor(math.log10(abs(value)))
+    if exponent >= digits - 1:
+        return f"{value:.0f}"
+    if exponent < -4:
+        return _strip(f"{value:.{digits - 1}e}")
+    return _strip(f"{value:.{digits - 1 - exponent}f}")
+
+
+def _strip(text: str) -> str:
+    """Drop the trailing zeros of a mantissa (``0.100`` -> ``0.1``, ``3.20e-06`` -> ``3.2e-06``)."""
+    mantissa, e, exp = text.partition("e")
+    if "." in mantissa:
+        mantissa = mantissa.rstrip("0").rstrip(".")
+    return mantissa + e + exp
+
+
+def warn_violations(violations) -> None:
+    """Issue one :class:`~keytraj._validation.KeytrajWarning` per violation.
+
+    The CLI prints each as ``keytraj: warning: limit exceeded: speed 0.163 m/s > 0.1
+    m/s from 1.63 s to 5.10 s``; the report records it with the run's other warnings.
+    """
+    from ._validation import KeytrajWarning
+
+    for v in violations:
+        warnings.warn(f"limit exceeded: {v}", KeytrajWarning, stacklevel=2)
 
 
 def _position_indices(columns: Sequence[str] | None, n_dims: int) -> np.ndarray:

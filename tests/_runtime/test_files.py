@@ -404,3 +404,31 @@ def test_check_input_path_stat_error(tmp_path):
     with pytest.raises(InputError) as err:
         check_input_path(str(f) + "/inside")          # a file used as a folder: ENOTDIR
     assert str(err.value) == f"{f}/inside: cannot read file: not a directory"
+
+
+def test_output_target_is_frozen_and_keyword_only_arguments(tmp_path):
+    import dataclasses
+
+    t = OutputTarget(tmp_path / "a.csv")
+    assert (t.what, t.kind) == ("output", "file")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        t.kind = "bag"
+    f = tmp_path / "a.csv"
+    f.write_text("x")
+    assert check_input_path(path=f).st_size == 1
+    with pytest.raises(TypeError):
+        check_input_path(f, True)          # folder_ok is keyword-only
+
+
+def test_same_falls_back_to_the_absolute_path_when_stat_fails(tmp_path, monkeypatch):
+    from keytraj._runtime.files import _same
+
+    a = tmp_path / "a.csv"
+    a.write_text("x")
+
+    def fails(x, y):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(files.os.path, "samefile", fails)
+    assert _same(a, tmp_path / "sub" / ".." / "a.csv")
+    assert not _same(a, tmp_path / "b.csv")

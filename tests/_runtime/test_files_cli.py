@@ -12,8 +12,10 @@ from pathlib import Path
 import pytest
 
 from fuzz import fuzzlib
-from fuzz.conftest import corpus  # noqa: F401  (the seed corpus fixture)
+from fuzz import conftest as fuzz_conftest
 from fuzz.fuzzlib import SRC, assert_clean, outcome
+
+corpus = fuzz_conftest.corpus   # the seed-corpus fixture of tests/fuzz
 
 
 # ------------------------------------------------------------------------- hangs

@@ -86,7 +86,8 @@ def test_c3d_errors(tmp_path, monkeypatch):
     with pytest.raises(InputError, match="too short to use"):
         load_demonstration(short, markers="A")
     monkeypatch.setitem(sys.modules, "ezc3d", None)
-    with pytest.raises(InputError, match=r"pip install keytraj\[c3d\]"):
+    with pytest.raises(InputError, match=r"reading \.c3d files needs the c3d extra \(ezc3d is not "
+                                         r"installed\): pip install 'keytraj\[c3d\]'"):
         load_demonstration(p)
 
 

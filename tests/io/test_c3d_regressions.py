@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from fuzz import fuzzlib
-from fuzz.conftest import corpus  # noqa: F401  (the seed corpus fixture)
+from fuzz import conftest as fuzz_conftest
 from fuzz.fuzzlib import SRC, assert_clean, learn
+
+corpus = fuzz_conftest.corpus   # the seed-corpus fixture of tests/fuzz
 
 
 # --------------------------------------------------------------------------- C3D

@@ -96,12 +96,12 @@ def test_float128_values(tmp_path):
     d = load_demonstration(_npz(tmp_path, data=data))          # in range: read as float64
     np.testing.assert_array_equal(d.data, np.ones((N, 2)))
     data[3, 1] = np.longdouble("1e400")
-    with pytest.raises(InputError, match=r"'data' value .*1e\+400.* at index 3, 1 is too large "
+    with pytest.raises(InputError, match=r"'data' value 1e\+400 at index 3, 1 is too large "
                                          "for 64-bit floats"):
         load_demonstration(_npz(tmp_path, data=data))
     time = np.arange(N, dtype=np.longdouble)
-    time[5] = np.longdouble("1e400") * np.longdouble("1e300")
-    with pytest.raises(InputError, match="'time' value .* at index 5 is too large"):
+    time[5] = np.longdouble("1e700")
+    with pytest.raises(InputError, match=r"'time' value 1e\+700 at index 5 is too large"):
         load_demonstration(_npz(tmp_path, time=time))
 
 

@@ -111,7 +111,8 @@ def test_bag_errors(tmp_path, monkeypatch):
     with pytest.raises(InputError, match="not a readable ROS bag"):
         load_demonstration(junk)
     monkeypatch.setitem(sys.modules, "rosbags.highlevel", None)
-    with pytest.raises(InputError, match=r"pip install keytraj\[ros\]"):
+    with pytest.raises(InputError, match=r"reading ROS bags needs the ros extra \(rosbags is not "
+                                         r"installed\): pip install 'keytraj\[ros\]'"):
         load_demonstration(bag)
 
 

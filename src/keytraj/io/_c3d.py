@@ -21,6 +21,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .. import orientation as _ori
+from .._runtime.extras import require
 from .._validation import InputError, check_frames, check_int, resolve_max_frames
 from ._columns import quaternion_block
 from ._demonstration import finalize
@@ -29,12 +30,7 @@ __all__ = ["read_c3d"]
 
 
 def _import_ezc3d(path):
-    try:
-        import ezc3d
-    except ImportError:
-        raise InputError("reading .c3d files needs the ezc3d package: "
-                         "pip install keytraj[c3d]", path=path) from None
-    return ezc3d
+    return require("ezc3d", "c3d", "reading .c3d files", path=path)
 
 
 def _check_size(path):

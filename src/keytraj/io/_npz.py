@@ -59,6 +59,6 @@ def _as_float64(a, path, name):
         bad = np.argwhere(np.isinf(out) & np.isfinite(a))
         if bad.size:
             where = ", ".join(str(int(i)) for i in bad[0])
-            raise InputError(f"{name!r} value {a[tuple(bad[0])]!r} at index {where} is too "
+            raise InputError(f"{name!r} value {str(a[tuple(bad[0])])} at index {where} is too "
                              "large for 64-bit floats", path=path)
     return out

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._runtime.extras import require
 from .._validation import InputError, check_frames, resolve_max_frames
 from ._columns import quaternion_block
 from ._demonstration import MIN_SAMPLES, finalize
@@ -32,13 +33,9 @@ POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/TransformStamp
 
 
 def _import_rosbags(path):
-    try:
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError:
-        raise InputError("reading ROS bags needs the rosbags package: pip install keytraj[ros]",
-                         path=path) from None
-    return AnyReader, Stores, get_typestore
+    highlevel = require("rosbags.highlevel", "ros", "reading ROS bags", path=path)
+    typesys = require("rosbags.typesys", "ros", "reading ROS bags", path=path)
+    return highlevel.AnyReader, typesys.Stores, typesys.get_typestore
 
 
 def _bag_path(path):

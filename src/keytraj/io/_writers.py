@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._runtime.extras import require
 from .._runtime.files import atomic_write, stage_commit
 from .._validation import check_array
 from ._demonstration import ANGLE_COLUMNS, QUATERNION_COLUMNS
@@ -229,6 +230,7 @@ def write_trajectory(path, time, data, columns, *, format=None, metadata=None) -
         raise FileNotFoundError(f"path={os.fspath(path)!r}: the folder {target.parent} does "
                                 "not exist.")
     if format == "rosbag2":
+        require("rosbags.rosbag2", "ros", "writing ROS 2 bags", path=os.fspath(path))
         _atomic_bag(target, time, data, columns, metadata)
     else:
         # serialise metadata first so a bad value fails before any file is touched
