@@ -3,7 +3,6 @@ import json
 import os
 import signal
 import socket
-import subprocess
 import sys
 import textwrap
 import threading
@@ -21,6 +20,9 @@ from keytraj.batch import (exit_status, format_table, learn_many, local_cluster,
                            task_files, task_hash)
 from keytraj.cli import cli  # noqa: E402
 
+from batch_helpers import (copies, interrupt_after_the_first_task, write_broken,  # noqa: E402
+                           write_tasks)
+
 
 def _data(path):
     return np.loadtxt(path, delimiter=",", comments="#", skiprows=1)
@@ -29,22 +31,8 @@ def _data(path):
 @pytest.fixture(scope="module")
 def tasks(tmp_path_factory):
     """Four small good tasks and one broken one (an unreadable file)."""
-    from keytraj.datasets import painting_panel, save_csv_set
-
     root = tmp_path_factory.mktemp("tasks")
-    good = []
-    for k in range(4):
-        s = painting_panel(n_subjects=1, demos_per_subject=3, duration_scale=0.25,
-                           random_state=10 + k)
-        d = root / f"task{k}"
-        d.mkdir()
-        save_csv_set(s, d, "demo")
-        good.append(d)
-    bad = root / "broken"
-    bad.mkdir()
-    (bad / "a.csv").write_text("t,x,y\n0,1,2\n0.01,1,2\n")
-    (bad / "b.csv").write_text("this is not a table\n")
-    return good, bad
+    return write_tasks(root, range(10, 14)), write_broken(root / "broken")
 
 
 @pytest.fixture(scope="module")
@@ -237,28 +225,12 @@ def _live_members(pgid):
 def test_ctrl_c_stops_the_cluster_and_keeps_the_finished_tasks(tasks, tmp_path):
     """A real SIGINT to the whole process group, as a terminal's Ctrl-C, once a task is done."""
     good, _ = tasks
-    many = []
-    for k in range(8):        # enough tasks that some are still to run
-        d = tmp_path / "tasks" / f"t{k}"
-        d.mkdir(parents=True)
-        for f in task_files(good[k % len(good)]):
-            (d / f.name).write_bytes(f.read_bytes())
-        many.append(d)
+    many = copies(good, tmp_path / "tasks", 8)      # enough that some are still to run
     out = tmp_path / "out"
     script = tmp_path / "driver.py"
     script.write_text(DRIVER)
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
-    proc = subprocess.Popen([sys.executable, str(script), *map(str, many), str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, start_new_session=True)
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and proc.poll() is None:
-        if any((out / d.name / "summary.json").is_file() for d in many):
-            break
-        time.sleep(0.05)
-    assert proc.poll() is None, proc.communicate()
-    os.killpg(proc.pid, signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=300)
+    proc, stdout, stderr = interrupt_after_the_first_task(
+        [sys.executable, script, *many, out], out, many)
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
     assert len(stderr.splitlines()) <= 2, stderr

@@ -6,20 +6,16 @@ The tests marked ``needs_cli`` need the CLI wiring of keytraj.batch and keytraj.
 are strict xfails, and once it has it they must pass.
 """
 import json
-import os
-import signal
-import subprocess
 import sys
-import time
-from pathlib import Path
 
-import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from keytraj.cli import cli
 
-SRC = str(Path(__file__).resolve().parents[1] / "src")
+from batch_helpers import (copies, interrupt_after_the_first_task, metre_demos, write_broken,
+                           write_tasks)
+
 
 
 def _cli_is_wired():
@@ -39,22 +35,8 @@ needs_cli = pytest.mark.xfail(not _cli_is_wired(), strict=True,
 @pytest.fixture(scope="module")
 def tasks(tmp_path_factory):
     """Two small good tasks and one broken one."""
-    from keytraj.datasets import painting_panel, save_csv_set
-
     root = tmp_path_factory.mktemp("cli_tasks")
-    good = []
-    for k in range(2):
-        s = painting_panel(n_subjects=1, demos_per_subject=3, duration_scale=0.25,
-                           random_state=20 + k)
-        d = root / f"task{k}"
-        d.mkdir()
-        save_csv_set(s, d, "demo")
-        good.append(d)
-    bad = root / "broken"
-    bad.mkdir()
-    (bad / "a.csv").write_text("t,x,y\n0,1,2\n0.01,1,2\n")
-    (bad / "b.csv").write_text("this is not a table\n")
-    return good, bad
+    return write_tasks(root, (20, 21)), write_broken(root / "broken")
 
 
 @needs_cli
@@ -85,26 +67,11 @@ def test_ctrl_c_exits_130_without_a_traceback(tasks, tmp_path):
     pytest.importorskip("distributed", reason="keytraj[batch] (dask.distributed) is not "
                                               "installed")
     good, _ = tasks
-    dirs = []
-    for k in range(8):
-        d = tmp_path / "t" / f"t{k}"
-        d.mkdir(parents=True)
-        for f in sorted(good[k % 2].iterdir()):
-            (d / f.name).write_bytes(f.read_bytes())
-        dirs.append(d)
+    dirs = copies(good, tmp_path / "t", 8)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "keytraj", "batch", *map(str, dirs), "-o",
-                             str(out), "--workers", "2"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True,
-                            env=dict(os.environ, PYTHONPATH=SRC))
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and proc.poll() is None:
-        if any((out / d.name / "summary.json").is_file() for d in dirs):
-            break
-        time.sleep(0.05)
-    assert proc.poll() is None, proc.communicate()
-    os.killpg(proc.pid, signal.SIGINT)            # what a terminal's Ctrl-C does
-    stdout, stderr = proc.communicate(timeout=300)
+    proc, stdout, stderr = interrupt_after_the_first_task(
+        [sys.executable, "-m", "keytraj", "batch", *dirs, "-o", out, "--workers", "2"],
+        out, dirs)
     assert proc.returncode == 130, stderr
     assert stderr.strip().splitlines() == ["keytraj: interrupted: the finished tasks are kept"]
     statuses = [t["status"] for t in json.loads((out / "batch.json").read_text())["tasks"]]
@@ -114,16 +81,7 @@ def test_ctrl_c_exits_130_without_a_traceback(tasks, tmp_path):
 
 @needs_cli
 def test_limit_violations_are_warning_lines(tmp_path):
-    from keytraj.datasets import painting_panel
-
-    s = painting_panel(n_subjects=1, demos_per_subject=3, duration_scale=0.25, random_state=5)
-    files = []
-    for k, (X, t) in enumerate(zip(s.demonstrations, s.times)):
-        p = tmp_path / f"d{k}.csv"
-        rows = np.column_stack([t, X[:, :3] / 1000.0])           # mm -> m
-        p.write_text("t,x,y,z\n" + "".join(",".join(repr(float(v)) for v in r) + "\n"
-                                           for r in rows))
-        files.append(str(p))
+    files = metre_demos(tmp_path)
     res = CliRunner().invoke(cli, ["learn", *files, "-o", str(tmp_path / "o.csv"), "-q",
                                    "--units", "m", "--columns", "x,y,z", "--max-speed", "0.1",
                                    "--max-acc", "0.5"], catch_exceptions=False)

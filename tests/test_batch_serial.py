@@ -9,24 +9,13 @@ import pytest
 from keytraj.batch import (ROW_FIELDS, TaskSpec, format_table, learn_many, learn_task,
                            task_files, task_hash)
 
+from batch_helpers import write_broken, write_tasks
+
 
 @pytest.fixture(scope="module")
 def good(tmp_path_factory):
     """One small task folder of 3 synthetic demonstrations."""
-    from keytraj.datasets import painting_panel, save_csv_set
-
-    d = tmp_path_factory.mktemp("tasks") / "task0"
-    d.mkdir()
-    s = painting_panel(n_subjects=1, demos_per_subject=3, duration_scale=0.25, random_state=3)
-    save_csv_set(s, d, "demo")
-    return d
-
-
-def _broken(folder):
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "a.csv").write_text("t,x,y\n0,1,2\n0.01,1,2\n")
-    (folder / "b.csv").write_text("this is not a table\n")
-    return folder
+    return write_tasks(tmp_path_factory.mktemp("tasks"), [3])[0]
 
 
 # ------------------------------------------------------------------ content hash
@@ -130,7 +119,7 @@ def test_a_task_is_skipped_only_with_all_its_outputs_and_an_ok_summary(good, tmp
 
 
 def test_failed_task_is_never_reported_as_skipped(tmp_path):
-    bad = _broken(tmp_path / "broken")
+    bad = write_broken(tmp_path / "broken")
     out = tmp_path / "out"
     for _ in range(2):
         row = learn_many([bad], False, out_dir=out)[0]
@@ -160,7 +149,7 @@ def test_rows_without_an_output_folder_carry_the_result(good):
 
 def test_row_fields_and_batch_json(good, tmp_path):
     out = tmp_path / "out"
-    rows = learn_many([good, _broken(tmp_path / "broken")], False, out_dir=out)
+    rows = learn_many([good, write_broken(tmp_path / "broken")], False, out_dir=out)
     doc = json.loads((out / "batch.json").read_text())
     assert [list(t) for t in doc["tasks"]] == [list(ROW_FIELDS)] * 2
     assert [t["task"] for t in doc["tasks"]] == ["task0", "broken"]
@@ -168,9 +157,9 @@ def test_row_fields_and_batch_json(good, tmp_path):
 
 
 def test_task_names_are_made_unique(tmp_path):
-    a = _broken(tmp_path / "x" / "task")
-    b = _broken(tmp_path / "y" / "task")
-    c = _broken(tmp_path / "z" / "task")
+    a = write_broken(tmp_path / "x" / "task")
+    b = write_broken(tmp_path / "y" / "task")
+    c = write_broken(tmp_path / "z" / "task")
     rows = learn_many([a, b, c], False, out_dir=tmp_path / "out")
     assert [r["task"] for r in rows] == ["task", "task-2", "task-3"]
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["batch.json", "task",
@@ -224,7 +213,7 @@ def test_one_line(exc, text):
 
 def test_on_result_sees_every_row(tmp_path):
     seen = []
-    rows = learn_many([_broken(tmp_path / "a"), _broken(tmp_path / "b")], False,
+    rows = learn_many([write_broken(tmp_path / "a"), write_broken(tmp_path / "b")], False,
                       on_result=seen.append)
     assert seen == rows
 

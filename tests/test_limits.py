@@ -385,16 +385,9 @@ def test_learn_in_metres_prints_the_limits_in_metres(tmp_path):
     from click.testing import CliRunner
 
     from keytraj.cli import cli
-    from keytraj.datasets import painting_panel
+    from batch_helpers import metre_demos
 
-    s = painting_panel(n_subjects=1, demos_per_subject=3, duration_scale=0.25, random_state=5)
-    files = []
-    for k, (X, t) in enumerate(zip(s.demonstrations, s.times)):
-        p = tmp_path / f"d{k}.csv"
-        rows = np.column_stack([t, X[:, :3] / 1000.0])           # mm -> m
-        p.write_text("t,x,y,z\n" + "".join(",".join(repr(float(v)) for v in r) + "\n"
-                                           for r in rows))
-        files.append(str(p))
+    files = metre_demos(tmp_path)
     res = CliRunner().invoke(cli, ["learn", *files, "-o", str(tmp_path / "o.csv"), "-q",
                                    "--units", "m", "--columns", "x,y,z", "--max-speed", "0.1",
                                    "--max-acc", "0.5", "--retime"], catch_exceptions=False)
