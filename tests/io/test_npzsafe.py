@@ -184,3 +184,28 @@ def test_short_error_text():
     assert _short(ValueError("first\nsecond")) == "first"
     assert _short(ValueError("x" * 300)) == "x" * 200
     assert _short(ValueError("")) == "ValueError"
+
+
+def test_header_only_member_holds_0_bytes(tmp_path):
+    p = _archive(tmp_path / "a.npz", {"a.npy": _npy((1,), data=b"")})
+    with pytest.raises(InputError, match=r"declares shape \(1,\) of float64 \(8 bytes\) but "
+                                         r"holds only 0 bytes: corrupt file"):
+        read_npz_arrays(p)
+
+
+@pytest.mark.parametrize("version", [(1, 0), (2, 0), (3, 0)])
+def test_every_npy_header_version_is_read_and_checked(tmp_path, version):
+    buf = io.BytesIO()
+    np.lib.format.write_array(buf, np.arange(4.0), version=version)
+    raw = buf.getvalue()
+    assert raw[6:8] == bytes(version)
+    p = _archive(tmp_path / "a.npz", {"a.npy": raw})
+    np.testing.assert_array_equal(read_npz_arrays(p)["a"], np.arange(4.0))
+    with pytest.raises(InputError, match=r"holds only 31 bytes"):
+        read_npz_arrays(_archive(tmp_path / "b.npz", {"a.npy": raw[:-1]}))
+
+
+def test_members_after_a_non_array_member_are_checked(tmp_path):
+    p = _archive(tmp_path / "a.npz", {"readme.txt": b"x", "b.npy": _npy((10 ** 9,), data=b"")})
+    with pytest.raises(InputError, match=r"array 'b' declares shape \(1000000000,\)"):
+        read_npz_arrays(p)

@@ -178,3 +178,49 @@ def test_real_contour_demos_load_irregular_and_continuous():
         q = d.data[:, 3:]
         assert np.all(np.sum(q[1:] * q[:-1], axis=1) > 0)
         assert np.abs(np.diff(q, axis=0)).max() < 0.5
+
+
+@pytest.mark.parametrize("end", ["\n", "\r\n", "\r"])
+def test_lines_are_bounded_before_parsing(tmp_path, end):
+    """A row per line at most: \\r\\n counts once, a lone \\r once (old Mac)."""
+    text = end.join(["t,x"] + [f"{k * 0.01},{k}" for k in range(12)]) + end    # 13 lines
+    p = tmp_path / "a.csv"
+    p.write_bytes(text.encode())
+    assert load_demonstration(p, max_frames=13).n_samples == 12
+    with pytest.raises(InputError, match="13 lines is more than the limit of 12"):
+        load_demonstration(p, max_frames=12)
+
+
+def test_fast_and_slow_paths_read_the_same(tmp_path):
+    rows = "".join(f"{k * 0.01},{k * 1.5},{-k}\n" for k in range(15))
+    fast = _csv(tmp_path, "t,x,y\n" + rows, "fast.csv")
+    slow = _csv(tmp_path, "# a comment\nt,x,y\n" + rows, "slow.csv")
+    a, b = load_demonstration(fast), load_demonstration(slow)
+    np.testing.assert_array_equal(a.data, b.data)
+    np.testing.assert_array_equal(a.time, b.time)
+    # line numbers of the slow path count the comment
+    bad = _csv(tmp_path, "# c\nt,x,y\n" + rows.replace("0.03,4.5,-3", "0.03,4.5,z"), "b.csv")
+    with pytest.raises(InputError, match="non-numeric value 'z' at line 6, column 'y'"):
+        load_demonstration(bad)
+    bad = _csv(tmp_path, "t,x,y\n" + rows.replace("0.03,4.5,-3", "0.03,4.5,z"), "c.csv")
+    with pytest.raises(InputError, match="non-numeric value 'z' at line 5, column 'y'"):
+        load_demonstration(bad)
+
+
+def test_text_file_refusals(tmp_path):
+    p = tmp_path / "a.csv"
+    p.write_bytes(b"t,x\n0,1\x00\n")
+    with pytest.raises(InputError, match=r"not a text file \(contains NUL bytes\)"):
+        load_demonstration(p)
+    p.write_bytes(b"t,x\n0,\xff\n")
+    with pytest.raises(InputError, match=r"not a text file \(cannot decode as UTF-8\)"):
+        load_demonstration(p)
+    p.write_bytes(b"\xef\xbb\xbft,x\n" + b"".join(b"%d,%d\n" % (k, k) for k in range(12)))
+    assert load_demonstration(p).columns == ("x",)           # a UTF-8 BOM is fine
+    p.write_text("t,,x\n" + "".join(f"{k},1,{k}\n" for k in range(12)))
+    with pytest.raises(InputError, match=r"empty column name at position 2 of the header "
+                                         r"\(line 1\)"):
+        load_demonstration(p)
+    p.write_text("t,x\n")
+    with pytest.raises(InputError, match="too short to use: a header but no data rows"):
+        load_demonstration(p)
