@@ -249,3 +249,33 @@ def test_ctrl_c_stops_the_cluster_and_keeps_the_finished_tasks(tasks, tmp_path):
     while _live_members(proc.pid) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert _live_members(proc.pid) == []
+
+
+def test_workers_ignore_sigint_also_when_replaced():
+    """Ctrl-C is the batch's to handle: the first workers and their replacements ignore it."""
+    from distributed import Client
+
+    from keytraj.batch import _ignore_sigint_in_new_workers
+
+    cluster = local_cluster(2)
+    try:
+        with Client(cluster) as c:
+            _ignore_sigint_in_new_workers(c)
+
+            def handler():
+                return os.getpid(), signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+
+            first = c.run(handler)
+            assert all(ignored for _, ignored in first.values()), first
+            victim = next(iter(first.values()))[0]
+            os.kill(victim, signal.SIGKILL)
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                now = c.run(handler)
+                if len(now) == 2 and victim not in {pid for pid, _ in now.values()}:
+                    break
+                time.sleep(0.2)
+            assert len(now) == 2 and victim not in {pid for pid, _ in now.values()}
+            assert all(ignored for _, ignored in now.values()), now
+    finally:
+        cluster.close()

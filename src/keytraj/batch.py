@@ -62,7 +62,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["learn_many", "learn_task", "task_files", "task_hash", "TaskSpec", "ROW_FIELDS",
-           "DEMO_EXTENSIONS", "STATUSES", "BatchInterrupted", "exit_status", "format_table"]
+           "DEMO_EXTENSIONS", "STATUSES", "BatchInterrupted", "exit_status", "format_table",
+           "local_cluster"]
 
 #: Extensions of demonstration files picked up in a task folder (any case); a
 #: sub-folder with a ``metadata.yaml`` (a ROS 2 bag) counts too.
@@ -467,6 +468,28 @@ def local_cluster(n_workers=None):
                             silence_logs=logging.ERROR)
 
 
+def _ignore_sigint_in_new_workers(client):
+    """Make the workers that replace dead ones ignore SIGINT too (a worker plugin).
+
+    The first workers of :func:`local_cluster` inherit the ignored signal; a
+    replacement is started later, by the nanny, with Python's default handler.
+    """
+    from distributed import WorkerPlugin
+
+    class IgnoreSigint(WorkerPlugin):  # defined here: pickled by value, never imported
+        name = "keytraj-ignore-sigint"
+
+        def setup(self, worker):
+            import signal
+            import threading
+
+            if threading.current_thread() is threading.main_thread():
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    register = getattr(client, "register_plugin", None) or client.register_worker_plugin
+    register(IgnoreSigint())
+
+
 def _require_distributed():
     """Return the ``dask`` module once ``distributed`` is known to import."""
     from ._runtime.extras import require
@@ -489,6 +512,7 @@ def _learn_on_dask(specs, client, out_dir, kwargs, n_workers, retries, done):
         if client is None:
             own_cluster = local_cluster(n_workers)
             client = own_client = Client(own_cluster)
+            _ignore_sigint_in_new_workers(client)
         elif isinstance(client, str):
             client = own_client = Client(client)
         futures = {}
