@@ -194,7 +194,7 @@ DRIVER = textwrap.dedent("""
     def main():
         *tasks, out = sys.argv[1:]
         try:
-            learn_many(tasks, None, out_dir=out, n_workers=2)
+            learn_many(tasks, None, out_dir=out, n_workers=1)
         except BatchInterrupted as stop:       # what keytraj batch does on Ctrl-C
             print(format_table(stop.rows))
             sys.exit(130)
@@ -225,7 +225,8 @@ def _live_members(pgid):
 def test_ctrl_c_stops_the_cluster_and_keeps_the_finished_tasks(tasks, tmp_path):
     """A real SIGINT to the whole process group, as a terminal's Ctrl-C, once a task is done."""
     good, _ = tasks
-    many = copies(good, tmp_path / "tasks", 8)      # enough that some are still to run
+    # one worker, 20 tasks of a second or more each: many are still to run at the signal
+    many = copies(good, tmp_path / "tasks", 20)
     out = tmp_path / "out"
     script = tmp_path / "driver.py"
     script.write_text(DRIVER)

@@ -67,10 +67,10 @@ def test_ctrl_c_exits_130_without_a_traceback(tasks, tmp_path):
     pytest.importorskip("distributed", reason="keytraj[batch] (dask.distributed) is not "
                                               "installed")
     good, _ = tasks
-    dirs = copies(good, tmp_path / "t", 8)
+    dirs = copies(good, tmp_path / "t", 20)          # many still to run at the signal
     out = tmp_path / "out"
     proc, stdout, stderr = interrupt_after_the_first_task(
-        [sys.executable, "-m", "keytraj", "batch", *dirs, "-o", out, "--workers", "2"],
+        [sys.executable, "-m", "keytraj", "batch", *dirs, "-o", out, "--workers", "1"],
         out, dirs)
     assert proc.returncode == 130, stderr
     assert stderr.strip().splitlines() == ["keytraj: interrupted: the finished tasks are kept"]
