@@ -255,3 +255,114 @@ def test_exit_status():
     assert exit_status([{"status": "ok"}, {"status": "failed"}]) == 1
     assert exit_status([{"status": "failed"}] * 3) == 1
     assert exit_status([{"status": "interrupted"}]) == 0
+
+
+def test_hash_covers_rate_reader_options_and_learner_parameters(tmp_path):
+    bad = write_broken(tmp_path / "broken")
+    h = learn_many([bad], False)[0]["hash"]
+    assert learn_many([bad], False)[0]["hash"] == h
+    assert learn_many([bad], False, rate=50.0)[0]["hash"] != h
+    assert learn_many([bad], False, load_options={"columns": "x"})[0]["hash"] != h
+    assert learn_many([bad], False, smooth=0.9)[0]["hash"] != h
+    spec = TaskSpec(name="given", files=task_files(bad), hash="f" * 64)
+    assert learn_many([spec], False)[0]["hash"] == "f" * 64      # a given hash is kept
+
+
+def test_a_data_error_keeps_no_traceback(tmp_path):
+    out = tmp_path / "out"
+    learn_many([write_broken(tmp_path / "broken")], False, out_dir=out)
+    summary = json.loads((out / "broken" / "summary.json").read_text())
+    assert summary["status"] == "failed" and "traceback" not in summary
+    assert list(summary) == list(ROW_FIELDS)
+
+
+def test_killed_and_interrupted_rows():
+    from keytraj.batch import BatchInterrupted, _killed_row
+
+    spec = TaskSpec(name="t", files=["a", "b"], source="src", hash="h")
+    row = _killed_row(spec, RuntimeError("x"))
+    assert row == {"task": "t", "status": "failed", "frames": 0, "n_demonstrations": 2,
+                   "seconds": 0.0, "warnings": [], "error": "worker died running this task "
+                   "(RuntimeError; out of memory?)", "hash": "h", "source": "src"}
+    stop = BatchInterrupted([row, dict(row, status="interrupted")])
+    assert isinstance(stop, KeyboardInterrupt)
+    assert str(stop) == "interrupted: 1 of 2 tasks not run" and len(stop.rows) == 2
+
+
+def test_a_task_finished_while_interrupting_is_kept(tmp_path):
+    import os
+    import time
+
+    from keytraj.batch import _finished_meanwhile
+
+    spec = TaskSpec(name="t", files=["a", "b"], hash="h")
+    (tmp_path / "t").mkdir()
+    summary = tmp_path / "t" / "summary.json"
+    started = time.time()
+    assert _finished_meanwhile(spec, tmp_path, started)["status"] == "interrupted"
+    for status in ("ok", "failed"):
+        summary.write_text(json.dumps({"task": "t", "status": status, "hash": "h",
+                                       "frames": 7}))
+        row = _finished_meanwhile(spec, tmp_path, started)
+        assert row["status"] == status and row["frames"] == 7 and list(row) == list(ROW_FIELDS)
+    summary.write_text(json.dumps({"task": "t", "status": "ok", "hash": "other"}))
+    assert _finished_meanwhile(spec, tmp_path, started)["status"] == "interrupted"
+    summary.write_text(json.dumps({"task": "t", "status": "ok", "hash": "h"}))
+    os.utime(summary, (started - 10, started - 10))          # from an earlier run
+    assert _finished_meanwhile(spec, tmp_path, started)["status"] == "interrupted"
+    summary.write_text("{broken")
+    assert _finished_meanwhile(spec, tmp_path, started)["status"] == "interrupted"
+    assert _finished_meanwhile(spec, None, started)["status"] == "interrupted"
+
+
+def test_sigint_ignored_only_inside_and_only_in_the_main_thread():
+    import signal
+    import threading
+
+    from keytraj.batch import _sigint_ignored
+
+    before = signal.getsignal(signal.SIGINT)
+    with _sigint_ignored():
+        assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+    assert signal.getsignal(signal.SIGINT) == before
+    with pytest.raises(RuntimeError):
+        with _sigint_ignored():
+            raise RuntimeError
+    assert signal.getsignal(signal.SIGINT) == before
+    errors = []
+
+    def in_a_thread():
+        try:
+            with _sigint_ignored():
+                pass
+        except Exception as exc:          # signal.signal outside the main thread
+            errors.append(exc)
+
+    t = threading.Thread(target=in_a_thread)
+    t.start()
+    t.join()
+    assert errors == []
+
+
+def test_interrupt_in_the_serial_path_writes_batch_json(tmp_path, monkeypatch):
+    from keytraj import batch
+    from keytraj.batch import BatchInterrupted
+
+    tasks = [write_broken(tmp_path / f"b{k}") for k in range(3)]
+    real = batch.learn_task
+    calls = []
+
+    def second_is_interrupted(spec, *args, **kwargs):
+        calls.append(spec.name)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(spec, *args, **kwargs)
+
+    monkeypatch.setattr(batch, "learn_task", second_is_interrupted)
+    out = tmp_path / "out"
+    with pytest.raises(BatchInterrupted) as stop:
+        learn_many(tasks, False, out_dir=out)
+    assert [r["status"] for r in stop.value.rows] == ["failed", "interrupted", "interrupted"]
+    table = json.loads((out / "batch.json").read_text())["tasks"]
+    assert [t["status"] for t in table] == ["failed", "interrupted", "interrupted"]
+    assert calls == ["b0", "b1"]
