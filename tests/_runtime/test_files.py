@@ -429,6 +429,8 @@ def test_same_falls_back_to_the_absolute_path_when_stat_fails(tmp_path, monkeypa
     def fails(x, y):
         raise PermissionError(13, "Permission denied")
 
+    b = tmp_path / "b.csv"
+    b.write_text("y")
     monkeypatch.setattr(files.os.path, "samefile", fails)
-    assert _same(a, tmp_path / "sub" / ".." / "a.csv")
-    assert not _same(a, tmp_path / "b.csv")
+    assert _same(a, tmp_path / "." / "a.csv")         # both exist: samefile is asked, fails
+    assert not _same(a, b)
