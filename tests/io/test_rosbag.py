@@ -143,3 +143,29 @@ def test_write_rosbag2_round_trip_and_path_message(tmp_path):
     with pytest.raises(FileExistsError, match="not a ROS 2 bag folder"):
         write_trajectory(tmp_path / "keep", t, data, cols, format="rosbag2")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep", "out_bag"]
+
+
+def test_written_bag_stamps_frames_and_path(tmp_path):
+    """Header stamps split into seconds and nanoseconds, the record times, the frame id
+    from the metadata, and the Path message at the last pose's stamp."""
+    from rosbags.highlevel import AnyReader
+
+    t = np.array([0.0, 0.25, 1.5, 2.000000001, 3.75])
+    data = np.column_stack([t, 2 * t, np.zeros(5)])
+    out = write_trajectory(tmp_path / "bag", t + 7.0, data, ("x", "y", "z"), format="rosbag2",
+                           metadata={"frame_id": "tool0"})
+    with AnyReader([out]) as reader:
+        by_topic = {}
+        for c, stamp, raw in reader.messages():
+            by_topic.setdefault(c.topic, []).append((stamp, reader.deserialize(raw, c.msgtype)))
+    poses = by_topic["/keytraj/trajectory"]
+    want_ns = np.round((t + 7.0) * 1e9).astype(np.int64)
+    assert [s for s, _ in poses] == want_ns.tolist()
+    assert [(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in poses] == [
+        (int(n // 10 ** 9), int(n % 10 ** 9)) for n in want_ns]
+    assert poses[3][1].header.stamp.sec == 9 and poses[3][1].header.stamp.nanosec == 1
+    assert {m.header.frame_id for _, m in poses} == {"tool0"}
+    ((stamp, path),) = by_topic["/keytraj/path"]
+    assert stamp == want_ns[-1] and path.header.stamp.sec == 10
+    assert path.header.stamp.nanosec == 750_000_000 and path.header.frame_id == "tool0"
+    assert [p.pose.position.y for p in path.poses] == (2 * t).tolist()

@@ -128,6 +128,10 @@ def test_poses_for_the_bag_writer():
     # normalised; a zero quaternion becomes the identity
     np.testing.assert_allclose(quat, [[2 / 3, 1 / 3, 2 / 3, 0.0], [1.0, 0.0, 0.0, 0.0]],
                                rtol=1e-15)
+    # a unit quaternion stays, a short one is scaled up to unit length
+    _, quat = _poses(np.array([[1.0, 0.0, 0.0, 0.0], [0.3, 0.4, 0.0, 0.0]]),
+                     ["qw", "qx", "qy", "qz"])
+    np.testing.assert_allclose(quat, [[1.0, 0.0, 0.0, 0.0], [0.6, 0.8, 0.0, 0.0]], rtol=1e-15)
     pos, quat = _poses(np.array([[1.0, 2.0, 3.0]]), ["y", "z", "w"])
     np.testing.assert_array_equal(pos, [[0.0, 1.0, 2.0]])
     np.testing.assert_array_equal(quat, [[1.0, 0.0, 0.0, 0.0]])

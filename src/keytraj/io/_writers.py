@@ -146,10 +146,10 @@ def _write_bag(bagdir: Path, time, data, columns, metadata):
         c_path = writer.add_connection(PATH_TOPIC, PathMsg.__msgtype__, typestore=ts)
         for ns, msg in zip(stamps, msgs):
             writer.write(c_pose, int(ns), ts.serialize_cdr(msg, PoseStamped.__msgtype__))
-        last = msgs[-1].header if msgs else Header(stamp=Time(sec=0, nanosec=0),
-                                                  frame_id=frame_id)
-        writer.write(c_path, int(stamps[-1]) if len(stamps) else 0,
-                     ts.serialize_cdr(PathMsg(header=last, poses=msgs), PathMsg.__msgtype__))
+        # write_trajectory refuses an empty trajectory: there is a last pose
+        writer.write(c_path, int(stamps[-1]),
+                     ts.serialize_cdr(PathMsg(header=msgs[-1].header, poses=msgs),
+                                      PathMsg.__msgtype__))
 
 
 def _atomic_bag(target: Path, time, data, columns, metadata):
