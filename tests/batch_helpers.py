@@ -51,9 +51,12 @@ def interrupt_after_the_first_task(argv, out, dirs, timeout=300):
     a task of ``dirs`` has its ``out/<task>/summary.json``. Return ``(proc, stdout,
     stderr)`` after it ended."""
     env = dict(os.environ, PYTHONPATH=SRC)
+    # SIGINT at its default in the child: a test run started in the background (`&` in a
+    # script) ignores it, and an ignored SIGINT stays ignored in every process below
     proc = subprocess.Popen([str(a) for a in argv], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None:
         if any((Path(out) / d.name / "summary.json").is_file() for d in dirs):
