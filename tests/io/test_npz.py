@@ -52,6 +52,7 @@ def test_data_refusals(tmp_path, data, message):
     (np.array(["x", "y", "z"]), r"got dtype <U1 shape \(3,\)"),
     (np.array([["x", "y"]]), r"got dtype <U1 shape \(1, 2\)"),
     (np.array([1, 2]), r"got dtype int64 shape \(2,\)"),
+    (np.array([b"x", b"y"]), r"got dtype \|S1 shape \(2,\)"),
 ])
 def test_columns_refusals(tmp_path, columns, message):
     with pytest.raises(InputError, match=message):
@@ -95,9 +96,13 @@ def test_float128_values(tmp_path):
     data = np.ones((N, 2), dtype=np.longdouble)
     d = load_demonstration(_npz(tmp_path, data=data))          # in range: read as float64
     np.testing.assert_array_equal(d.data, np.ones((N, 2)))
+    data[2, 0] = np.nan                                         # a dropout, not an error
+    d = load_demonstration(_npz(tmp_path, data=data))
+    assert np.isnan(d.data[2, 0]) and np.isfinite(np.delete(d.data, 2, axis=0)).all()
     data[3, 1] = np.longdouble("1e400")
+    data[7, 0] = np.longdouble("-1e500")
     with pytest.raises(InputError, match=r"'data' value 1e\+400 at index 3, 1 is too large "
-                                         "for 64-bit floats"):
+                                         "for 64-bit floats"):      # the first of the two
         load_demonstration(_npz(tmp_path, data=data))
     time = np.arange(N, dtype=np.longdouble)
     time[5] = np.longdouble("1e700")
