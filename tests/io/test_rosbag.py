@@ -169,3 +169,16 @@ def test_written_bag_stamps_frames_and_path(tmp_path):
     assert stamp == want_ns[-1] and path.header.stamp.sec == 10
     assert path.header.stamp.nanosec == 750_000_000 and path.header.frame_id == "tool0"
     assert [p.pose.position.y for p in path.poses] == (2 * t).tolist()
+
+
+def test_negative_stamps_split_by_floor_division(tmp_path):
+    """-1.5 s is sec = -2 and nanosec = 500000000 (nanosec is unsigned in ROS)."""
+    from rosbags.highlevel import AnyReader
+
+    t = np.array([-1.5, -0.25, 0.5])
+    out = write_trajectory(tmp_path / "bag", t, np.zeros((3, 1)), ["x"], format="rosbag2")
+    with AnyReader([out]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/keytraj/trajectory"]
+        stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in
+                  (reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(conns))]
+    assert stamps == [(-2, 500_000_000), (-1, 750_000_000), (0, 500_000_000)]
