@@ -224,3 +224,27 @@ def test_text_file_refusals(tmp_path):
     p.write_text("t,x\n")
     with pytest.raises(InputError, match="too short to use: a header but no data rows"):
         load_demonstration(p)
+
+
+def test_the_common_case_takes_the_fast_path(tmp_path, monkeypatch):
+    from keytraj.io import _table
+
+    def no_slow_path(*args):
+        raise AssertionError("the slow path was taken")
+
+    monkeypatch.setattr(_table, "_split", no_slow_path)
+    for text, name in (("t,x,y\n" + "".join(f"{k},{k},1\n" for k in range(12)), "a.csv"),
+                       ("t x y\n" + "".join(f"{k} {k} 1\n" for k in range(12)), "a.dat")):
+        assert load_demonstration(_csv(tmp_path, text, name)).n_samples == 12
+
+
+@pytest.mark.parametrize("suffix, sep", [(".csv", ","), (".dat", " ")])
+def test_blank_lines_keep_the_line_numbers(tmp_path, suffix, sep):
+    """A blank line in the body: the slow path, whose messages count it."""
+    rows = [sep.join(map(str, (k * 0.01, k))) for k in range(12)]
+    rows[8] = sep.join(("0.01", "8"))                      # time goes back on line 11
+    text = "t" + sep + "x\n" + "\n".join(rows[:5]) + "\n\n" + "\n".join(rows[5:]) + "\n"
+    p = tmp_path / f"a{suffix}"
+    p.write_text(text)
+    with pytest.raises(InputError, match=r"time goes backwards at line 11 "):
+        load_demonstration(p)

@@ -124,9 +124,8 @@ def _fast_table(text, kind):
     comments or empty cells; anything else (and every error) goes through the
     slow path, which knows how to say where the problem is; both give the same table.
     """
-    head, sep, body = text.partition("\n")
-    if not sep or not body.strip() or "#" in text or "\n\n" in body.rstrip("\n") \
-            or "\r" in text:
+    head, sep, body = text.partition("\n")  # line ends are "\n" already (_read_lines)
+    if not sep or not body.strip() or "#" in text or "\n\n" in body.rstrip("\n"):
         return None
     if kind == "csv":
         if '"' in text or ",," in body or ",\n" in body or "\n," in body or \
