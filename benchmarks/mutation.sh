@@ -54,13 +54,13 @@ TESTS_batch="tests/test_batch_serial.py tests/test_batch.py"
 TESTS__runtime_files="tests/_runtime/test_files.py tests/_runtime/test_files_cli.py"
 TESTS_io__npzsafe="tests/io/test_npzsafe.py tests/io/test_npz.py"
 TESTS_io__npz="tests/io/test_npz.py tests/io/test_npzsafe.py"
-TESTS_io__c3d="tests/io/test_c3d.py tests/io/test_c3d_regressions.py"
+TESTS_io__c3d="tests/io/test_c3d.py tests/io/test_c3d_parameters.py tests/io/test_c3d_regressions.py"
 TESTS_io__rosbag="tests/io/test_rosbag.py"
 TESTS_io__writers="tests/io/test_writers.py tests/io/test_rosbag.py"
+TESTS_io__columns="tests/io/test_demonstration.py tests/io/test_tables.py tests/io/test_npz.py"
+TESTS_io__demonstration="tests/io/test_demonstration.py tests/io/test_tables.py"
+TESTS_io__load="tests/io/test_demonstration.py tests/io/test_tables.py tests/io/test_npz.py"
 TESTS_io__table="tests/io/test_tables.py tests/io/test_table_fuzz.py"
-TESTS_io__columns="tests/io/test_tables.py tests/io/test_npz.py"
-TESTS_io__demonstration="tests/io/test_tables.py tests/io/test_npz.py"
-TESTS_io__load="tests/io/test_tables.py tests/io/test_npz.py"
 
 # Operators left out: replacements by bit or identity operators and %, which make
 # mostly type errors on floats; random variable insertion (not deterministic); and the

@@ -37,6 +37,7 @@ def test_largest_value_and_time():
     X[5, 1] = -MAX_ABS_VALUE
     finalize(t, X, ("x", "y"), "s")
     X[4, 0] = np.nextafter(MAX_ABS_VALUE, np.inf)
+    X[9, 1] = -2e100
     with pytest.raises(InputError, match=r"value 1e\+100 at sample 4, column 'x' is out of "
                                          r"range \(\|value\| > 1e\+100\)"):
         finalize(t, X, ("x", "y"), "s")
@@ -46,6 +47,9 @@ def test_largest_value_and_time():
     with pytest.raises(InputError, match=r"time 1e\+12 at sample 11 is out of range "
                                          r"\(\|t\| > 1e\+12 s\)"):
         finalize(t2, _rows(12)[1], ("x", "y"), "s")
+    t2[-2:] = [2e12, 3e12]                         # the first of two is named
+    with pytest.raises(InputError, match=r"time 2e\+12 at sample 10 is out of range"):
+        finalize(t2, _rows(12)[1], ("x", "y"), "s")
 
 
 def test_time_may_repeat_but_not_go_back():
@@ -53,9 +57,11 @@ def test_time_may_repeat_but_not_go_back():
     t = t.copy()
     t[5] = t[4]
     assert finalize(t, X, ("x", "y"), "s").time[5] == t[4]
-    t[5] = t[4] - 1e-9
-    with pytest.raises(InputError, match=r"time goes backwards at line 7 "):
+    t[5] = t[4] - 0.005
+    t[9] = 0.0
+    with pytest.raises(InputError) as err:
         finalize(t, X, ("x", "y"), "s", line_numbers=np.arange(2, 14))
+    assert str(err.value) == "s: time goes backwards at line 7 (t=0.035 after t=0.04)"
     t[5] = np.nan
     with pytest.raises(InputError, match="time is nan at sample 5"):
         finalize(t, X, ("x", "y"), "s")
