@@ -271,11 +271,15 @@ def test_workers_ignore_sigint_also_when_replaced():
             victim = next(iter(first.values()))[0]
             os.kill(victim, signal.SIGKILL)
             deadline = time.monotonic() + 120
+            now = {}
             while time.monotonic() < deadline:
-                now = c.run(handler)
+                time.sleep(0.2)
+                try:                     # the dead worker may still be listed for a while
+                    now = c.run(handler)
+                except OSError:          # CommClosedError, from the dead worker's comm
+                    continue
                 if len(now) == 2 and victim not in {pid for pid, _ in now.values()}:
                     break
-                time.sleep(0.2)
             assert len(now) == 2 and victim not in {pid for pid, _ in now.values()}
             assert all(ignored for _, ignored in now.values()), now
     finally:
