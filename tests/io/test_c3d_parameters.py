@@ -12,18 +12,18 @@ from keytraj.io import _c3d
 from keytraj.io._c3d import check_parameters
 
 
-def group(name, gid, desc=b""):
+def group(name, gid, desc=b"", order="<"):
     """A group record: int8 name length, int8 -id, name, int16 offset, description."""
     return (struct.pack("bb", len(name), -gid) + name
-            + struct.pack("<h", 2 + 1 + len(desc)) + bytes([len(desc)]) + desc)
+            + struct.pack(order + "h", 2 + 1 + len(desc)) + bytes([len(desc)]) + desc)
 
 
-def param(name, gid, elem, dims, data, desc=b""):
+def param(name, gid, elem, dims, data, desc=b"", order="<"):
     """A parameter record: ..., int8 element size, int8 dimensions, dims, data, description."""
     body = struct.pack("bb", elem, len(dims)) + bytes(dims) + data
     return (struct.pack("bb", len(name), gid) + name
-            + struct.pack("<h", 2 + len(body) + 1 + len(desc)) + body + bytes([len(desc)])
-            + desc)
+            + struct.pack(order + "h", 2 + len(body) + 1 + len(desc)) + body
+            + bytes([len(desc)]) + desc)
 
 
 def labels(names, width=4):
@@ -32,7 +32,7 @@ def labels(names, width=4):
 
 
 def c3d_file(tmp_path, records, *, points=3, n_blocks=1, data_block=None, name="p.c3d",
-             last_offset_zero=True):
+             last_offset_zero=True, processor=84):
     """A file: the header block, then the parameter section at block 2 holding ``records``
     (the last one's offset set to 0, "the last record"), padded to whole blocks."""
     recs = list(records)
@@ -40,12 +40,12 @@ def c3d_file(tmp_path, records, *, points=3, n_blocks=1, data_block=None, name="
         r = recs[-1]
         n = abs(struct.unpack("b", r[:1])[0])
         recs[-1] = r[:2 + n] + struct.pack("<h", 0) + r[4 + n:]
-    section = bytes([1, 80, n_blocks, 84]) + b"".join(recs) + b"\0\0"
+    section = bytes([1, 80, n_blocks, processor]) + b"".join(recs) + b"\0\0"
     blocks = -(-len(section) // 512)
     section += bytes(blocks * 512 - len(section))
     head = bytearray(512)
     head[0], head[1] = 2, 0x50
-    head[2:10] = struct.pack("<4H", points, 0, 1, 10)
+    head[2:10] = struct.pack((">" if processor == 86 else "<") + "4H", points, 0, 1, 10)
     head[12:16] = struct.pack("<f", -1.0)
     head[16:18] = struct.pack("<H", data_block or 2 + blocks)
     p = tmp_path / name
@@ -199,3 +199,63 @@ def test_reference_frame_bounds(tmp_path):
         with pytest.raises(ValueError, match=rf"reference_frame={bad} should be < the number "
                                              "of frames 60"):
             load_demonstration(p, reference_frame=bad)
+
+
+def test_big_endian_sections_are_read_big_endian(tmp_path):
+    """Processor type 86 (MIPS): offsets, POINT:USED and the header's point count are
+    big-endian."""
+    recs = [group(b"POINT", 1, order=">"),
+            param(b"USED", 1, 2, [], struct.pack(">H", 3), order=">"),
+            param(b"LABELS", 1, -1, [4, 3], b"A   B   C   ", order=">")]
+    assert check_parameters(c3d_file(tmp_path, recs, processor=86)) is None
+    recs[1] = param(b"USED", 1, 2, [], struct.pack(">H", 4), order=">")
+    with pytest.raises(InputError, match="POINT:USED is 4 but the header declares 3 points"):
+        check_parameters(c3d_file(tmp_path, recs, processor=86))
+    with pytest.raises(InputError, match="unknown processor type 87"):
+        check_parameters(c3d_file(tmp_path, recs, processor=87))
+
+
+def test_record_bounds(tmp_path):
+    point = group(b"POINT", 1)
+    # a negative offset to the next record
+    neg = bytearray(param(b"RATE", 1, 4, [], struct.pack("<f", 100.0)))
+    neg[2 + 4:2 + 4 + 2] = struct.pack("<h", -8)
+    with pytest.raises(InputError, match=r"record 'RATE' pointing outside the section at byte "
+                                         r"526 "):
+        check_parameters(c3d_file(tmp_path, [point, bytes(neg)], last_offset_zero=False))
+    # an offset past the end of the section
+    far = bytearray(param(b"RATE", 1, 4, [], struct.pack("<f", 100.0)))
+    far[2 + 4:2 + 4 + 2] = struct.pack("<h", 2000)
+    with pytest.raises(InputError, match=r"record 'RATE' pointing outside the section"):
+        check_parameters(c3d_file(tmp_path, [point, bytes(far)], last_offset_zero=False))
+    # a parameter record that ends right after its offset: no room for its sizes
+    stub = struct.pack("bb", 4, 1) + b"RATE" + struct.pack("<h", 2)
+    with pytest.raises(InputError, match=r"parameter 'RATE' shorter than its header"):
+        check_parameters(c3d_file(tmp_path, [point, stub, used(3)], last_offset_zero=False))
+    # a group record that ends right after its offset: no room for its description
+    gstub = struct.pack("bb", 5, -1) + b"POINT" + struct.pack("<h", 2)
+    with pytest.raises(InputError, match=r"group 'POINT' shorter than its header"):
+        check_parameters(c3d_file(tmp_path, [gstub, used(3)], last_offset_zero=False))
+    # a description that runs past its record (8 characters in a record holding 2)
+    long_desc = bytearray(group(b"POINT", 1, b"ab"))
+    long_desc[2 + 5 + 2] = 8
+    with pytest.raises(InputError, match=r"record 'POINT' with a description of 8 bytes"):
+        check_parameters(c3d_file(tmp_path, [bytes(long_desc), used(3)],
+                                  last_offset_zero=False))
+    exact = group(b"POINT", 1, b"ab")          # the description fills the record exactly
+    assert check_parameters(c3d_file(tmp_path, [exact, used(0)], points=0)) is None
+
+
+def test_parameter_section_at_block_0_is_refused(tmp_path):
+    """Was ``keytraj: error: invalid argument``, naming no file (a seek to byte -512)."""
+    from keytraj.io import load_demonstration
+
+    p = c3d_file(tmp_path, [group(b"POINT", 1), used(3), labels([b"A", b"B", b"C"])])
+    raw = bytearray(p.read_bytes())
+    raw[0] = 0
+    p.write_bytes(bytes(raw))
+    pytest.importorskip("ezc3d")
+    with pytest.raises(InputError) as err:
+        load_demonstration(p)
+    assert str(err.value) == (f"{p}: corrupt C3D file (its header puts the parameter "
+                              "section at block 0)")

@@ -59,6 +59,9 @@ def _check_size(path):
         raise InputError(f"cannot read file: {err.strerror}", path=path) from None
     if len(head) < 512 or head[1] != 0x50:
         raise InputError("not a C3D file (no C3D header)", path=path)
+    if param_block == 0:  # block numbers count from 1: the parameters would start at -512
+        raise InputError("corrupt C3D file (its header puts the parameter section at block 0)",
+                         path=path)
     n_points, n_analog, first, last = struct.unpack("<4H", head[2:10])
     scale = struct.unpack("<f", head[12:16])[0]
     data_block = struct.unpack("<H", head[16:18])[0]
