@@ -284,3 +284,30 @@ def test_workers_ignore_sigint_also_when_replaced():
             assert all(ignored for _, ignored in now.values()), now
     finally:
         cluster.close()
+
+
+def test_a_task_that_kills_its_workers_is_recorded_failed(tmp_path, monkeypatch):
+    """Past ``allowed-failures`` worker deaths the scheduler gives up on the task: its row
+    says so and its summary.json is written."""
+    import dask
+    from distributed import Client
+
+    from keytraj import batch
+
+    def die(spec, *args, **kwargs):     # pickled by value: the workers run this one
+        os._exit(1)
+
+    monkeypatch.setattr(batch, "learn_task", die)
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        cluster = local_cluster(1)
+    try:
+        with Client(cluster) as c:
+            out = tmp_path / "out"
+            rows = learn_many([write_broken(tmp_path / "doomed")], c, out_dir=out, retries=0)
+    finally:
+        cluster.close()
+    assert rows[0]["status"] == "failed"
+    assert rows[0]["error"] == ("worker died running this task (KilledWorker; out of "
+                                "memory?)")
+    summary = json.loads((out / "doomed" / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["error"] == rows[0]["error"]

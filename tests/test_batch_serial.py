@@ -366,3 +366,17 @@ def test_interrupt_in_the_serial_path_writes_batch_json(tmp_path, monkeypatch):
     table = json.loads((out / "batch.json").read_text())["tasks"]
     assert [t["status"] for t in table] == ["failed", "interrupted", "interrupted"]
     assert calls == ["b0", "b1"]
+
+
+def test_seconds_are_rounded_to_milliseconds(tmp_path, monkeypatch):
+    from keytraj import batch
+
+    calls = []
+
+    def clock():                         # the task's start, then its end
+        calls.append(1)
+        return 10.0 if len(calls) == 1 else 11.23456
+
+    monkeypatch.setattr(batch._time, "perf_counter", clock)
+    row = learn_task(TaskSpec(name="t", files=[]))
+    assert row["seconds"] == 1.235
