@@ -508,6 +508,7 @@ def _learn_on_dask(specs, client, out_dir, kwargs, n_workers, retries, done):
     from distributed import Client, as_completed
 
     own_cluster = own_client = futures = None
+    interrupted = False
     try:
         if client is None:
             own_cluster = local_cluster(n_workers)
@@ -523,26 +524,52 @@ def _learn_on_dask(specs, client, out_dir, kwargs, n_workers, retries, done):
                                 retries=retries,
                                 key=f"keytraj-{spec.name}-{uuid.uuid4().hex[:12]}")
             futures[fut] = i
-        for fut in as_completed(futures):
+        # the results come with the futures: no blocking Future.result() call, inside
+        # which a Ctrl-C would reach dask's own event-loop machinery
+        for fut, row in as_completed(futures, with_results=True, raise_errors=False):
             i = futures[fut]
-            try:
-                row = fut.result()
-            except Exception as exc:  # KilledWorker and other scheduler failures
+            if fut.status == "error":  # KilledWorker and other scheduler failures
+                # the exception, or (type, exception, traceback) in recent versions
+                exc = row[1] if isinstance(row, tuple) else row
                 row = _killed_row(specs[i], exc)
                 if out_dir is not None:
                     out = Path(out_dir) / specs[i].name
                     out.mkdir(parents=True, exist_ok=True)
                     _write_json(out / _SUMMARY, row)
             done(i, row)
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
-        with _sigint_ignored():
-            if futures and client is not None:
-                with contextlib.suppress(Exception):
-                    client.cancel(list(futures))
-            if own_client is not None:
-                own_client.close()
-            if own_cluster is not None:
-                own_cluster.close()
+        with _quiet_logs() if interrupted else contextlib.nullcontext():
+            _close(client, futures, own_client, own_cluster)
+
+
+def _close(client, futures, own_client, own_cluster):
+    """Cancel what is left of ``futures``, close the client and the cluster we started."""
+    with _sigint_ignored():
+        if futures and client is not None:
+            with contextlib.suppress(Exception):
+                client.cancel(list(futures))
+        if own_client is not None:
+            own_client.close()
+        if own_cluster is not None:
+            own_cluster.close()
+
+
+@contextlib.contextmanager
+def _quiet_logs():
+    """Silence tornado's and dask's loggers: after a Ctrl-C they report the cancelled
+    calls, whose tracebacks the user of ``keytraj batch`` should not see."""
+    loggers = [logging.getLogger(name) for name in ("tornado.application", "distributed")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)
 
 
 def exit_status(rows) -> int:
