@@ -21,6 +21,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .. import orientation as _ori
+from .._runtime.extras import require
 from .._validation import InputError, check_frames, check_int, resolve_max_frames
 from ._columns import quaternion_block
 from ._demonstration import finalize
@@ -29,12 +30,7 @@ __all__ = ["read_c3d"]
 
 
 def _import_ezc3d(path):
-    try:
-        import ezc3d
-    except ImportError:
-        raise InputError("reading .c3d files needs the ezc3d package: "
-                         "pip install keytraj[c3d]", path=path) from None
-    return ezc3d
+    return require("ezc3d", "c3d", "reading .c3d files", path=path)
 
 
 def _check_size(path):
@@ -63,6 +59,9 @@ def _check_size(path):
         raise InputError(f"cannot read file: {err.strerror}", path=path) from None
     if len(head) < 512 or head[1] != 0x50:
         raise InputError("not a C3D file (no C3D header)", path=path)
+    if param_block == 0:  # block numbers count from 1: the parameters would start at -512
+        raise InputError("corrupt C3D file (its header puts the parameter section at block 0)",
+                         path=path)
     n_points, n_analog, first, last = struct.unpack("<4H", head[2:10])
     scale = struct.unpack("<f", head[12:16])[0]
     data_block = struct.unpack("<H", head[16:18])[0]
@@ -187,7 +186,7 @@ def check_parameters(path):
 
 
 def _check_description(section, at, nxt, name, bad, pos):
-    """The int8 description length at ``at`` must be >= 0 and the text inside the record."""
+    """Refuse a description whose int8 length at ``at`` is < 0 or runs past the record."""
     n = section[at] - 256 if section[at] > 127 else section[at]
     if n < 0 or at + 1 + n > nxt:
         raise bad(f"record {name!r} with a description of {n} bytes", pos)

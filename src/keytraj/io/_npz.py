@@ -52,13 +52,13 @@ def read_npz(path, *, rate=None, orientation="rpy", max_frames=None):
 
 
 def _as_float64(a, path, name):
-    """``a`` as float64; a finite value too large for it (float128) is an error."""
+    """Return ``a`` as float64; a finite value too large for it (float128) is an error."""
     with np.errstate(over="ignore", invalid="ignore"):
         out = np.asarray(a, dtype=float)
     if a.dtype.kind == "f" and a.dtype.itemsize > 8:
         bad = np.argwhere(np.isinf(out) & np.isfinite(a))
         if bad.size:
             where = ", ".join(str(int(i)) for i in bad[0])
-            raise InputError(f"{name!r} value {a[tuple(bad[0])]!r} at index {where} is too "
+            raise InputError(f"{name!r} value {str(a[tuple(bad[0])])} at index {where} is too "
                              "large for 64-bit floats", path=path)
     return out

@@ -1,5 +1,4 @@
-"""Tests for keytraj.io: CSV/text/NPZ readers, errors, writers, units, real tool demos."""
-import json
+"""keytraj.io: the CSV and text readers, the set loader, units, and the real tool demos."""
 import os
 from pathlib import Path
 
@@ -8,10 +7,11 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from keytraj._validation import InputError, KeytrajWarning
-from keytraj.io import (Demonstration, convert_units, load_demonstration, load_demonstrations,
-                        write_trajectory)
+from keytraj.io import Demonstration, convert_units, load_demonstration, load_demonstrations
 
-TOOL_DEMOS = Path(__file__).resolve().parents[2] / "shared" / "data" / "tool-demos" / "contour"
+TOOL_DEMOS = Path(os.environ.get(
+    "KEYTRAJ_CONTOUR_DATA",
+    Path(__file__).resolve().parents[3] / "shared" / "data" / "tool-demos" / "contour"))
 
 
 def _csv(tmp_path, text, name="d.csv"):
@@ -84,52 +84,6 @@ def test_tool_pose_layout_keeps_only_pose(tmp_path):
     assert d.columns == ("x", "y", "z", "roll", "pitch", "yaw") and d.units == "m"
     np.testing.assert_allclose(d.data[:, 3:], 0, atol=1e-12)
     assert load_demonstration(p, units="mm").data[5, 0] == pytest.approx(5000)
-
-
-def test_npz_round_trip_through_writer(tmp_path):
-    t = np.cumsum(np.random.default_rng(1).uniform(0.001, 0.005, 40))
-    data = np.random.default_rng(2).normal(size=(40, 3))
-    data[7] = np.nan
-    out = write_trajectory(tmp_path / "o.npz", t, data, ("x", "y", "z"), metadata={"k": 3})
-    d = load_demonstration(out)
-    np.testing.assert_array_equal(d.time, t)
-    np.testing.assert_array_equal(d.data, data)
-    with np.load(out) as npz:
-        meta = json.loads(str(npz["metadata"]))
-    assert meta["k"] == 3 and "keytraj_version" in meta
-
-
-def test_csv_and_json_writers(tmp_path):
-    t = np.linspace(0, 1, 12)
-    data = np.column_stack([np.sin(t), np.cos(t)])
-    out = write_trajectory(tmp_path / "o.csv", t, data, ["x", "y"])
-    d = load_demonstration(out)
-    np.testing.assert_array_equal(d.data, data)
-    np.testing.assert_array_equal(d.time, t)
-    assert out.read_text().splitlines()[0] == "t,x,y"
-    data[3, 1] = np.nan
-    js = write_trajectory(tmp_path / "o.json", t, data, ["x", "y"],
-                          metadata={"sources": ["a.csv"], "k": np.int64(4)})
-    doc = json.loads(js.read_text())
-    assert doc["columns"] == ["t", "x", "y"] and doc["metadata"]["k"] == 4
-    assert doc["samples"][3]["y"] is None and doc["samples"][2]["x"] == data[2, 0]
-
-
-def test_write_is_atomic_and_leaves_old_file_on_failure(tmp_path):
-    target = tmp_path / "o.json"
-    target.write_text("old")
-    with pytest.raises(TypeError, match="JSON-serialisable"):
-        write_trajectory(target, np.arange(3.0), np.zeros((3, 1)), ["x"],
-                         metadata={"bad": object()})
-    assert target.read_text() == "old"
-    assert sorted(os.listdir(tmp_path)) == ["o.json"]  # no temporary left behind
-
-
-def test_writer_argument_errors(tmp_path):
-    with pytest.raises(ValueError, match="cannot tell the output format"):
-        write_trajectory(tmp_path / "o.xyz", np.arange(3.0), np.zeros((3, 1)), ["x"])
-    with pytest.raises(ValueError, match=r"data should have shape .* \(3, 2\)"):
-        write_trajectory(tmp_path / "o.csv", np.arange(3.0), np.zeros((3, 1)), ["x", "y"])
 
 
 def test_convert_units(tmp_path):
@@ -206,7 +160,9 @@ def test_argument_errors(tmp_path):
 
 
 # ----------------------------------------------------------------- real data
-@pytest.mark.skipif(not TOOL_DEMOS.is_dir(), reason="tool-demos data folder not available")
+@pytest.mark.skipif(not TOOL_DEMOS.is_dir(),
+                    reason=f"real contour demonstrations not found in {TOOL_DEMOS} (set "
+                           "KEYTRAJ_CONTOUR_DATA to the folder holding data_demo_*.dat)")
 def test_real_contour_demos_load_irregular_and_continuous():
     paths = [TOOL_DEMOS / f"data_demo_{c}_{i}.dat" for c in "cdef" for i in (1, 2)]
     # d_* and f_* hold the tool near pitch = +-90 deg: the gimbal-lock warning is expected
@@ -222,3 +178,73 @@ def test_real_contour_demos_load_irregular_and_continuous():
         q = d.data[:, 3:]
         assert np.all(np.sum(q[1:] * q[:-1], axis=1) > 0)
         assert np.abs(np.diff(q, axis=0)).max() < 0.5
+
+
+@pytest.mark.parametrize("end", ["\n", "\r\n", "\r"])
+def test_lines_are_bounded_before_parsing(tmp_path, end):
+    """A row per line at most: \\r\\n counts once, a lone \\r once (old Mac)."""
+    text = end.join(["t,x"] + [f"{k * 0.01},{k}" for k in range(12)]) + end    # 13 lines
+    p = tmp_path / "a.csv"
+    p.write_bytes(text.encode())
+    assert load_demonstration(p, max_frames=13).n_samples == 12
+    with pytest.raises(InputError, match="13 lines is more than the limit of 12"):
+        load_demonstration(p, max_frames=12)
+
+
+def test_fast_and_slow_paths_read_the_same(tmp_path):
+    rows = "".join(f"{k * 0.01},{k * 1.5},{-k}\n" for k in range(15))
+    fast = _csv(tmp_path, "t,x,y\n" + rows, "fast.csv")
+    slow = _csv(tmp_path, "# a comment\nt,x,y\n" + rows, "slow.csv")
+    a, b = load_demonstration(fast), load_demonstration(slow)
+    np.testing.assert_array_equal(a.data, b.data)
+    np.testing.assert_array_equal(a.time, b.time)
+    # line numbers of the slow path count the comment
+    bad = _csv(tmp_path, "# c\nt,x,y\n" + rows.replace("0.03,4.5,-3", "0.03,4.5,z"), "b.csv")
+    with pytest.raises(InputError, match="non-numeric value 'z' at line 6, column 'y'"):
+        load_demonstration(bad)
+    bad = _csv(tmp_path, "t,x,y\n" + rows.replace("0.03,4.5,-3", "0.03,4.5,z"), "c.csv")
+    with pytest.raises(InputError, match="non-numeric value 'z' at line 5, column 'y'"):
+        load_demonstration(bad)
+
+
+def test_text_file_refusals(tmp_path):
+    p = tmp_path / "a.csv"
+    p.write_bytes(b"t,x\n0,1\x00\n")
+    with pytest.raises(InputError, match=r"not a text file \(contains NUL bytes\)"):
+        load_demonstration(p)
+    p.write_bytes(b"t,x\n0,\xff\n")
+    with pytest.raises(InputError, match=r"not a text file \(cannot decode as UTF-8\)"):
+        load_demonstration(p)
+    p.write_bytes(b"\xef\xbb\xbft,x\n" + b"".join(b"%d,%d\n" % (k, k) for k in range(12)))
+    assert load_demonstration(p).columns == ("x",)           # a UTF-8 BOM is fine
+    p.write_text("t,,x\n" + "".join(f"{k},1,{k}\n" for k in range(12)))
+    with pytest.raises(InputError, match=r"empty column name at position 2 of the header "
+                                         r"\(line 1\)"):
+        load_demonstration(p)
+    p.write_text("t,x\n")
+    with pytest.raises(InputError, match="too short to use: a header but no data rows"):
+        load_demonstration(p)
+
+
+def test_the_common_case_takes_the_fast_path(tmp_path, monkeypatch):
+    from keytraj.io import _table
+
+    def no_slow_path(*args):
+        raise AssertionError("the slow path was taken")
+
+    monkeypatch.setattr(_table, "_split", no_slow_path)
+    for text, name in (("t,x,y\n" + "".join(f"{k},{k},1\n" for k in range(12)), "a.csv"),
+                       ("t x y\n" + "".join(f"{k} {k} 1\n" for k in range(12)), "a.dat")):
+        assert load_demonstration(_csv(tmp_path, text, name)).n_samples == 12
+
+
+@pytest.mark.parametrize("suffix, sep", [(".csv", ","), (".dat", " ")])
+def test_blank_lines_keep_the_line_numbers(tmp_path, suffix, sep):
+    """A blank line in the body: the slow path, whose messages count it."""
+    rows = [sep.join(map(str, (k * 0.01, k))) for k in range(12)]
+    rows[8] = sep.join(("0.01", "8"))                      # time goes back on line 11
+    text = "t" + sep + "x\n" + "\n".join(rows[:5]) + "\n\n" + "\n".join(rows[5:]) + "\n"
+    p = tmp_path / f"a{suffix}"
+    p.write_text(text)
+    with pytest.raises(InputError, match=r"time goes backwards at line 11 "):
+        load_demonstration(p)
