@@ -139,7 +139,7 @@ def test_cli_batch_serial_writes_the_layout(tasks, tmp_path):
     out = tmp_path / "out"
     res = CliRunner().invoke(cli, ["batch", str(good[0]), str(bad), "-o", str(out), "--serial"],
                              catch_exceptions=False)
-    assert res.exit_code in (0, 1), res.output    # 1 for the failed task: test_batch_cli.py
+    assert res.exit_code == 1, res.output    # the failed task (test_batch_cli.py)
     assert "task0" in res.output and "failed" in res.output
     assert "1 learned, 0 skipped (unchanged), 1 failed" in res.output
     for name in ("trajectory.csv", "model.npz", "summary.json"):

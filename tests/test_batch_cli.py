@@ -1,10 +1,5 @@
 """`keytraj batch` and `keytraj learn --max-speed` as a user runs them: exit statuses, Ctrl-C,
-and warning lines.
-
-The tests marked ``needs_cli`` need the CLI wiring of keytraj.batch and keytraj.limits
-(``exit_status``, ``BatchInterrupted``, ``warn_violations``); until cli.py has it they
-are strict xfails, and once it has it they must pass.
-"""
+and warning lines."""
 import json
 import sys
 
@@ -17,21 +12,6 @@ from batch_helpers import (copies, interrupt_after_the_first_task, metre_demos, 
                            write_tasks)
 
 
-
-def _cli_is_wired():
-    import inspect
-
-    from keytraj import cli as module
-
-    text = inspect.getsource(module)
-    return "exit_status" in text and "BatchInterrupted" in text and "warn_violations" in text
-
-
-needs_cli = pytest.mark.xfail(not _cli_is_wired(), strict=True,
-                              reason="cli.py does not yet use batch.exit_status, "
-                                     "batch.BatchInterrupted and limits.warn_violations")
-
-
 @pytest.fixture(scope="module")
 def tasks(tmp_path_factory):
     """Two small good tasks and one broken one."""
@@ -39,7 +19,6 @@ def tasks(tmp_path_factory):
     return write_tasks(root, (20, 21)), write_broken(root / "broken")
 
 
-@needs_cli
 def test_batch_exits_1_when_a_task_failed_and_says_so(tasks, tmp_path):
     good, bad = tasks
     res = CliRunner().invoke(cli, ["batch", str(good[0]), str(bad), "-o", str(tmp_path / "o"),
@@ -62,7 +41,6 @@ def test_batch_exits_0_when_every_task_succeeded(tasks, tmp_path):
     assert again.exit_code == 0 and "0 learned, 1 skipped" in again.output
 
 
-@needs_cli
 def test_ctrl_c_exits_130_without_a_traceback(tasks, tmp_path):
     pytest.importorskip("distributed", reason="keytraj[batch] (dask.distributed) is not "
                                               "installed")
@@ -79,7 +57,6 @@ def test_ctrl_c_exits_130_without_a_traceback(tasks, tmp_path):
     assert "not run (interrupted)" in stdout
 
 
-@needs_cli
 def test_limit_violations_are_warning_lines(tmp_path):
     files = metre_demos(tmp_path)
     res = CliRunner().invoke(cli, ["learn", *files, "-o", str(tmp_path / "o.csv"), "-q",
@@ -90,7 +67,7 @@ def test_limit_violations_are_warning_lines(tmp_path):
     assert limit_lines
     assert all(ln.startswith("keytraj: warning: limit exceeded: ") for ln in limit_lines)
     assert "m/s" not in res.stdout
-    res = CliRunner().invoke(cli, ["learn", *files, "-o", str(tmp_path / "o.csv"), "-q",
+    res = CliRunner().invoke(cli, ["learn", *files, "-o", str(tmp_path / "o.csv"),
                                    "--units", "m", "--max-speed", "100"],
                              catch_exceptions=False)
     assert res.exit_code == 0 and "within limits" in res.stdout

@@ -346,7 +346,8 @@ def test_limits_are_reported_and_retime_meets_them_on_the_same_path(small, learn
     res = ok(invoke(["learn", *small[1], "-o", out, "--max-speed", v_max, "--max-acc", a_max,
                      "--retime", "-q"]))
     # every violation is a warning line on stderr, standard output stays the summary
-    reported = re.findall(r"^keytraj: warning: (speed|acceleration) ([\d.]+) \S+ > ([\d.]+) "
+    reported = re.findall(r"^keytraj: warning: limit exceeded: (speed|acceleration) ([\d.]+) "
+                          r"\S+ > ([\d.]+) "
                           r"\S+ from ([\d.]+) s to ([\d.]+) s$", res.stderr, flags=re.M)
     assert {r[0] for r in reported} == {"speed", "acceleration"}
     for quantity, peak, limit, start, end in reported:
@@ -381,7 +382,8 @@ def test_limits_without_retime_only_report(small, learned, tmp_path):
     speed, _ = speed_acc(table[:, 0], table[:, 1:4])
     out = tmp_path / "same.csv"
     res = ok(invoke(["learn", *small[1], "-o", out, "--max-speed", 0.8 * speed.max(), "-q"]))
-    assert re.search(r"^keytraj: warning: speed [\d.]+ \S+ > [\d.]+ \S+ from [\d.]+ s to "
+    assert re.search(r"^keytraj: warning: limit exceeded: speed [\d.]+ \S+ > [\d.]+ \S+ "
+                     r"from [\d.]+ s to "
                      r"[\d.]+ s$", res.stderr, re.M)
     assert "retimed" not in res.stderr
     np.testing.assert_allclose(read_csv(out)[1], table, atol=1e-12)

@@ -21,7 +21,6 @@ from keytraj.hmm import (
     _forward_ext,
     _forward_many,
     _forward_scaled,
-    _log,
     _mstep_emissions,
     _split,
     _reference_accumulate,

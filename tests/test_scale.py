@@ -7,7 +7,6 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from keytraj._runtime import numba_cache as _numba_cache
 from keytraj.keypoints import bounded_key_points, prune_key_points

@@ -169,11 +169,9 @@ def check_output(output, output_format, *, inputs=(), extra=()):
     check_targets([(output, "output", "bag" if output_format == "rosbag2" else "file"),
                    *extra], inputs=inputs)
     if output_format == "rosbag2":
-        try:
-            import rosbags.rosbag2  # noqa: F401
-        except ImportError:
-            raise DataError(f"{output}: writing ROS 2 bags needs the rosbags package: "
-                            "pip install 'keytraj[ros]'") from None
+        from ._runtime.extras import require
+
+        require("rosbags.rosbag2", "ros", "writing ROS 2 bags", path=str(output))
     return output_format
 
 
@@ -369,11 +367,13 @@ def _echo_run(run, quiet):
             click.echo(f"  {src}: " + "; ".join(run.screening.reasons.get(src, [])), err=True)
     elif run.screening is not None and not quiet:
         click.echo("screening: no inconsistent demonstration", err=True)
-    from .limits import format_violations
+    from .limits import warn_violations
 
-    if run.limits.violations:
-        for line in format_violations(run.limits.violations).splitlines():
-            warn(line)
+    warn_violations(run.limits.violations)      # keytraj: warning: limit exceeded: ...
+    lim = run.limits
+    if not lim.violations and not quiet and (lim.max_speed is not None or
+                                             lim.max_acc is not None):
+        click.echo("within limits")
     if run.limits.retimed:
         est = run.estimator
         click.echo(f"retimed: {run.time[-1] - run.time[0]:.2f} s instead of "
@@ -745,7 +745,7 @@ def batch(task_dirs, out_dir, scheduler, workers, serial, force, quiet, inputs, 
     Example:
       keytraj batch cell/program_* -o learned/ --workers 2
     """
-    from .batch import format_table, learn_many
+    from .batch import BatchInterrupted, exit_status, format_table, learn_many
 
     if serial and scheduler is not None:
         raise click.UsageError("--serial and --scheduler exclude each other")
@@ -759,16 +759,22 @@ def batch(task_dirs, out_dir, scheduler, workers, serial, force, quiet, inputs, 
         if show else None
     if bar is not None:
         bar.__enter__()
+    interrupted = False
     try:
         rows = learn_many(list(task_dirs), False if serial else scheduler, out_dir=out_dir,
                           rate=inputs.rate, load_options=load, force=force, n_workers=workers,
                           on_result=(lambda row: bar.update(1)) if bar else None, **params)
+    except BatchInterrupted as stop:  # Ctrl-C: the cluster is closed, batch.json written
+        rows, interrupted = stop.rows, True
     finally:
         if bar is not None:
             bar.__exit__(None, None, None)
     if not quiet:
         click.echo(format_table(rows))
         click.echo(f"wrote {out_dir / 'batch.json'}")
+    if interrupted:
+        click.echo("keytraj: interrupted: the finished tasks are kept", err=True)
+    click.get_current_context().exit(130 if interrupted else exit_status(rows))
 
 
 def main(argv=None):

@@ -68,7 +68,7 @@ def test_read_only_target_is_refused_before_the_output_is_replaced(corpus, tmp_p
 
 def test_late_write_failure_leaves_every_output_untouched(corpus, tmp_path, monkeypatch):
     """The model or a figure failing after the trajectory was written: nothing replaced."""
-    from keytraj import plotting
+    from keytraj.report import plotting
 
     out, model = tmp_path / "out.csv", tmp_path / "model.npz"
 
