@@ -40,6 +40,7 @@ __all__ = [
     "format_violations",
     "required_time_scale",
     "retime",
+    "scale_time",
 ]
 
 
@@ -246,6 +247,37 @@ def _resample_scaled(t, X, spline, scale, dt):
     Y = spline(tau)
     Y[0], Y[-1] = X[0], X[-1]
     return new_time, Y, n_steps * dt / duration
+
+
+def scale_time(time, trajectory, scale) -> tuple[np.ndarray, np.ndarray, float]:
+    """The same path traversed ``scale`` times slower, resampled at the original period.
+
+    The resampling of :func:`retime` (a not-a-knot cubic spline through the samples,
+    evaluated at the median period ``dt``, both ends kept exactly), for callers
+    that choose the scale themselves, e.g. from joint speed limits.
+
+    Parameters
+    ----------
+    time : array-like (N,)
+        Strictly increasing (s).
+    trajectory : array-like (N, D)
+    scale : float
+        >= 1; rounded up so that the new duration is a whole number of ``dt``.
+
+    Returns
+    -------
+    new_time : ndarray (N',)
+    new_trajectory : ndarray (N', D)
+    scale : float
+        The scale used (the new duration over the old).
+    """
+    from scipy.interpolate import CubicSpline
+
+    t, X = _check_time_traj(time, trajectory)
+    scale = check_float(scale, "scale", min_value=1.0)
+    dt = float(np.median(np.diff(t)))
+    spline = CubicSpline(t, X, axis=0, bc_type="not-a-knot")
+    return _resample_scaled(t, X, spline, scale, dt)
 
 
 def retime(time, trajectory, *, max_speed=None, max_acc=None, columns=None,

@@ -1,0 +1,1 @@
+"""From a Cartesian trajectory to a joint trajectory (needs ``pip install 'keytraj[robot]'``)."""
