@@ -901,6 +901,123 @@ def batch(task_dirs, out_dir, scheduler, workers, serial, force, columns, quiet,
         click.echo(f"wrote {out_dir / 'batch.json'}")
 
 
+@cli.command()
+@click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
+@click.option("--robot", default="ur5", show_default=True,
+              type=click.Choice(["ur5", "ur10", "panda", "xarm7"]),
+              help="A robot description of example-robot-data (the name shown with --urdf).")
+@click.option("--urdf", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Any URDF file instead (needs --tool-frame).")
+@click.option("--tool-frame", default=None,
+              help="The frame --tcp is given in (default: the flange: tool0, panda_link8, "
+                   "link_eef).")
+@click.option("--base", default=None,
+              help="The robot's root frame in the trajectory's frame: x,y,z,roll,pitch,yaw "
+                   "(trajectory units, degrees); default 0,0,0,0,0,0.")
+@click.option("--tcp", default=None,
+              help="The tool centre point in the tool frame: x,y,z,roll,pitch,yaw "
+                   "(trajectory units, degrees); default the flange.")
+@click.option("--units", type=click.Choice(["mm", "m"]), default=None,
+              help="Units of the trajectory when the file does not state them (CSV, model).")
+@click.option("--tool-orientation", default=None,
+              help="roll,pitch,yaw (degrees) of the TCP for every sample, instead of the "
+                   "trajectory's; default for positions only: 180,0,0 (pointing down).")
+@click.option("--free-tool-axis", is_flag=True,
+              help="Leave the rotation about the TCP's z axis free (a symmetric tool); it "
+                   "is used to stay away from joint limits.")
+@click.option("--retime", is_flag=True,
+              help="Slow the path down until the joint speed and acceleration limits hold.")
+@click.option("--max-joint-acc", default=None,
+              help="Joint acceleration limits (rad/s^2): one value, or one per joint "
+                   "(default: the Panda's published limits; none for the others).")
+@click.option("--min-singular-value", type=float, default=0.01, show_default=True,
+              help="Singularity margin below which a sample fails (docs/robot.md).")
+@click.option("--place-base", "region", default=None,
+              help="Search the base in x0:x1,y0:y1,z0:z1[,yaw0:yaw1] (trajectory units, "
+                   "degrees), with the roll and pitch of --base; prints the pose found.")
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="The joint trajectory: CSV (t and one column per joint, radians) or a "
+                   "ROS 2 bag folder (--output-format rosbag2).")
+@click.option("--output-format", default="csv", show_default=True,
+              type=click.Choice(["csv", "rosbag2"]),
+              help="rosbag2: one trajectory_msgs/JointTrajectory on /keytraj/joint_trajectory.")
+@click.option("--json", "json_path", default=None,
+              help="Write the feasibility summary (every violation with its span) to this "
+                   "JSON file ('-': print it).")
+@click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Write an HTML report: the robot along the path, joints "
+                                 "against limits, margins.")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors and warnings.")
+@handle_errors
+def robot(input_path, robot, urdf, tool_frame, base, tcp, units, tool_orientation,
+          free_tool_axis, retime, max_joint_acc, min_singular_value, region, output,
+          output_format, json_path, report_path, quiet):
+    """Turn a trajectory (INPUT: keytraj learn's output or model) into robot joints.
+
+    Inverse kinematics on Pinocchio with a description of example-robot-data (or
+    --urdf), checked for reach, joint limits, speed and acceleration, singularities,
+    continuity and self-collision. An infeasible path exits with status 2 and the
+    first violation; --json lists them all. Needs: pip install 'keytraj[robot]'.
+
+    \b
+    Example:
+      keytraj robot gen.csv --units mm --robot ur5 --base=250,-300,0,0,0,90 \\
+          --tcp 0,0,100,180,0,0 -o joints.csv --json summary.json --report robot.html
+    """
+    import json
+
+    import numpy as np
+
+    from .robot._poses import parse_pose, parse_region
+
+    json_file = None if json_path in (None, "-") else Path(json_path)
+    check_targets([(output, "output", "bag" if output_format == "rosbag2" else "file"),
+                   (json_file, "JSON summary", "file"), (report_path, "report", "file")],
+                  inputs=[input_path])
+    try:
+        from .robot._models import import_pinocchio
+
+        import_pinocchio()
+        from .robot import solve as _solve  # noqa: F401
+    except ImportError as exc:
+        raise DataError(f"{input_path}: {exc}") from None
+    acc = None
+    if max_joint_acc is not None:
+        try:
+            acc = [float(v) for v in max_joint_acc.split(",")]
+        except ValueError:
+            raise click.BadParameter(f"should be numbers separated by commas, got "
+                                     f"{max_joint_acc!r}", param_hint="'--max-joint-acc'")
+    orient = None
+    if tool_orientation is not None:
+        orient = parse_pose("0,0,0," + tool_orientation, "--tool-orientation")[3:]
+    from .robot._run import solve_file
+
+    joints, feas, placement = solve_file(
+        input_path, output, robot=robot, urdf=urdf, tool_frame=tool_frame,
+        base=None if base is None else parse_pose(base, "--base"),
+        tcp=None if tcp is None else parse_pose(tcp, "--tcp"), units=units,
+        tool_orientation=orient, free_tool_axis=free_tool_axis, retime=retime,
+        max_joint_acc=acc, min_singular_value=min_singular_value,
+        region=None if region is None else parse_region(region),
+        output_format=output_format, json_path=json_path, report_path=report_path,
+        command=command_line())
+    if json_path == "-":
+        from .robot._io import summary_dict
+
+        click.echo(json.dumps(summary_dict(feas, placement), indent=2))
+    elif not quiet:
+        if placement is not None:
+            b = placement.base
+            click.echo("base: " + ",".join(f"{v:.6g}" for v in
+                                           np.r_[b[:3], np.rad2deg(b[3:])]))
+        click.echo(feas.summary())
+    if not feas.feasible:
+        raise DataError(f"{input_path}: {feas.error_line()}")
+    if not quiet and json_path != "-":
+        click.echo(f"wrote {output}")
+
+
 def main(argv=None):
     """Console-script entry point."""
     try:

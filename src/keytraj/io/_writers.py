@@ -155,7 +155,10 @@ def _write_bag(bagdir: Path, time, data, columns, metadata):
                      ts.serialize_cdr(PathMsg(header=last, poses=msgs), PathMsg.__msgtype__))
 
 
-def _atomic_bag(target: Path, time, data, columns, metadata):
+def _atomic_bag(target: Path, time, data, columns, metadata, write=None):
+    """Write a bag folder with ``write(folder, time, data, columns, metadata)`` (default
+    :func:`_write_bag`), atomically (see the module docstring)."""
+    write = _write_bag if write is None else write
     if target.exists() and not (target.is_dir() and (target / "metadata.yaml").is_file()):
         raise FileExistsError(f"{target} exists and is not a ROS 2 bag folder; not overwriting.")
     tmpdir = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"))
@@ -180,7 +183,7 @@ def _atomic_bag(target: Path, time, data, columns, metadata):
             abort()
 
     try:
-        _write_bag(new, time, data, columns, metadata)
+        write(new, time, data, columns, metadata)
     except BaseException:
         abort()
         raise

@@ -23,8 +23,10 @@ the previous sample (extrapolated: ``2 theta_{k-1} - theta_{k-2}``):
 
 Where the arm is redundant (7 joints, or 6 with a free tool axis) the warm start
 also takes a step in the null space of the task, ``(I - A^+ A) dtheta_0``, that
-draws each joint toward the middle of its range at a rate of 0.5/s (capped at
-20 % of its speed limit per sample), computed from the previous sample's Jacobian;
+draws each joint toward the middle of its range at a rate of 0.5/s, eleven times
+that at a limit (capped at
+20 % of its speed limit per sample, and at what the limit leaves beside the
+joint's own motion), computed from the previous sample's Jacobian;
 the Newton steps then restore the pose exactly.
 
 Convergence: position error <= ``tol_position`` (m) and rotation error <=
@@ -199,9 +201,11 @@ class PoseSolver:
             else:
                 guess = prev if prev2 is None else 2.0 * prev - prev2
                 if redundant and ok[k - 1]:
+                    motion = guess - prev
                     guess = guess + null_step(jac[k - 1], prev, self.lo, self.hi,
                                               self.velocity, float(time[k] - time[k - 1]),
-                                              NULL_SPACE_RATE, NULL_SPACE_SPEED_FRACTION)
+                                              NULL_SPACE_RATE, NULL_SPACE_SPEED_FRACTION,
+                                              motion)
             th, pe, re, conv, A, it = self.solve(guess, targets[k], max_iter=max_iter)
             theta_out[k], p_out[k], r_out[k], ok[k], jac[k], iters[k] = th, pe, re, conv, A, it
             prev2, prev = prev, th

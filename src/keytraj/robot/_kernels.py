@@ -158,12 +158,18 @@ def lm_iteration(jlog, jac, err, trans, rot, w, m, free_axis, theta, lo, hi, tol
 
 
 @numba.njit(cache=True)
-def null_step(a, theta, lo, hi, velocity, dt, rate, fraction):
-    """``(I - A^+ A) pull``, the pull ``-rate dt (theta - mid)`` toward mid-range, capped.
+def null_step(a, theta, lo, hi, velocity, dt, rate, fraction, motion):
+    """``(I - A^+ A) pull``, a pull toward mid-range, capped.
+
+    The pull is ``-rate dt (theta - mid) (1 + 10 u^4)`` with ``u = (theta - mid) / half``
+    the position in the range (-1 to 1): gentle in the middle, eleven times
+    stronger at a limit.
 
     ``a`` is the (m, n) task Jacobian, m < n.  Unbounded joints are pulled toward 0
     (their "half range" is pi).  The step is scaled down so that no joint moves more
-    than ``fraction * velocity * dt``.  Returns zeros when ``A A^T`` is singular.
+    than ``fraction * velocity * dt``, nor more than what its speed limit leaves
+    beside ``motion`` (n,), the joint's step of the previous sample.  Returns zeros
+    when ``A A^T`` is singular.
     """
     m, n = a.shape
     pull = np.empty(n)
@@ -175,7 +181,8 @@ def null_step(a, theta, lo, hi, velocity, dt, rate, fraction):
         else:
             mid = 0.0
             half[j] = math.pi
-        pull[j] = -rate * dt * (theta[j] - mid)
+        u = (theta[j] - mid) / half[j]
+        pull[j] = -rate * dt * (theta[j] - mid) * (1.0 + 10.0 * u ** 4)
     AAt = np.empty((n, n))
     rhs = np.empty(n)
     for i in range(m):
@@ -201,6 +208,8 @@ def null_step(a, theta, lo, hi, velocity, dt, rate, fraction):
         cap = fraction * velocity[j] * dt
         if not math.isfinite(cap):
             cap = 0.01 * half[j]
+        else:
+            cap = min(cap, max(0.0, 0.9 * velocity[j] * dt - abs(motion[j])))
         r = abs(s) / max(cap, 1e-12)
         if r > scale:
             scale = r
@@ -245,14 +254,17 @@ def reference_step(jlog, jac, err, trans, rot, w, m, free_axis, theta, lo, hi, t
     return theta, A, p_err, r_err, cost, False
 
 
-def reference_null_step(a, theta, lo, hi, velocity, dt, rate, fraction):
+def reference_null_step(a, theta, lo, hi, velocity, dt, rate, fraction, motion):
     """NumPy version of :func:`null_step`."""
     finite = np.isfinite(lo) & np.isfinite(hi)
     mid = np.where(finite, 0.5 * (lo + hi), 0.0)
     half = np.where(finite, 0.5 * (hi - lo), np.pi)
-    pull = -rate * dt * (theta - mid)
+    u = (theta - mid) / half
+    pull = -rate * dt * (theta - mid) * (1.0 + 10.0 * u ** 4)
     step = pull - np.linalg.pinv(a) @ (a @ pull)
     cap = fraction * velocity * dt
-    cap = np.where(np.isfinite(cap), cap, 0.01 * half)
+    cap = np.where(np.isfinite(cap),
+                   np.minimum(cap, np.maximum(0.0, 0.9 * velocity * dt - np.abs(motion))),
+                   0.01 * half)
     scale = max(1.0, float(np.max(np.abs(step) / np.maximum(cap, 1e-12))))
     return step / scale

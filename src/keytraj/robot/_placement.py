@@ -154,7 +154,7 @@ def place_base(trajectory, robot="ur5", region=None, *, base=None, tcp=None, uni
         best = None
         for th in (sols or [closest]):
             sol = solver.track(th, [pin.SE3(targets[k]) for k in idx], path.time[idx])
-            score = _branch_score(solver, sol, path.time[idx])
+            score = _branch_score(solver, sol, path.time[idx], collisions=True)
             if best is None or score < best:
                 best = score
         ranked.append((best, int(c)))

@@ -17,13 +17,13 @@ Steps (each documented where it is done):
 5. with ``retime``, where the joint speed or acceleration limits bind, the
    Cartesian trajectory is slowed uniformly (:func:`keytraj.limits.scale_time`,
    the resampling of ``--retime``) by ``max(v / v_max, sqrt(a / a_max))`` over all
-   joints and solved again on the same branch, until it passes (at most 8 rounds).
+   joints and solved again on the same branch, until it passes (at most 8 rounds,
+   and never more than 10 times slower: a path that needs more jumps or runs
+   through a singularity, which slowing down does not cure).
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -42,8 +42,9 @@ COARSE_SAMPLES = 150
 #: Margins at which a branch counts as comfortable (singular value, range fraction).
 SIGMA_REFERENCE = 0.1
 LIMIT_REFERENCE = 0.1
-#: Retiming rounds.
+#: Retiming rounds, and the largest slow-down retiming may apply.
 MAX_RETIME_ROUNDS = 8
+MAX_TIME_SCALE = 10.0
 
 
 @dataclass
@@ -119,6 +120,9 @@ class Feasibility:
     tool_orientation : str
         Where the TCP orientation came from (``rpy``, ``quat``, ``fixed``, ``default``).
     free_tool_axis : bool
+    tcp_path : ndarray (N, 3)
+        The TCP positions asked for, in the trajectory's frame and units (retimed
+        when ``time_scale > 1``).
     """
 
     feasible: bool
@@ -138,6 +142,7 @@ class Feasibility:
     branch: dict = field(default_factory=dict)
     tool_orientation: str = "rpy"
     free_tool_axis: bool = False
+    tcp_path: np.ndarray = None
 
     def error_line(self) -> str:
         """The first violation in one line, e.g. ``unreachable from 4.21 s to 4.80 s (...)``."""
@@ -331,8 +336,12 @@ def first_configurations(solver: PoseSolver, target, seeds):
     return solutions, closest
 
 
-def _branch_score(solver, sol, time):
-    """(missed samples, jumps, -margin) of a followed branch: smaller is better."""
+def _branch_score(solver, sol, time, *, collisions=False):
+    """(missed samples, jumps, -margin) of a followed branch: smaller is better.
+
+    A jump is a step beyond twice what the speed limit allows; with ``collisions``
+    each sample in self-collision counts as a jump too.
+    """
     robot = solver.robot
     missed = int(np.sum((sol.position_error > POSITION_TOLERANCE)
                         | (sol.rotation_error > ROTATION_TOLERANCE)))
@@ -340,11 +349,25 @@ def _branch_score(solver, sol, time):
     if len(time) > 1:
         allowed = robot.velocity * np.diff(time)[:, None]
         jumps = int(np.sum(np.abs(np.diff(sol.theta, axis=0)) > 2.0 * allowed))
+    if collisions and robot.geometry is not None:
+        jumps += int(np.sum(_colliding(solver, sol.theta)))
     sigma = singular_values(sol.jacobian, solver.length)
     lim = limit_margins(sol.theta, robot.lower, robot.upper)
     margin = min(float(sigma.min()) / SIGMA_REFERENCE,
                  float(np.min(lim)) / LIMIT_REFERENCE if np.isfinite(lim).any() else np.inf)
     return missed, jumps, -margin
+
+
+def _colliding(solver, theta):
+    """(N,) self-collision at each of a few samples (no refinement; for screening)."""
+    robot = solver.robot
+    pin = solver.pin
+    out = np.zeros(theta.shape[0], dtype=bool)
+    for k in range(theta.shape[0]):
+        q = theta[k] if solver.simple else robot.configuration(theta[k])
+        out[k] = pin.computeCollisions(robot.model, robot.data, robot.geometry,
+                                       robot.geometry_data, q, True)
+    return out
 
 
 def follow_best_branch(solver, targets, time, *, n_seeds=16, max_tries=3):
@@ -369,7 +392,7 @@ def follow_best_branch(solver, targets, time, *, n_seeds=16, max_tries=3):
     scores = []
     for th in starts:
         sol = solver.track(th, coarse_targets, time[idx])
-        scores.append(_branch_score(solver, sol, time[idx]))
+        scores.append(_branch_score(solver, sol, time[idx], collisions=True))
     order = sorted(range(len(starts)), key=lambda i: scores[i])
     full_targets = [pin.SE3(T) for T in targets]
     best, best_score, chosen = None, None, order[0]
@@ -498,7 +521,8 @@ def _feasibility(solver, time, sol, path, robot, base, tcp, min_singular_value,
         rotation_error=sol.rotation_error, sigma_min=sigma, limit_margin=margin,
         checks=checks, time_scale=time_scale, base=base, tcp=tcp, units=path.units,
         source=path.source, robot=robot.name, min_singular_value=min_singular_value,
-        branch=branch, tool_orientation=where, free_tool_axis=bool(free_axis))
+        branch=branch, tool_orientation=where, free_tool_axis=bool(free_axis),
+        tcp_path=path.data[:, [list(path.columns).index(c) for c in "xyz"]].copy())
 
 
 def required_joint_scale(time, theta, robot) -> float:
@@ -524,8 +548,8 @@ def _retime(solver, path, robot, base, tcp, feas, sol, first, tool_orientation,
         if not any(v.check in rate_checks for v in feas.violations):
             break
         extra = required_joint_scale(time, sol.theta, robot)
-        if extra <= 1.0:
-            break
+        if extra <= 1.0 or total * extra > MAX_TIME_SCALE:
+            break       # a jump or a singularity: slowing down is not the remedy
         total *= extra * (1.0 + 1e-9)
         new_time, new_data, total = scale_time(path.time, path.data, total)
         slowed = CartesianPath(new_time, new_data, path.columns, path.units, path.source)

@@ -1,0 +1,213 @@
+"""The HTML report of ``keytraj robot``: is the path feasible, and where does it fail.
+
+Sections, in order:
+
+1. **Summary** - robot, input, base, TCP, the result of every check and the table
+   of violations with their spans (plain HTML).
+2. **Robot** - a 3-D view in the trajectory's frame: the TCP path, coloured
+   where a check fails, and the robot drawn as a chain through its joint origins
+   to the TCP at five poses along the path (first, quartiles, last).
+3. **Joints** - every joint against time (degrees) with its position limits.
+4. **Margins** - the singularity margin (smallest singular value) with its
+   threshold, and the distance to the nearest joint limit, along the path.
+
+Plotly figures with plotly.js inlined once, as :mod:`keytraj.report`.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .._files import atomic_write
+from .._version import __version__
+from ..report import _CSS, _Figures, _esc, _num, _table, _thin
+from ._poses import UNIT_TO_METRES
+from ._solve import pose_list
+
+__all__ = ["render_robot_report", "write_robot_report", "robot_poses"]
+
+#: Poses drawn along the path (fractions of its samples).
+POSE_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
+
+
+def robot_poses(solver, theta, base, units):
+    """Joint origins and the TCP of each row of ``theta``, in the trajectory's frame.
+
+    Returns
+    -------
+    ndarray (K, n + 2, 3)
+        The root frame's origin, each joint's origin, then the TCP, in trajectory units.
+    """
+    pin = solver.pin
+    robot = solver.robot
+    scale = UNIT_TO_METRES[units]
+    T_world = np.array(base, dtype=float)
+    T_world[:3, 3] *= scale
+    T_world = T_world @ np.linalg.inv(robot.root_placement)
+    out = []
+    for th in np.atleast_2d(theta):
+        q = th if solver.simple else robot.configuration(th)
+        pin.framesForwardKinematics(solver.model, solver.data, q)
+        pts = [robot.root_placement[:3, 3]]
+        pts += [np.array(solver.data.oMi[j].translation) for j in range(1, solver.model.njoints)]
+        pts.append(np.array(solver.data.oMf[solver.fid].translation))
+        P = np.array(pts) @ T_world[:3, :3].T + T_world[:3, 3]
+        out.append(P / scale)
+    return np.array(out)
+
+
+def _summary(joints, feas, placement, command):
+    rows = [("robot", feas.robot), ("input", feas.source), ("samples", str(len(joints.time))),
+            ("duration", f"{joints.time[-1] - joints.time[0]:.2f} s"),
+            ("units", feas.units),
+            ("base (x, y, z, roll, pitch, yaw deg)",
+             ", ".join(f"{v:.4g}" for v in pose_list(feas.base))),
+            ("TCP in the tool frame", ", ".join(f"{v:.4g}" for v in pose_list(feas.tcp))),
+            ("TCP orientation from", feas.tool_orientation),
+            ("free tool axis", "yes" if feas.free_tool_axis else "no"),
+            ("retimed", f"{feas.time_scale:.3g} times slower" if feas.time_scale > 1 else "no"),
+            ("feasible", "yes" if feas.feasible else "NO")]
+    if placement is not None:
+        rows.append(("base found by --place-base", f"{placement.screened} of "
+                     f"{placement.candidates} candidates within reach, {placement.refined} "
+                     f"solved in full, worst margin {placement.margin:.3g}"))
+    parts = ['<section id="summary"><h2>1. Summary</h2>']
+    if command:
+        parts.append(f"<pre>{_esc(command)}</pre>")
+    parts.append(_table(["", ""], [list(r) for r in rows], table_id="robot-summary"))
+    parts.append(_table(["check", "result"], [[k, v] for k, v in feas.checks.items()],
+                        table_id="robot-checks"))
+    if feas.violations:
+        parts.append(_table(
+            ["check", "from (s)", "to (s)", "worst at (s)", "reason"],
+            [[v.check, _num(v.start), _num(v.end), _num(v.peak_time), v.detail]
+             for v in feas.violations], table_id="robot-violations"))
+    else:
+        parts.append('<p class="note">No violation: the robot can run this path.</p>')
+    parts.append("</section>")
+    return "".join(parts)
+
+
+def _robot_3d(figs, solver, joints, feas, path_xyz):
+    import plotly.graph_objects as go
+
+    fig = go.Figure()
+    idx = _thin(len(joints.time))
+    bad = np.zeros(len(joints.time), dtype=bool)
+    for v in feas.violations:
+        bad |= (joints.time >= v.start) & (joints.time <= v.end)
+    fig.add_trace(go.Scatter3d(x=path_xyz[idx, 0], y=path_xyz[idx, 1], z=path_xyz[idx, 2],
+                               mode="lines", name="TCP path", line=dict(color="#1f77b4",
+                                                                        width=4)))
+    if bad.any():
+        b = np.flatnonzero(bad)
+        fig.add_trace(go.Scatter3d(x=path_xyz[b, 0], y=path_xyz[b, 1], z=path_xyz[b, 2],
+                                   mode="markers", name="violations",
+                                   marker=dict(color="#d62728", size=3)))
+    N = len(joints.time)
+    ks = sorted({int(round(f * (N - 1))) for f in POSE_FRACTIONS})
+    poses = robot_poses(solver, joints.positions[ks], feas.base, feas.units)
+    colors = ["#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2"]
+    for c, (k, P) in enumerate(zip(ks, poses)):
+        fig.add_trace(go.Scatter3d(x=P[:, 0], y=P[:, 1], z=P[:, 2], mode="lines+markers",
+                                   name=f"robot at {joints.time[k]:.2f} s",
+                                   line=dict(color=colors[c % len(colors)], width=7),
+                                   marker=dict(size=4)))
+    fig.update_layout(title=f"{feas.robot}: the TCP path and the arm at {len(ks)} poses "
+                            f"({feas.units})",
+                      scene=dict(aspectmode="data", xaxis_title="x", yaxis_title="y",
+                                 zaxis_title="z"))
+    return ('<section id="robot"><h2>2. Robot</h2>' + figs.html(fig, "robot-3d", 620)
+            + "</section>")
+
+
+def _joints(figs, joints, robot):
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    n = len(joints.names)
+    fig = make_subplots(rows=n, cols=1, shared_xaxes=True, subplot_titles=joints.names,
+                        vertical_spacing=0.25 / max(n, 1))
+    idx = _thin(len(joints.time), 4000)
+    t = joints.time[idx]
+    deg = np.rad2deg(joints.positions[idx])
+    for j in range(n):
+        fig.add_trace(go.Scatter(x=t, y=deg[:, j], mode="lines", name=joints.names[j],
+                                 line=dict(color="#1f77b4"), showlegend=False),
+                      row=j + 1, col=1)
+        for lim in (robot.lower[j], robot.upper[j]):
+            if np.isfinite(lim):
+                fig.add_trace(go.Scatter(x=[t[0], t[-1]], y=[np.rad2deg(lim)] * 2,
+                                         mode="lines", line=dict(color="#d62728", dash="dash"),
+                                         showlegend=False, hoverinfo="skip"),
+                              row=j + 1, col=1)
+    fig.update_yaxes(title_text="deg")
+    fig.update_xaxes(title_text="time (s)", row=n, col=1)
+    fig.update_layout(title="Joint angles and their limits (dashed)")
+    return ('<section id="joints"><h2>3. Joints</h2>'
+            + figs.html(fig, "robot-joints", 170 * n + 80) + "</section>")
+
+
+def _margins(figs, joints, feas):
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    fig = make_subplots(rows=2, cols=1, shared_xaxes=True, subplot_titles=(
+        "singularity margin: smallest singular value (linear rows / reach)",
+        "distance to the nearest joint limit (fraction of its range)"))
+    idx = _thin(len(joints.time), 4000)
+    t = joints.time[idx]
+    fig.add_trace(go.Scatter(x=t, y=feas.sigma_min[idx], mode="lines", name="sigma_min"),
+                  row=1, col=1)
+    fig.add_trace(go.Scatter(x=[t[0], t[-1]], y=[feas.min_singular_value] * 2, mode="lines",
+                             name="threshold", line=dict(color="#d62728", dash="dash")),
+                  row=1, col=1)
+    lim = np.where(np.isfinite(feas.limit_margin), feas.limit_margin, np.nan)
+    fig.add_trace(go.Scatter(x=t, y=lim[idx], mode="lines", name="limit margin"), row=2, col=1)
+    fig.update_xaxes(title_text="time (s)", row=2, col=1)
+    return ('<section id="margins"><h2>4. Margins</h2>'
+            + figs.html(fig, "robot-margins", 560) + "</section>")
+
+
+def render_robot_report(solver, joints, feas, path_xyz, *, placement=None, command=None):
+    """The report as one HTML string (see the module docstring).
+
+    Parameters
+    ----------
+    solver : PoseSolver
+        The robot and TCP the path was solved with.
+    joints : JointTrajectory
+    feas : Feasibility
+    path_xyz : ndarray (N, 3)
+        The TCP path in the trajectory's frame and units (the retimed one if retimed).
+    placement : Placement, optional
+    command : str, optional
+        The command line, shown at the top.
+    """
+    from plotly.offline import get_plotlyjs
+
+    figs = _Figures()
+    body = [_summary(joints, feas, placement, command),
+            _robot_3d(figs, solver, joints, feas, np.asarray(path_xyz, dtype=float)),
+            _joints(figs, joints, solver.robot), _margins(figs, joints, feas)]
+    nav = " ".join(f'<a href="#{a}">{t}</a>' for a, t in (
+        ("summary", "Summary"), ("robot", "Robot"), ("joints", "Joints"),
+        ("margins", "Margins")))
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<meta name="generator" content="keytraj {_esc(__version__)}">
+<title>keytraj robot report</title><style>{_CSS}</style>
+<script type="text/javascript">{get_plotlyjs()}</script>
+</head><body>
+<h1>keytraj robot report</h1><nav>{nav}</nav>
+{''.join(body)}
+</body></html>
+"""
+
+
+def write_robot_report(path, solver, joints, feas, path_xyz, **kw) -> Path:
+    """Write :func:`render_robot_report` to ``path`` atomically."""
+    text = render_robot_report(solver, joints, feas, path_xyz, **kw).encode("utf-8")
+    return atomic_write(Path(path), lambda fh: fh.write(text))
