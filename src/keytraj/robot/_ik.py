@@ -26,7 +26,8 @@ also takes a step in the null space of the task, ``(I - A^+ A) dtheta_0``, that
 draws each joint toward the middle of its range at a rate of 0.5/s, eleven times
 that at a limit (capped at
 20 % of its speed limit per sample, and at what the limit leaves beside the
-joint's own motion), computed from the previous sample's Jacobian;
+joint's own motion, and changing by at most 10 % of the acceleration limit per
+sample), computed from the previous sample's Jacobian;
 the Newton steps then restore the pose exactly.
 
 Convergence: position error <= ``tol_position`` (m) and rotation error <=
@@ -194,6 +195,12 @@ class PoseSolver:
         jac = np.empty((N, m, n))
         iters = np.zeros(N, dtype=int)
         redundant = n > m
+        acc = self.robot.acceleration
+        # the null-space motion changes by at most 10 % of the acceleration limit per
+        # sample (5 v_max / s where none is known), so that it starts and stops smoothly
+        ramp = 0.1 * (acc if acc is not None else 5.0 * np.where(
+            np.isfinite(self.velocity), self.velocity, 1.0))
+        last_null = np.zeros(n)
         prev = prev2 = None
         for k in range(N):
             if prev is None:
@@ -201,11 +208,14 @@ class PoseSolver:
             else:
                 guess = prev if prev2 is None else 2.0 * prev - prev2
                 if redundant and ok[k - 1]:
-                    motion = guess - prev
-                    guess = guess + null_step(jac[k - 1], prev, self.lo, self.hi,
-                                              self.velocity, float(time[k] - time[k - 1]),
-                                              NULL_SPACE_RATE, NULL_SPACE_SPEED_FRACTION,
-                                              motion)
+                    dt = float(time[k] - time[k - 1])
+                    step = null_step(jac[k - 1], prev, self.lo, self.hi, self.velocity, dt,
+                                     NULL_SPACE_RATE, NULL_SPACE_SPEED_FRACTION, guess - prev)
+                    change = np.max(np.abs(step - last_null) / (ramp * dt * dt))
+                    if change > 1.0:
+                        step = last_null + (step - last_null) / change
+                    last_null = step
+                    guess = guess + step
             th, pe, re, conv, A, it = self.solve(guess, targets[k], max_iter=max_iter)
             theta_out[k], p_out[k], r_out[k], ok[k], jac[k], iters[k] = th, pe, re, conv, A, it
             prev2, prev = prev, th

@@ -1,0 +1,198 @@
+"""keytraj.robot.solve on real descriptions: every pose met, limits kept, one branch.
+
+Every check here recomputes what it needs without the solver: the targets from
+the trajectory's columns with scipy's rotations, the forward kinematics and
+Jacobians from a Pinocchio model built afresh from the URDF file.
+"""
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from keytraj.robot import CartesianPath, load_robot, solve
+from keytraj.robot._checks import collision_flags
+from keytraj.robot._ik import PoseSolver
+
+from robot_cases import PANEL_BASES, ROBOTS, TCP
+
+pin = pytest.importorskip("pinocchio")
+
+MM = 1e-3
+
+
+def pose(v, scale=1.0):
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("xyz", v[3:]).as_matrix()
+    T[:3, 3] = np.asarray(v[:3]) * scale
+    return T
+
+
+def targets(path, base, scale):
+    """Target TCP poses in the base frame (m), straight from the columns."""
+    cols = list(path.columns)
+    P = path.data[:, [cols.index(c) for c in "xyz"]] * scale
+    if "qw" in cols:
+        q = path.data[:, [cols.index(c) for c in ("qx", "qy", "qz", "qw")]]
+        R = Rotation.from_quat(q).as_matrix()
+    else:
+        R = Rotation.from_euler("xyz", path.data[:, [cols.index(c) for c in
+                                                     ("roll", "pitch", "yaw")]]).as_matrix()
+    Binv = np.linalg.inv(base if base.shape == (4, 4) else pose(base, scale))
+    T = np.zeros((len(P), 4, 4))
+    T[:, :3, :3] = Binv[:3, :3] @ R
+    T[:, :3, 3] = P @ Binv[:3, :3].T + Binv[:3, 3]
+    T[:, 3, 3] = 1
+    return T
+
+
+def fresh_model(robot):
+    """A Pinocchio model read again from the URDF, fingers (Panda) locked at 0."""
+    model = pin.buildModelFromUrdf(robot.source)
+    extra = [n for n in model.names[1:] if n not in robot.joint_names]
+    if extra:
+        model = pin.buildReducedModel(model, [model.getJointId(n) for n in extra],
+                                      pin.neutral(model))
+    assert tuple(model.names[1:]) == robot.joint_names
+    return model
+
+
+def fk_errors(robot, theta, T_target, tcp_m, free_axis=False):
+    """Position (m) and rotation (rad) errors of the joints' TCP, and det(J) (6 joints)."""
+    model = fresh_model(robot)
+    data = model.createData()
+    fid = model.getFrameId(robot.tool_frame)
+    pe, re, det = [], [], []
+    for th, T in zip(theta, T_target):
+        pin.framesForwardKinematics(model, data, th)
+        M = data.oMf[fid].homogeneous @ tcp_m
+        pe.append(np.linalg.norm(M[:3, 3] - T[:3, 3]))
+        if free_axis:
+            re.append(np.arccos(np.clip(M[:3, 2] @ T[:3, 2], -1, 1)))
+        else:
+            re.append(Rotation.from_matrix(M[:3, :3].T @ T[:3, :3]).magnitude())
+        if model.nv == 6:
+            det.append(np.linalg.det(pin.computeFrameJacobian(model, data, th, fid,
+                                                              pin.LOCAL)))
+    return np.array(pe), np.array(re), np.array(det)
+
+
+def assert_runnable(robot, joints, path, base, tcp, scale, free_axis=False):
+    """The acceptance targets: poses within 0.1 mm / 0.1 deg, limits, steps, one branch."""
+    T = targets(path, np.asarray(base), scale)
+    pe, re, det = fk_errors(robot, joints.positions, T, pose(tcp, scale), free_axis)
+    assert pe.max() <= 1e-4, pe.max()
+    assert np.rad2deg(re.max()) <= 0.1, np.rad2deg(re.max())
+    th = joints.positions
+    assert np.all(th >= robot.lower) and np.all(th <= robot.upper)
+    step = np.abs(np.diff(th, axis=0))
+    assert np.all(step <= robot.velocity * np.diff(joints.time)[:, None] * (1 + 1e-9))
+    if det.size:   # a 6-joint arm changes branch only through det J = 0
+        assert np.all(np.sign(det) == np.sign(det[0])) and np.min(np.abs(det)) > 0
+    return pe, re
+
+
+@pytest.fixture(scope="module")
+def panel(small_model):
+    return CartesianPath(small_model.time_, small_model.trajectory_, small_model.columns_,
+                         "mm", "panel")
+
+
+PANDA_PANEL = pytest.param("panda", marks=pytest.mark.xfail(
+    strict=True, reason="known weakness: no base found yet from which the Panda meets the "
+    "panel's joint speed, acceleration and continuity limits together, even retimed "
+    "(docs/robot.md, open items)"))
+
+
+@pytest.mark.parametrize("name", ["ur5", "ur10", PANDA_PANEL, "xarm7"])
+def test_panel_is_solved_exactly_within_limits_on_one_branch(robots, panel, name):
+    base, free = PANEL_BASES[name]
+    joints, feas = solve(panel, robots[name], base=base, tcp=TCP, free_tool_axis=free,
+                         retime=True)
+    assert feas.feasible, feas.error_line()
+    assert joints.names == robots[name].joint_names
+    slowed = CartesianPath(joints.time, None, panel.columns, "mm", "panel")
+    if feas.time_scale > 1:    # retimed: the same path, sampled anew
+        from keytraj.limits import scale_time
+
+        _, data, _ = scale_time(panel.time, panel.data, feas.time_scale)
+        slowed.data = data
+    else:
+        slowed.data = panel.data
+    assert_runnable(robots[name], joints, slowed, base, TCP, MM, free)
+    if name == "ur5":   # UR branch indicators: the elbow and the wrist keep their side
+        assert len(np.unique(np.sign(np.sin(joints.positions[:, 2])))) == 1
+        assert len(np.unique(np.sign(np.sin(joints.positions[:, 4])))) == 1
+
+
+def test_reference_posture_path_is_recovered(robots):
+    """A path made by forward kinematics of a smooth joint path is solved back to it."""
+    robot = robots["ur10"]
+    solver = PoseSolver(robot, np.eye(4))
+    t = np.linspace(0, 4, 401)
+    q0 = np.array([0.4, -1.2, 1.6, -1.9, -1.4, 0.3])
+    theta = q0 + 0.3 * np.sin(np.outer(t, [0.5, 0.7, 0.3, 0.9, 0.4, 0.6]))
+    T = np.array([solver.tcp_pose(th) for th in theta])
+    rv = Rotation.from_matrix(T[:, :3, :3]).as_euler("xyz")
+    path = CartesianPath(t, np.column_stack([T[:, :3, 3], np.unwrap(rv, axis=0)]),
+                         ("x", "y", "z", "roll", "pitch", "yaw"), "m", "fk")
+    # seeded from the generating posture only, the solver starts on its branch
+    import dataclasses
+
+    seeded = dataclasses.replace(robot, reference=theta[0] + 0.05)
+    joints, feas = solve(path, seeded, n_seeds=1)
+    assert feas.feasible, feas.error_line()
+    # six joints: the pose fixes the joints on a branch, so the same joint path comes back
+    np.testing.assert_allclose(joints.positions, theta, atol=1e-6)
+
+
+def test_kernels_match_their_numpy_references():
+    from keytraj.robot._kernels import (lm_iteration, null_step, reference_null_step,
+                                        reference_step)
+
+    rng = np.random.default_rng(3)
+    for n, m, free in ((6, 6, False), (7, 6, False), (6, 5, True)):
+        for _ in range(20):
+            jlog = np.eye(6) + 0.05 * rng.normal(size=(6, 6))
+            jac = rng.normal(size=(6, n))
+            err = 0.2 * rng.normal(size=6)
+            rot = Rotation.from_rotvec(err[3:]).as_matrix()
+            w = np.r_[1, 1, 1, 0.5, 0.5, 0.5]
+            theta = rng.uniform(-1, 1, n)
+            lo, hi = theta - rng.uniform(0.01, 0.5, n), theta + rng.uniform(0.01, 0.5, n)
+            out, A = np.empty(n), np.empty((m, n))
+            p, r, c, ok = lm_iteration(jlog, jac, err, err[:3], rot, w, m, free, theta, lo,
+                                       hi, 1e-9, 1e-9, out, A)
+            ref = reference_step(jlog, jac, err, err[:3], rot, w, m, free, theta, lo, hi,
+                                 1e-9, 1e-9)
+            np.testing.assert_allclose(out, ref[0], atol=1e-10)
+            np.testing.assert_allclose(A, ref[1], atol=1e-12)
+            assert np.all(out >= lo) and np.all(out <= hi)
+            assert (p, ok) == pytest.approx((ref[2], ref[5]))
+            if n > m:
+                a = rng.normal(size=(m, n))
+                vel = rng.uniform(1, 3, n)
+                motion = rng.uniform(0, 0.01, n)
+                args = (a, theta, lo - 1, hi + 1, vel, 0.01, 0.5, 0.2, motion)
+                step = null_step(*args)
+                np.testing.assert_allclose(step, reference_null_step(*args), atol=1e-12)
+                np.testing.assert_allclose(a @ step, 0, atol=1e-12)
+
+
+def test_self_collision_sampling_finds_every_contact(robots):
+    """The adaptive check flags exactly the samples a check of every sample flags."""
+    robot = robots["ur5"]
+    solver = PoseSolver(robot, np.eye(4))
+    rng = np.random.default_rng(5)
+    free = robot.reference + np.array([0, -1.0, 1.5, -1.0, 1.2, 0])
+
+    def hit(q):
+        return pin.computeCollisions(robot.model, robot.data, robot.geometry,
+                                     robot.geometry_data, q, True)
+
+    assert not hit(free)
+    bad = next(q for q in (rng.uniform(-np.pi, np.pi, 6) for _ in range(5000)) if hit(q))
+    s = np.linspace(0, 1, 800)[:, None]
+    theta = np.vstack([free + (bad - free) * s, bad + (free - bad) * s])
+    flags, pairs = collision_flags(solver, theta)
+    truth = np.array([hit(q) for q in theta])
+    np.testing.assert_array_equal(flags, truth)
+    assert all(" and " in pairs[k] for k in np.flatnonzero(flags))
