@@ -26,12 +26,16 @@ import time
 import numpy as np
 
 
+#: Postures away from singularities that the benchmark paths swing around (rad).
+CENTRES = {"ur5": (0.3, -1.2, 1.6, -1.9, -1.5, 0.3), "ur10": (0.3, -1.2, 1.6, -1.9, -1.5, 0.3),
+           "panda": (0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8),
+           "xarm7": (0.0, 0.3, 0.0, 1.2, 0.0, 0.9, 0.0)}
+
+
 def joint_path(robot, n):
     t = np.arange(n) / 100.0
-    lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
-    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     freq = np.linspace(0.05, 0.12, robot.n_joints)
-    return t, mid + 0.3 * half * np.sin(2 * np.pi * np.outer(t, freq) + 0.5)
+    return t, np.asarray(CENTRES[robot.name]) + 0.25 * np.sin(2 * np.pi * np.outer(t, freq))
 
 
 def cartesian(solver, theta, t):

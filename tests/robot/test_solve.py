@@ -196,3 +196,55 @@ def test_self_collision_sampling_finds_every_contact(robots):
     truth = np.array([hit(q) for q in theta])
     np.testing.assert_array_equal(flags, truth)
     assert all(" and " in pairs[k] for k in np.flatnonzero(flags))
+
+
+def test_place_base_finds_a_feasible_base_in_a_region_holding_one(robots, panel):
+    """The region holds the known feasible UR5 base of the panel (not at its centre)."""
+    from keytraj.robot import place_base
+
+    base, _ = PANEL_BASES["ur5"]
+    region = np.array([[base[0] - 120, base[0] + 40], [base[1] - 40, base[1] + 120],
+                       [base[2] - 60, base[2] + 20], [base[5] - 0.3, base[5] + 0.5]])
+    found = place_base(panel, robots["ur5"], region, tcp=TCP, n_candidates=24)
+    assert found.feasibility.feasible, found.feasibility.error_line()
+    b = found.base
+    assert np.all(b[:3] >= region[:3, 0]) and np.all(b[:3] <= region[:3, 1])
+    assert region[3, 0] <= b[5] <= region[3, 1]
+    assert_runnable(robots["ur5"], found.joints, panel, b, TCP, MM)
+
+
+def test_path_leaving_reach_is_reported_with_its_span(robots):
+    """A UR10 path pushed out along the straight arm: out of reach exactly where the
+    straight arm (elbow angle 0, the workspace boundary) would have to stretch."""
+    robot = robots["ur10"]
+    solver = PoseSolver(robot, np.eye(4))
+    q = np.array([0.3, -0.4, 0.0, -1.2, 1.5, 0.2])     # elbow straight: at full stretch
+    T0 = solver.tcp_pose(q)
+    J = pin.computeFrameJacobian(solver.model, solver.data, q, solver.fid,
+                                 pin.LOCAL_WORLD_ALIGNED)[:3]
+    # the direction the straight arm cannot move in: normal to the reachable velocities
+    u = np.linalg.svd(J[:, [0, 1, 3, 4, 5]] @ np.eye(5)[:, :5], full_matrices=True)[0][:, -1]
+    t = np.linspace(0.0, 4.0, 401)
+    s = 0.05 * np.sin(np.pi * t / 4.0) ** 2 - 0.01     # reach 1 cm inside, out 4 cm, back
+    P = T0[:3, 3] + np.outer(s, u)
+    sign = 1.0
+    for trial in (1.0, -1.0):   # outward is the side where the pose is missed
+        P = T0[:3, 3] + trial * np.outer(s, u)
+        rv = Rotation.from_matrix(T0[:3, :3]).as_euler("xyz")
+        path = CartesianPath(t, np.column_stack([P, np.tile(rv, (len(t), 1))]),
+                             ("x", "y", "z", "roll", "pitch", "yaw"), "m", "out.csv")
+        _, feas = solve(path, robot)
+        if not feas.feasible:
+            sign = trial
+            break
+    assert not feas.feasible
+    out = [v for v in feas.violations if v.check == "unreachable"]
+    assert len(out) == 1, feas.violations
+    # s crosses 0 (the boundary) at sin^2 = 0.2
+    t1 = 4.0 / np.pi * np.arcsin(np.sqrt(0.2))
+    dt = t[1] - t[0]
+    assert abs(out[0].start - t1) <= 3 * dt and abs(out[0].end - (4.0 - t1)) <= 3 * dt
+    assert abs(out[0].peak_time - 2.0) <= 3 * dt
+    assert 20 <= out[0].value <= 40.5, out[0]     # at most the 40 mm it is pushed out
+    assert str(out[0]).startswith("unreachable from ") and "mm beyond reach at" in str(out[0])
+    del sign
