@@ -16,7 +16,7 @@ Joint trajectory (:func:`write_joint_trajectory`)
       root link.
 Summary (:func:`write_summary`)
     :meth:`Feasibility.to_dict` as JSON, plus the placement when one was searched.
-Every file is written atomically (:mod:`keytraj._files`).
+Every file is written atomically (:mod:`keytraj._runtime.files`).
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import atomic_write
+from .._runtime.files import atomic_write
 from .._validation import InputError
 from ._solve import CartesianPath, JointTrajectory, as_cartesian_path
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import atomic_write
+from .._runtime.files import atomic_write
 from .._version import __version__
 from ..report import _CSS, _Figures, _esc, _num, _table, _thin
 from ._poses import UNIT_TO_METRES

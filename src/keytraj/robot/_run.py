@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .._files import staged_outputs
+from .._runtime.files import staged_outputs
 from ._io import read_cartesian_path, write_joint_trajectory, write_summary
 from ._models import load_robot
 
@@ -18,7 +18,7 @@ def solve_file(input_path, output, *, robot="ur5", urdf=None, tool_frame=None, b
 
     The joint trajectory is written to ``output`` only when the path is feasible;
     the JSON summary (``json_path``) and the report (``report_path``) are written
-    in either case, all of them or none (:func:`keytraj._files.staged_outputs`).
+    in either case, all of them or none (:func:`keytraj._runtime.files.staged_outputs`).
     Arguments as :func:`keytraj.robot.solve` and :func:`keytraj.robot.place_base`
     (``region``: search the base there).
 
