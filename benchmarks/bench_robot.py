@@ -5,21 +5,27 @@ Prints one table (numbers for benchmarks/README.md):
 * ``solve``: the whole call (targets, 16 seeds, branch choice, full track, every
   check including self-collision) on a 6,000-sample trajectory built from the
   robot's own forward kinematics of a smooth joint path (so every pose is
-  reachable and the answer is known); best of ``--repeat`` runs, after one warm-up
-  (numba's cached kernels loaded);
-* ``track``: the sequential solve alone (``PoseSolver.track``), and us per sample;
+  reachable and the answer is known), after one warm-up (numba's cached kernels
+  loaded): best of ``--repeat`` runs in wall-clock time (``solve s``) and in the
+  process's CPU time (``cpu s``, what the solve costs when the machine is shared:
+  the runs of the four robots are interleaved, and the load average is printed
+  before and after);
+* ``track``: the sequential solve alone (``PoseSolver.track``), CPU s and us per
+  sample;
 * ``FK err``: the largest position (mm) and rotation (deg) error of the result,
   by forward kinematics of a Pinocchio model read afresh from the URDF;
-* ``numpy step``: the track with the damped step done in NumPy
-  (``reference_step``), to show why the step is a numba kernel;
+* ``numpy step``: the track (wall s) with the pose error from Pinocchio's
+  ``SE3`` operations and the damped step in NumPy (``reference_step``), to show
+  why they are numba kernels;
 * ``pink``/``qp``: one Newton step through pink or a qpsolvers QP, if installed
   (us per step), against one step of the kernel.
 
-Run: ``python benchmarks/bench_robot.py [--repeat 3]``.
+Run: ``python benchmarks/bench_robot.py [--repeat 5]``.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import time
 
@@ -71,25 +77,31 @@ def fk_error(robot, theta, path):
 
 
 def numpy_track(solver, theta0, targets, t):
-    """PoseSolver.track with the step in NumPy (reference_step), for comparison."""
+    """PoseSolver.track with the error and step in NumPy and Pinocchio, for comparison."""
+    import pinocchio as pin
+
     from keytraj.robot import _ik
     from keytraj.robot._kernels import reference_step
 
-    def slow(jlog, jac, err, trans, rot, w, m, free, theta, lo, hi, tp, tr, out, A):
-        th, A_, p, r, c, ok = reference_step(jlog, jac, err, trans, rot, w, m, free, theta,
-                                             lo, hi, tp, tr)
+    eye = np.eye(6)
+
+    def slow(M, T, jac, w, m, free, theta, lo, hi, tp, tr, out, A):
+        iMd = pin.SE3(M).actInv(pin.SE3(T))
+        err = pin.log6(iMd).vector
+        th, A_, p, r, c, ok = reference_step(eye, jac, err, iMd.translation, iMd.rotation, w,
+                                             m, free, theta, lo, hi, tp, tr)
         out[:] = th
         A[:] = A_
         return p, r, c, ok
 
-    old = _ik.lm_iteration
-    _ik.lm_iteration = slow
+    old = _ik.track_iteration
+    _ik.track_iteration = slow
     try:
         t0 = time.perf_counter()
         solver.track(theta0, targets, t)
         return time.perf_counter() - t0
     finally:
-        _ik.lm_iteration = old
+        _ik.track_iteration = old
 
 
 def qp_step_us(solver, theta, target):
@@ -100,7 +112,7 @@ def qp_step_us(solver, theta, target):
 
         pin = solver.pin
         nxt, A = np.empty(solver.n), np.empty((solver.m, solver.n))
-        solver._iterate(theta, target, nxt, A)
+        solver._iterate(theta, target, nxt, A, True)
         q = solver.model
         err = pin.log6(solver.data.oMf[solver.fid].actInv(target)).vector
         solvers = [s for s in ("daqp", "quadprog", "proxqp") if s in qpsolvers.available_solvers]
@@ -137,9 +149,15 @@ def qp_step_us(solver, theta, target):
     return out
 
 
+def load():
+    import os
+
+    return " ".join(f"{v:.1f}" for v in os.getloadavg())
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--samples", type=int, default=6000)
     args = ap.parse_args()
     import pinocchio as pin
@@ -148,42 +166,58 @@ def main():
     from keytraj.robot._ik import PoseSolver
     from keytraj.robot._solve import targets_in_world
 
-    print(f"# {platform.processor() or platform.machine()}, Python {platform.python_version()}"
-          f", Pinocchio {pin.__version__}, {args.samples} samples at 100 Hz")
-    head = (f"{'robot':6} {'solve s':>8} {'track s':>8} {'us/sample':>9} {'iters':>6} "
-            f"{'FK err mm':>10} {'FK err deg':>10} {'numpy step s':>12}")
-    print(head)
-    extra = {}
-    for name in ("ur5", "ur10", "panda", "xarm7"):
+    names = ("ur5", "ur10", "panda", "xarm7")
+    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
+          f"{platform.python_version()}, Pinocchio {pin.__version__}, {args.samples} samples "
+          f"at 100 Hz; load average (1, 5, 15 min) before: {load()}")
+    cases = {}
+    for name in names:
         robot = load_robot(name)
         solver = PoseSolver(robot, np.eye(4))
         t, theta = joint_path(robot, args.samples)
         path = cartesian(solver, theta, t)
         solve(path, robot)                       # warm-up: numba kernels from the cache
-        best = np.inf
-        for _ in range(args.repeat):
-            t0 = time.perf_counter()
-            joints, feas = solve(path, robot)
-            best = min(best, time.perf_counter() - t0)
+        cases[name] = (robot, solver, t, path)
+    wall = {n: np.inf for n in names}
+    cpu = {n: np.inf for n in names}
+    result = {}
+    for _ in range(args.repeat):                 # interleaved: each round runs every robot
+        for name in names:
+            robot, solver, t, path = cases[name]
+            t0, c0 = time.perf_counter(), time.process_time()
+            result[name] = solve(path, robot)
+            wall[name] = min(wall[name], time.perf_counter() - t0)
+            cpu[name] = min(cpu[name], time.process_time() - c0)
+    head = (f"{'robot':6} {'solve s':>8} {'cpu s':>7} {'track s':>8} {'us/sample':>9} "
+            f"{'iters':>6} {'FK err mm':>10} {'FK err deg':>10} {'numpy step s':>12}")
+    print(head)
+    extra = {}
+    for name in names:
+        robot, solver, t, path = cases[name]
+        joints, feas = result[name]
         targets, _ = targets_in_world(path, robot, np.eye(4))
-        se3 = [pin.SE3(T) for T in targets]
-        t0 = time.perf_counter()
-        sol = solver.track(joints.positions[0], se3, t)
-        track = time.perf_counter() - t0
-        slow = numpy_track(solver, joints.positions[0], se3, t)
+        c0 = time.process_time()
+        sol = solver.track(joints.positions[0], targets, t)
+        track = time.process_time() - c0
+        slow = numpy_track(solver, joints.positions[0], targets, t)
         pe, re = fk_error(robot, joints.positions, path)
-        print(f"{name:6} {best:8.3f} {track:8.3f} {1e6 * track / args.samples:9.1f} "
-              f"{sol.iterations.mean():6.2f} {pe:10.2e} {re:10.2e} {slow:12.3f}"
+        print(f"{name:6} {wall[name]:8.3f} {cpu[name]:7.3f} {track:8.3f} "
+              f"{1e6 * track / args.samples:9.1f} {sol.iterations.mean():6.2f} {pe:10.2e} "
+              f"{re:10.2e} {slow:12.3f}"
               + ("" if feas.feasible else f"  ({feas.error_line()})"))
-        extra[name] = qp_step_us(solver, joints.positions[100], se3[101])
+        se3 = pin.SE3(targets[101])
+        extra[name] = qp_step_us(solver, joints.positions[100], se3)
         nxt, A = np.empty(solver.n), np.empty((solver.m, solver.n))
         k = 2000
-        t0 = time.perf_counter()
-        for _ in range(k):
-            solver._iterate(joints.positions[100], se3[101], nxt, A)
-        extra[name]["kernel step (ours)"] = (time.perf_counter() - t0) / k * 1e6
+        for label, target, exact in (("exact step (Jlog6)", se3, True),
+                                     ("path step (ours)", targets[101], False)):
+            c0 = time.process_time()
+            for _ in range(k):
+                solver._iterate(joints.positions[100], target, nxt, A, exact)
+            extra[name][label] = (time.process_time() - c0) / k * 1e6
+    print(f"# load average after: {load()}")
     print()
-    print("us per Newton step (FK + Jacobian + step)")
+    print("us of CPU per Newton step (FK + Jacobian + step)")
     for name, row in extra.items():
         print(f"{name:6} " + ", ".join(f"{k}: {v:.1f}" for k, v in row.items()))
 

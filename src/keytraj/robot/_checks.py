@@ -187,15 +187,15 @@ def collision_flags(solver, theta):
                     break
         return hit
 
-    last = 0
+    from ._kernels import spaced_samples
+
+    ks = spaced_samples(np.ascontiguousarray(theta, dtype=float), COLLISION_STEP)
     check(0)
-    for k in range(1, N):
-        if k == N - 1 or np.max(np.abs(theta[k] - theta[last])) >= COLLISION_STEP:
-            hit_here = check(k)
-            if hit_here or flags[last]:
-                for i in range(last + 1, k):
-                    check(i)
-            last = k
+    for last, k in zip(ks[:-1], ks[1:]):
+        hit_here = check(k)
+        if hit_here or flags[last]:
+            for i in range(last + 1, k):
+                check(i)
     return flags, pairs
 
 
@@ -262,9 +262,9 @@ def check_path(time, theta, position_error, rotation_error, sigma, robot, *,
             out.append(RobotViolation(
                 "continuity", float(time[i]), float(time[j + 1]), float(time[k]),
                 float(np.rad2deg(step[k, c])), float(np.rad2deg(allowed[k, c])), "deg",
-                names[c], f"{names[c]} moves {np.rad2deg(step[k, c]):.1f} deg in one "
+                names[c], f"{names[c]} moves {np.rad2deg(step[k, c]):.3g} deg in one "
                           f"{time[k + 1] - time[k]:.3g} s step, its speed limit allows "
-                          f"{np.rad2deg(allowed[k, c]):.2f} deg"))
+                          f"{np.rad2deg(allowed[k, c]):.3g} deg"))
     if theta.shape[0] >= 3:
         v, a = joint_derivatives(time, theta)
         for what, values, limits, unit in (("joint speed", np.abs(v), vmax, "rad/s"),

@@ -122,8 +122,6 @@ def place_base(trajectory, robot="ur5", region=None, *, base=None, tcp=None, uni
     -------
     Placement
     """
-    import pinocchio as pin
-
     path = as_cartesian_path(trajectory, units)
     region = np.asarray(region, dtype=float)
     if region.shape != (4, 2) or not np.all(np.isfinite(region)):
@@ -153,7 +151,7 @@ def place_base(trajectory, robot="ur5", region=None, *, base=None, tcp=None, uni
         sols, closest = first_configurations(solver, targets[0], seeds)
         best = None
         for th in (sols or [closest]):
-            sol = solver.track(th, [pin.SE3(targets[k]) for k in idx], path.time[idx])
+            sol = solver.track(th, targets[idx], path.time[idx])
             score = _branch_score(solver, sol, path.time[idx], collisions=True)
             if best is None or score < best:
                 best = score

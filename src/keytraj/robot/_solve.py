@@ -7,19 +7,22 @@ Steps (each documented where it is done):
    ``T_world = base @ root_placement^-1``;
 2. the first sample is solved from several seeds (the description's reference
    posture and a Halton sequence over the joint ranges); the distinct solutions
-   are the candidate branches;
+   are the candidate branches (at most 8, spread out: on a redundant arm every
+   seed gives another point of the self-motion);
 3. each branch is followed along a subsample of the path (about 150 samples) and
-   scored: samples missed, then joint jumps, then the worst margin
-   ``min(sigma_min / 0.1, limit distance / 0.1)``; the best one is followed along
-   every sample (:meth:`keytraj.robot._ik.PoseSolver.track`), and the next ones
-   only if it fails where another might not;
+   scored: samples missed, then joint jumps and self-collisions, then the worst
+   margin ``min(sigma_min / 0.1, limit distance / 0.1)``; the best one is
+   followed along every sample (:meth:`keytraj.robot._ik.PoseSolver.track`), and
+   the next ones only if it fails where another might not;
 4. the checks of :mod:`keytraj.robot._checks`;
-5. with ``retime``, where the joint speed or acceleration limits bind, the
-   Cartesian trajectory is slowed uniformly (:func:`keytraj.limits.scale_time`,
-   the resampling of ``--retime``) by ``max(v / v_max, sqrt(a / a_max))`` over all
-   joints and solved again on the same branch, until it passes (at most 8 rounds,
-   and never more than 10 times slower: a path that needs more jumps or runs
-   through a singularity, which slowing down does not cure).
+5. with ``retime``, where the joint speed, acceleration or continuity checks
+   fail, the Cartesian trajectory is slowed uniformly
+   (:func:`keytraj.limits.scale_time`, the resampling of ``--retime``) by
+   ``max(v / v_max, sqrt(a / a_max))`` over all joints and samples (``v`` the
+   larger of the central difference and the step over its time) and solved
+   again on the same branch, until it passes (at most 8 rounds, and never more
+   than 10 times slower: a path that needs more jumps or runs through a
+   singularity, which slowing down does not cure).
 """
 from __future__ import annotations
 
@@ -37,8 +40,9 @@ from ._poses import UNIT_TO_METRES, pose_matrix, pose_vector, trajectory_poses
 
 __all__ = ["JointTrajectory", "Feasibility", "CartesianPath", "solve", "as_cartesian_path"]
 
-#: Samples the candidate branches are compared on.
+#: Samples the candidate branches are compared on, and how many are compared.
 COARSE_SAMPLES = 150
+MAX_BRANCHES = 8
 #: Margins at which a branch counts as comfortable (singular value, range fraction).
 SIGMA_REFERENCE = 0.1
 LIMIT_REFERENCE = 0.1
@@ -320,9 +324,7 @@ def first_configurations(solver: PoseSolver, target, seeds):
     closest : ndarray (n,)
         The seed result with the smallest position error (used when nothing converges).
     """
-    import pinocchio as pin
-
-    T = pin.SE3(target)
+    T = solver.pin.SE3(np.asarray(target, dtype=float))
     solutions, closest, best = [], None, np.inf
     for s in seeds:
         th, pe, re, ok, _, _ = solver.solve(s, T, max_iter=100)
@@ -370,6 +372,24 @@ def _colliding(solver, theta):
     return out
 
 
+def spread_out(configurations, k):
+    """At most ``k`` of ``configurations``, each the farthest (max-norm) from those kept.
+
+    The first is kept first; on a redundant arm, where every seed gives another
+    point of the self-motion, this keeps the ones far apart.
+    """
+    if len(configurations) <= k:
+        return list(configurations)
+    X = np.asarray(configurations)
+    keep = [0]
+    dist = np.max(np.abs(X - X[0]), axis=1)
+    while len(keep) < k:
+        i = int(np.argmax(dist))
+        keep.append(i)
+        dist = np.minimum(dist, np.max(np.abs(X - X[i]), axis=1))
+    return [configurations[i] for i in sorted(keep)]
+
+
 def follow_best_branch(solver, targets, time, *, n_seeds=16, max_tries=3):
     """Choose the branch and follow it along every sample (steps 2 and 3 of the module).
 
@@ -380,21 +400,19 @@ def follow_best_branch(solver, targets, time, *, n_seeds=16, max_tries=3):
         ``seeds``, ``candidates`` (first configurations found), ``chosen`` (index),
         ``first`` (the chosen first configuration, rad).
     """
-    import pinocchio as pin
-
     seeds = seed_configurations(solver.robot, n_seeds)
     candidates, closest = first_configurations(solver, targets[0], seeds)
-    starts = candidates if candidates else [closest]
+    starts = spread_out(candidates, MAX_BRANCHES) if candidates else [closest]
     N = len(targets)
     stride = max(1, int(np.ceil(N / COARSE_SAMPLES)))
     idx = np.unique(np.r_[np.arange(0, N, stride), N - 1])
-    coarse_targets = [pin.SE3(targets[k]) for k in idx]
+    coarse_targets = targets[idx]
     scores = []
     for th in starts:
         sol = solver.track(th, coarse_targets, time[idx])
         scores.append(_branch_score(solver, sol, time[idx], collisions=True))
     order = sorted(range(len(starts)), key=lambda i: scores[i])
-    full_targets = [pin.SE3(T) for T in targets]
+    full_targets = targets
     best, best_score, chosen = None, None, order[0]
     for i in order[:max_tries]:
         sol = solver.track(starts[i], full_targets, time)
@@ -526,9 +544,15 @@ def _feasibility(solver, time, sol, path, robot, base, tcp, min_singular_value,
 
 
 def required_joint_scale(time, theta, robot) -> float:
-    """``max(1, v / v_max, sqrt(a / a_max))`` over every joint and sample."""
+    """``max(1, v / v_max, sqrt(a / a_max))`` over every joint and sample.
+
+    ``v`` is both the central difference of :func:`joint_derivatives` and the step
+    between two samples over their time (the continuity check).
+    """
     v, a = joint_derivatives(time, theta)
-    s = float(np.max(np.abs(v) / robot.velocity))
+    step = np.abs(np.diff(theta, axis=0)) / np.diff(time)[:, None]
+    s = max(float(np.max(np.abs(v) / robot.velocity)),
+            float(np.max(step / robot.velocity)))
     if robot.acceleration is not None:
         s = max(s, float(np.sqrt(np.max(np.abs(a) / robot.acceleration))))
     return max(1.0, s)
@@ -537,11 +561,9 @@ def required_joint_scale(time, theta, robot) -> float:
 def _retime(solver, path, robot, base, tcp, feas, sol, first, tool_orientation,
             min_singular_value, self_collision, branch, where, free_axis):
     """Step 5 of the module notes."""
-    import pinocchio as pin
-
     from ..limits import scale_time
 
-    rate_checks = {"joint speed", "joint acceleration"}
+    rate_checks = {"joint speed", "joint acceleration", "continuity"}
     time = path.time
     total = 1.0
     for _ in range(MAX_RETIME_ROUNDS):
@@ -554,7 +576,7 @@ def _retime(solver, path, robot, base, tcp, feas, sol, first, tool_orientation,
         new_time, new_data, total = scale_time(path.time, path.data, total)
         slowed = CartesianPath(new_time, new_data, path.columns, path.units, path.source)
         targets, _ = targets_in_world(slowed, robot, base, tool_orientation=tool_orientation)
-        sol = solver.track(first, [pin.SE3(T) for T in targets], new_time)
+        sol = solver.track(first, targets, new_time)
         time = new_time
         feas = _feasibility(solver, time, sol, slowed, robot, base, tcp, min_singular_value,
                             self_collision, branch, where, free_axis, total)
