@@ -803,8 +803,11 @@ def batch(task_dirs, out_dir, scheduler, workers, serial, force, quiet, inputs, 
               help="roll,pitch,yaw (degrees) of the TCP for every sample, instead of the "
                    "trajectory's; default for positions only: 180,0,0 (pointing down).")
 @click.option("--free-tool-axis", is_flag=True,
-              help="Leave the rotation about the TCP's z axis free (a symmetric tool); it "
+              help="Leave the rotation about the tool axis free (a symmetric tool); it "
                    "is used to stay away from joint limits.")
+@click.option("--tool-axis", type=click.Choice(["z", "x", "y"]), default="z",
+              show_default=True,
+              help="The TCP frame's axis that is the tool's axis, for --free-tool-axis.")
 @click.option("--retime", is_flag=True,
               help="Slow the path down until the joint speed and acceleration limits hold.")
 @click.option("--max-joint-acc", default=None,
@@ -830,7 +833,7 @@ def batch(task_dirs, out_dir, scheduler, workers, serial, force, quiet, inputs, 
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors and warnings.")
 @handle_errors
 def robot(input_path, robot, urdf, tool_frame, base, tcp, units, tool_orientation,
-          free_tool_axis, retime, max_joint_acc, min_singular_value, region, output,
+          free_tool_axis, tool_axis, retime, max_joint_acc, min_singular_value, region, output,
           output_format, json_path, report_path, quiet):
     """Turn a trajectory (INPUT: keytraj learn's output or model) into robot joints.
 
@@ -844,58 +847,18 @@ def robot(input_path, robot, urdf, tool_frame, base, tcp, units, tool_orientatio
       keytraj robot gen.csv --units mm --robot ur5 --base=250,-300,0,0,0,90 \\
           --tcp 0,0,100,180,0,0 -o joints.csv --json summary.json --report robot.html
     """
-    import json
+    from .robot._run import run_robot
 
-    import numpy as np
-
-    from .robot._poses import parse_pose, parse_region
-
-    json_file = None if json_path in (None, "-") else Path(json_path)
-    check_targets([(output, "output", "bag" if output_format == "rosbag2" else "file"),
-                   (json_file, "JSON summary", "file"), (report_path, "report", "file")],
-                  inputs=[input_path])
-    try:
-        from .robot._models import import_pinocchio
-
-        import_pinocchio()
-        from .robot import solve as _solve  # noqa: F401
-    except ImportError as exc:
-        raise DataError(f"{input_path}: {exc}") from None
-    acc = None
-    if max_joint_acc is not None:
-        try:
-            acc = [float(v) for v in max_joint_acc.split(",")]
-        except ValueError:
-            raise click.BadParameter(f"should be numbers separated by commas, got "
-                                     f"{max_joint_acc!r}", param_hint="'--max-joint-acc'")
-    orient = None
-    if tool_orientation is not None:
-        orient = parse_pose("0,0,0," + tool_orientation, "--tool-orientation")[3:]
-    from .robot._run import solve_file
-
-    joints, feas, placement = solve_file(
-        input_path, output, robot=robot, urdf=urdf, tool_frame=tool_frame,
-        base=None if base is None else parse_pose(base, "--base"),
-        tcp=None if tcp is None else parse_pose(tcp, "--tcp"), units=units,
-        tool_orientation=orient, free_tool_axis=free_tool_axis, retime=retime,
-        max_joint_acc=acc, min_singular_value=min_singular_value,
-        region=None if region is None else parse_region(region),
-        output_format=output_format, json_path=json_path, report_path=report_path,
-        command=command_line())
-    if json_path == "-":
-        from .robot._io import summary_dict
-
-        click.echo(json.dumps(summary_dict(feas, placement), indent=2))
-    elif not quiet:
-        if placement is not None:
-            b = placement.base
-            click.echo("base: " + ",".join(f"{v:.6g}" for v in
-                                           np.r_[b[:3], np.rad2deg(b[3:])]))
-        click.echo(feas.summary())
-    if not feas.feasible:
-        raise DataError(f"{input_path}: {feas.error_line()}")
-    if not quiet and json_path != "-":
-        click.echo(f"wrote {output}")
+    run = run_robot(input_path, output, robot=robot, urdf=urdf, tool_frame=tool_frame,
+                    base=base, tcp=tcp, units=units, tool_orientation=tool_orientation,
+                    free_tool_axis=free_tool_axis, tool_axis=tool_axis, retime=retime,
+                    max_joint_acc=max_joint_acc, min_singular_value=min_singular_value,
+                    region=region, output_format=output_format, json_path=json_path,
+                    report_path=report_path, command=command_line())
+    for line in run.lines(quiet):
+        click.echo(line)
+    if run.error:
+        raise DataError(run.error)
 
 
 def main(argv=None):

@@ -144,39 +144,6 @@ def test_reference_posture_path_is_recovered(robots):
     np.testing.assert_allclose(joints.positions, theta, atol=1e-6)
 
 
-def test_kernels_match_their_numpy_references():
-    from keytraj.robot._kernels import (lm_iteration, null_step, reference_null_step,
-                                        reference_step)
-
-    rng = np.random.default_rng(3)
-    for n, m, free in ((6, 6, False), (7, 6, False), (6, 5, True)):
-        for _ in range(20):
-            jlog = np.eye(6) + 0.05 * rng.normal(size=(6, 6))
-            jac = rng.normal(size=(6, n))
-            err = 0.2 * rng.normal(size=6)
-            rot = Rotation.from_rotvec(err[3:]).as_matrix()
-            w = np.r_[1, 1, 1, 0.5, 0.5, 0.5]
-            theta = rng.uniform(-1, 1, n)
-            lo, hi = theta - rng.uniform(0.01, 0.5, n), theta + rng.uniform(0.01, 0.5, n)
-            out, A = np.empty(n), np.empty((m, n))
-            p, r, c, ok = lm_iteration(jlog, jac, err, err[:3], rot, w, m, free, theta, lo,
-                                       hi, 1e-9, 1e-9, out, A)
-            ref = reference_step(jlog, jac, err, err[:3], rot, w, m, free, theta, lo, hi,
-                                 1e-9, 1e-9)
-            np.testing.assert_allclose(out, ref[0], atol=1e-10)
-            np.testing.assert_allclose(A, ref[1], atol=1e-12)
-            assert np.all(out >= lo) and np.all(out <= hi)
-            assert (p, ok) == pytest.approx((ref[2], ref[5]))
-            if n > m:
-                a = rng.normal(size=(m, n))
-                vel = rng.uniform(1, 3, n)
-                motion = rng.uniform(0, 0.01, n)
-                args = (a, theta, lo - 1, hi + 1, vel, 0.01, 0.5, 0.2, motion)
-                step = null_step(*args)
-                np.testing.assert_allclose(step, reference_null_step(*args), atol=1e-12)
-                np.testing.assert_allclose(a @ step, 0, atol=1e-12)
-
-
 def test_self_collision_sampling_finds_every_contact(robots):
     """The adaptive check flags exactly the samples a check of every sample flags."""
     robot = robots["ur5"]

@@ -7,12 +7,13 @@ the previous sample (extrapolated: ``2 theta_{k-1} - theta_{k-2}``):
 
 * error ``e = log6(T(theta)^-1 T_target)``, the twist from the tool centre point
   to the target in the TCP frame, linear part first;
-* its Jacobian ``A = Jlog6(T_target^-1 T(theta)) J_tcp``, with ``J_tcp`` the TCP
-  frame's Jacobian in its own frame (``forwardKinematics``,
-  ``computeFrameJacobian(..., LOCAL)``); along the path, where every start is
-  within a sample of its solution, ``A = J_tcp`` (``Jlog6 = I + O(|e|)``: the
-  same quadratic convergence, and the same matrix at a solution), and the error
-  is computed in a kernel (:func:`keytraj.robot._kernels.se3_error`);
+* its Jacobian ``A = J_tcp``, the TCP frame's Jacobian in its own frame
+  (``forwardKinematics``, ``computeFrameJacobian(..., LOCAL)``), without the
+  factor ``Jlog6(T_target^-1 T(theta))`` of the exact derivative: ``Jlog6 = I +
+  O(|e|)``, so the step converges quadratically all the same near a solution
+  and is the same matrix at one; from far seeds it converges as often
+  (benchmarks/README.md), and it saves Pinocchio's ``SE3`` calls: the error is
+  computed in a kernel (:func:`keytraj.robot._kernels.se3_error`);
 * the step solves ``(A^T W A + lambda I) dtheta = A^T W e`` with
   ``W = diag(1, 1, 1, L^2, L^2, L^2)`` (an angle counts as the arc it sweeps at the
   robot's reach ``L``) and the Levenberg-Marquardt damping of Sugihara (2011,
@@ -23,8 +24,11 @@ the previous sample (extrapolated: ``2 theta_{k-1} - theta_{k-2}``):
 * joint limits are constraints: a joint a step would take past its limit is put
   on the limit and left out of the step, which is solved again for the others;
 * with ``free_axis`` the rotation about the TCP's tool axis is not a task (5
-  rows).  The tool axis is the TCP's z, or its x or y (``tool_axis``): the solver
-  then works in a TCP frame turned so that its z is that axis.
+  rows): the target is first turned about its own tool axis to the TCP's
+  rotation about it, so that the error is the smallest rotation aligning the two
+  axes, and the solution does not depend on the target's rotation about its
+  axis at all.  The tool axis is the TCP's z, or its x or y (``tool_axis``): the
+  solver then works in a TCP frame turned so that its z is that axis.
 
 Where the arm is redundant (7 joints, or 6 with a free tool axis) the warm start
 is first order in the null space of the task: the task part ``A^+ A`` of the
@@ -56,7 +60,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import clip_into, lm_iteration, null_step, track_iteration
+from ._kernels import clip_into, lm_iteration, null_step
 from ._models import RobotModel, import_pinocchio
 
 __all__ = ["PathSolution", "PoseSolver", "TOOL_AXES"]
@@ -163,28 +167,18 @@ class PoseSolver:
         return np.ascontiguousarray(np.asarray(targets, dtype=float) @ self.turn)
 
     # ------------------------------------------------------------------ one iteration
-    def _iterate(self, theta, target, out_theta, out_a, exact):
-        """Errors at ``theta``; the next step in ``out_theta``, the Jacobian in ``out_a``.
-
-        ``target``: a ``pinocchio.SE3`` when ``exact`` (with ``Jlog6``), else (4, 4).
-        """
+    def _iterate(self, theta, target, out_theta, out_a):
+        """Errors at ``theta`` for ``target`` (4, 4); the next step in ``out_theta``, the
+        Jacobian in ``out_a`` (:func:`keytraj.robot._kernels.lm_iteration`)."""
         pin = self.pin
         q = self.q(theta)
         pin.forwardKinematics(self.model, self.data, q)
         M = pin.updateFramePlacement(self.model, self.data, self.fid)
         J = pin.computeFrameJacobian(self.model, self.data, q, self.fid, pin.LOCAL)
-        if not exact:
-            return track_iteration(M.homogeneous, target, J, self.w, self.m, self.free_axis,
-                                   theta, self.lo, self.hi, self.tol_p, self.tol_r,
-                                   out_theta, out_a)
-        iMd = M.actInv(target)
-        err = pin.log6(iMd).vector
-        jlog = pin.Jlog6(iMd.inverse())
-        return lm_iteration(jlog, J, err, iMd.translation, iMd.rotation, self.w, self.m,
-                            self.free_axis, theta, self.lo, self.hi, self.tol_p, self.tol_r,
-                            out_theta, out_a)
+        return lm_iteration(M.homogeneous, target, J, self.w, self.m, self.free_axis, theta,
+                            self.lo, self.hi, self.tol_p, self.tol_r, out_theta, out_a)
 
-    def _newton(self, start, target, max_iter, out_theta, out_a, exact):
+    def _newton(self, start, target, max_iter, out_theta, out_a):
         """Newton steps from ``start``; the result in ``out_theta``, its Jacobian in ``out_a``.
 
         Returns ``(position_error, rotation_error, converged, iterations)``.
@@ -197,7 +191,7 @@ class PoseSolver:
         best_p = best_r = np.inf
         stall = 0
         for it in range(max_iter + 1):
-            p_err, r_err, cost, ok = self._iterate(cur, target, nxt, out_a, exact)
+            p_err, r_err, cost, ok = self._iterate(cur, target, nxt, out_a)
             if ok:
                 out_theta[:] = cur
                 return p_err, r_err, True, it
@@ -219,9 +213,7 @@ class PoseSolver:
         self._best_a = np.empty((self.m, self.n))
 
     def solve(self, theta, target, *, max_iter=30):
-        """Newton steps from ``theta`` to ``target`` ((4, 4) or ``pinocchio.SE3``).
-
-        The exact Jacobian (with ``Jlog6``): for starts far from the solution.
+        """Newton steps from ``theta`` to ``target`` (4, 4), in Pinocchio's world frame (m).
 
         Returns
         -------
@@ -232,13 +224,10 @@ class PoseSolver:
         jacobian : ndarray (m, n)
         iterations : int
         """
-        pin = self.pin
-        T = target if isinstance(target, pin.SE3) else pin.SE3(np.asarray(target, dtype=float))
-        T = T * pin.SE3(self.turn)
+        T = self.task_targets(np.asarray(target, dtype=float)[None])[0]
         self._allocate()
         out, A = np.empty(self.n), np.empty((self.m, self.n))
-        p, r, ok, it = self._newton(np.asarray(theta, dtype=float), T, max_iter, out, A,
-                                    True)
+        p, r, ok, it = self._newton(np.asarray(theta, dtype=float), T, max_iter, out, A)
         return out, p, r, ok, A, it
 
     # ------------------------------------------------------------------ a whole path
@@ -286,5 +275,5 @@ class PoseSolver:
             elif k >= 1:
                 guess = theta_out[k - 1]     # do not extrapolate out of a failed sample
             p_out[k], r_out[k], ok[k], iters[k] = self._newton(
-                guess, targets[k], max_iter, theta_out[k], jac[k], False)
+                guess, targets[k], max_iter, theta_out[k], jac[k])
         return PathSolution(theta_out, p_out, r_out, ok, jac, iters)

@@ -17,12 +17,14 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["lm_iteration", "track_iteration", "se3_error", "clip_into", "null_step",
+__all__ = ["lm_iteration", "se3_error", "clip_into", "null_step",
            "spaced_samples",
            "reference_step", "reference_null_step"]
 
 #: Below this rotation angle (rad) the logarithm uses its Taylor series.
 _SMALL_ANGLE = 1e-4
+#: Below this angle (rad) the factor of the linear part of log6 uses its series.
+_SERIES_ANGLE = 1e-2
 #: Within this of pi (rad) the rotation axis is read from the symmetric part.
 _NEAR_PI = 1e-3
 
@@ -71,52 +73,9 @@ def _cholesky_solve(H, g, k):
 
 
 @numba.njit(cache=True)
-def lm_iteration(jlog, jac, err, trans, rot, w, m, free_axis, theta, lo, hi, tol_p, tol_r,
-                 out_theta, out_a):
-    """Errors of ``theta``, and the next damped, limit-constrained step (see ``_ik``).
-
-    Parameters
-    ----------
-    jlog : ndarray (6, 6)
-        ``Jlog6`` of the inverse of the error transform.
-    jac : ndarray (6, n)
-        The TCP frame's Jacobian in its own frame.
-    err : ndarray (6,)
-        ``log6`` of the error transform (linear, angular).
-    trans, rot : ndarray (3,), (3, 3)
-        The error transform's translation and rotation.
-    w : ndarray (6,)
-        Row weights.
-    m : int
-        Task rows (6, or 5 with a free tool axis).
-    free_axis : bool
-    theta, lo, hi : ndarray (n,)
-    tol_p, tol_r : float
-    out_theta : ndarray (n,)
-        Receives the next angles (``theta`` itself when converged).
-    out_a : ndarray (m, n)
-        Receives the task Jacobian ``jlog[:m] @ jac``.
-
-    Returns
-    -------
-    position_error, rotation_error, cost : float
-    converged : bool
-    """
-    n = theta.shape[0]
-    for i in range(m):
-        for j in range(n):
-            s = 0.0
-            for p in range(6):
-                s += jlog[i, p] * jac[p, j]
-            out_a[i, j] = s
-    return _damped_step(err, trans, rot, w, m, free_axis, theta, lo, hi, tol_p, tol_r,
-                        out_theta, out_a)
-
-
-@numba.njit(cache=True)
 def _damped_step(err, trans, rot, w, m, free_axis, theta, lo, hi, tol_p, tol_r, out_theta,
                  out_a):
-    """The step of :func:`lm_iteration` once the task Jacobian ``out_a`` is filled."""
+    """The step of :func:`lm_iteration` once the error and task Jacobian are known."""
     n = theta.shape[0]
     p_err = math.sqrt(trans[0] ** 2 + trans[1] ** 2 + trans[2] ** 2)
     if free_axis:
@@ -204,17 +163,19 @@ def clip_into(theta, lo, hi):
 def _log3(R, out):
     """The rotation vector of ``R`` (3, 3) into ``out`` (3,); returns its angle.
 
-    ``theta / (2 sin theta) vee(R - R^T)``, with the Taylor series
+    ``theta / (2 sin theta) vee(R - R^T)``, the angle from ``atan2`` of the skew
+    and the trace parts, with the Taylor series
     ``(1 + theta^2 / 6) / 2`` of the factor below :data:`_SMALL_ANGLE`, and within
     :data:`_NEAR_PI` of pi the axis from the symmetric part (``R = 2 u u^T - I``
     at pi), signed by the skew part.
     """
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    c = min(1.0, max(-1.0, c))
-    theta = math.acos(c)
     vx = 0.5 * (R[2, 1] - R[1, 2])
     vy = 0.5 * (R[0, 2] - R[2, 0])
     vz = 0.5 * (R[1, 0] - R[0, 1])
+    sn = math.sqrt(vx * vx + vy * vy + vz * vz)
+    theta = math.atan2(sn, c)     # not acos(c): that loses half the digits near 0 and pi
+    c = min(1.0, max(-1.0, c))
     if theta < _SMALL_ANGLE:
         f = 1.0 + theta * theta / 6.0
     elif theta > math.pi - _NEAR_PI:
@@ -236,7 +197,7 @@ def _log3(R, out):
             out[i] = sign * theta * u[i] / norm
         return theta
     else:
-        f = theta / math.sin(theta)
+        f = theta / sn
     out[0] = f * vx
     out[1] = f * vy
     out[2] = f * vz
@@ -250,8 +211,9 @@ def se3_error(M, T, free_axis, out_err, out_trans, out_rot):
     ``out_err`` (6,) receives the twist, linear part first; ``out_trans`` (3,) and
     ``out_rot`` (3, 3) the translation and rotation of ``M^-1 T``.  The linear part
     is ``V(omega)^-1 p`` with ``V^-1 = I - [omega]/2 + c(theta) [omega]^2``,
-    ``c = (1 - theta sin(theta) / (2 (1 - cos theta))) / theta^2`` (its series
-    ``1/12 + theta^2/720`` for small angles).
+    ``c = (1 - (theta/2) cot(theta/2)) / theta^2`` (its series
+    ``1/12 + theta^2/720 + theta^4/30240`` below 0.01 rad, where the closed form
+    cancels).
 
     With ``free_axis`` the target is first turned about its own z axis to the
     TCP's rotation about it: ``omega`` is the smallest rotation taking the TCP's z
@@ -283,10 +245,12 @@ def se3_error(M, T, free_axis, out_err, out_trans, out_rot):
         w[2] = 0.0
     else:
         theta = _log3(out_rot, w)
-    if theta < _SMALL_ANGLE:
-        c = 1.0 / 12.0 + theta * theta / 720.0
+    if theta < _SERIES_ANGLE:
+        t2 = theta * theta
+        c = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
     else:
-        c = (1.0 - theta * math.sin(theta) / (2.0 * (1.0 - math.cos(theta)))) / (theta * theta)
+        h = 0.5 * theta
+        c = (1.0 - h * math.cos(h) / math.sin(h)) / (theta * theta)
     p = out_trans
     # [w] p and [w]^2 p
     wp0 = w[1] * p[2] - w[2] * p[1]
@@ -304,15 +268,36 @@ def se3_error(M, T, free_axis, out_err, out_trans, out_rot):
 
 
 @numba.njit(cache=True)
-def track_iteration(M, T, jac, w, m, free_axis, theta, lo, hi, tol_p, tol_r, out_theta,
-                    out_a):
-    """:func:`lm_iteration` from the TCP pose ``M`` and the target ``T`` (both (4, 4)).
+def lm_iteration(M, T, jac, w, m, free_axis, theta, lo, hi, tol_p, tol_r, out_theta, out_a):
+    """Errors of ``theta``, and the next damped, limit-constrained step (see ``_ik``).
 
     The task Jacobian is the TCP frame's own (``jac[:m]``), without ``Jlog6``:
     ``Jlog6(X) = I + O(|log X|)``, so the Newton step keeps its quadratic
-    convergence near a solution, and at a solution the two are the same.  Used
-    along a warm-started path; the first sample, from far seeds, uses the exact
-    :func:`lm_iteration`.
+    convergence near a solution, and at a solution the two are the same.
+
+    Parameters
+    ----------
+    M, T : ndarray (4, 4)
+        The TCP's pose at ``theta`` and the target, in the same frame.
+    jac : ndarray (6, n)
+        The TCP frame's Jacobian in its own frame (linear rows first).
+    w : ndarray (6,)
+        Row weights.
+    m : int
+        Task rows (6, or 5 with a free tool axis).
+    free_axis : bool
+        The rotation about the TCP's z is free (:func:`se3_error`).
+    theta, lo, hi : ndarray (n,)
+    tol_p, tol_r : float
+    out_theta : ndarray (n,)
+        Receives the next angles (``theta`` itself when converged).
+    out_a : ndarray (m, n)
+        Receives the task Jacobian.
+
+    Returns
+    -------
+    position_error, rotation_error, cost : float
+    converged : bool
     """
     err = np.empty(6)
     trans = np.empty(3)
@@ -436,9 +421,10 @@ def spaced_samples(theta, step):
 
 
 # ----------------------------------------------------------------------------- oracles
-def reference_step(jlog, jac, err, trans, rot, w, m, free_axis, theta, lo, hi, tol_p, tol_r):
-    """NumPy version of :func:`lm_iteration`: returns ``(theta, A, p, r, cost, converged)``."""
-    A = (jlog @ jac)[:m]
+def reference_step(jac, err, trans, rot, w, m, free_axis, theta, lo, hi, tol_p, tol_r):
+    """NumPy version of the step of :func:`lm_iteration` for a given error ``err`` (6,)
+    and error transform (``trans``, ``rot``): returns ``(theta, A, p, r, cost, converged)``."""
+    A = jac[:m]
     e = err[:m]
     W = w[:m]
     p_err = float(np.linalg.norm(trans))

@@ -116,7 +116,8 @@ def place_base(trajectory, robot="ur5", region=None, *, base=None, tcp=None, uni
     n_refine : int, default 4
         Candidates solved in full.
     **solve_options
-        ``free_tool_axis``, ``tool_orientation``, ``min_singular_value``, ...
+        ``free_tool_axis``, ``tool_axis``, ``tool_orientation``, ``retime``,
+        ``min_singular_value``, ...
 
     Returns
     -------
@@ -140,7 +141,8 @@ def place_base(trajectory, robot="ur5", region=None, *, base=None, tcp=None, uni
     bases = candidate_bases(region, orient[3], orient[4], n_candidates)
     near = _within_reach(path, robot, bases, float(np.linalg.norm(tcp_T[:3, 3])) * scale)
     solver = PoseSolver(robot, _scaled(tcp_T, scale),
-                        free_axis=bool(solve_options.get("free_tool_axis", False)))
+                        free_axis=bool(solve_options.get("free_tool_axis", False)),
+                        tool_axis=solve_options.get("tool_axis", "z"))
     N = path.data.shape[0]
     idx = np.unique(np.r_[np.linspace(0, N - 1, SCREEN_SAMPLES).round().astype(int)])
     seeds = seed_configurations(robot, SCREEN_SEEDS)

@@ -20,8 +20,8 @@ import numpy as np
 
 from .._validation import InputError
 
-__all__ = ["pose_matrix", "pose_vector", "parse_pose", "parse_region", "trajectory_poses",
-           "DEFAULT_TOOL_ORIENTATION", "UNIT_TO_METRES"]
+__all__ = ["pose_matrix", "pose_vector", "parse_pose", "parse_region", "parse_numbers",
+           "pose_text", "trajectory_poses", "DEFAULT_TOOL_ORIENTATION", "UNIT_TO_METRES"]
 
 #: The TCP orientation of a position-only trajectory: roll 180 deg (z down), radians.
 DEFAULT_TOOL_ORIENTATION = (np.pi, 0.0, 0.0)
@@ -94,6 +94,30 @@ def parse_pose(text, what="--base") -> np.ndarray:
         raise ValueError(f"{what} should be x,y,z,roll,pitch,yaw (angles in degrees) or x,y,z, "
                          f"got {text!r}.")
     return np.concatenate([values[:3], np.deg2rad(values[3:])])
+
+
+def parse_numbers(text, what) -> list[float]:
+    """``"a"`` or ``"a1,a2,..."`` as a list of floats; ``ValueError`` naming ``what``."""
+    try:
+        values = [float(p) for p in str(text).split(",")]
+    except ValueError:
+        values = None
+    if not values or not np.all(np.isfinite(values)):
+        raise ValueError(f"{what} should be numbers separated by commas, got {text!r}.")
+    return values
+
+
+def pose_text(pose) -> str:
+    """``"x,y,z,roll,pitch,yaw"`` of a 6-vector (angles radians) with angles in degrees,
+    6 significant digits: what ``--base`` and ``--tcp`` read back.
+
+    Examples
+    --------
+    >>> pose_text([250.0, -300.0, 0.0, 0.0, 0.0, np.pi / 2])
+    '250,-300,0,0,0,90'
+    """
+    v = np.asarray(pose, dtype=float)
+    return ",".join(f"{x:.6g}" for x in np.concatenate([v[:3], np.rad2deg(v[3:])]))
 
 
 def parse_region(text, what="--place-base") -> np.ndarray:

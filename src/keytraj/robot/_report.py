@@ -11,21 +11,89 @@ Sections, in order:
 4. **Margins** - the singularity margin (smallest singular value) with its
    threshold, and the distance to the nearest joint limit, along the path.
 
-Plotly figures with plotly.js inlined once, as :mod:`keytraj.report`.
+Self-contained: one page (:data:`PAGE`, a :class:`string.Template`) with its own
+style, plotly figures from ``Figure.to_html`` with fixed ids, plotly.js inlined
+once, in the first figure.
 """
 from __future__ import annotations
 
+import html
 from pathlib import Path
+from string import Template
 
 import numpy as np
 
 from .._runtime.files import atomic_write
 from .._version import __version__
-from ..report import _CSS, _Figures, _esc, _num, _table, _thin
 from ._poses import UNIT_TO_METRES
 from ._solve import pose_list
 
-__all__ = ["render_robot_report", "write_robot_report", "robot_poses"]
+__all__ = ["render_robot_report", "write_robot_report", "robot_poses", "PAGE"]
+
+#: Largest number of samples drawn per line (evenly spread, first and last kept).
+MAX_DISPLAY_POINTS = 1500
+
+PAGE = Template("""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<meta name="generator" content="keytraj $version">
+<title>keytraj robot report</title>
+<style>
+body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;margin:0 auto;max-width:1200px;
+padding:0 1.5em 3em;color:#222;line-height:1.4}
+h1{margin-top:.8em}h2{border-bottom:2px solid #ddd;padding-bottom:.2em;margin-top:2em}
+nav a{margin-right:1em}table{border-collapse:collapse;margin:.5em 0 1em;font-size:.9em}
+th,td{border:1px solid #ddd;padding:.25em .6em;text-align:left;vertical-align:top}
+td.num{text-align:right;font-variant-numeric:tabular-nums}th{background:#f4f4f4}
+pre{background:#f6f8fa;padding:.6em;overflow-x:auto;white-space:pre-wrap}
+.note{color:#777;font-style:italic}.figure{margin:1em 0}
+</style>
+</head><body>
+<h1>keytraj robot report</h1><nav>$nav</nav>
+$body
+</body></html>
+""")
+
+_PLOTLY_CONFIG = {"displaylogo": False, "responsive": True,
+                  "toImageButtonOptions": {"format": "png"}}
+
+
+def _thin(n, limit=MAX_DISPLAY_POINTS):
+    """Indices of at most ``limit`` evenly spread samples of ``n``, first and last kept."""
+    if n <= limit:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, limit).round().astype(int))
+
+
+def _cell(value):
+    """A table cell: numbers right-aligned with 4 significant digits, text escaped."""
+    if isinstance(value, (float, int, np.floating, np.integer)) and not isinstance(value, bool):
+        return f'<td class="num">{float(value):.4g}</td>'
+    return f"<td>{html.escape(str(value))}</td>"
+
+
+def _table(headers, rows, table_id):
+    head = "".join(f"<th>{html.escape(str(h))}</th>" for h in headers)
+    body = "".join("<tr>" + "".join(_cell(c) for c in r) + "</tr>" for r in rows)
+    return (f'<table id="{table_id}"><thead><tr>{head}</tr></thead>'
+            f"<tbody>{body}</tbody></table>")
+
+
+class _Figures:
+    """plotly figures as ``<div>`` snippets with fixed ids; plotly.js in the first only."""
+
+    def __init__(self):
+        self.count = 0
+
+    def html(self, fig, fig_id, height=480):
+        fig.update_layout(template="plotly_white", height=height,
+                          margin=dict(l=60, r=20, t=50, b=50))
+        self.count += 1
+        return ('<div class="figure">' + fig.to_html(
+            full_html=False, include_plotlyjs=self.count == 1, div_id=fig_id,
+            config=_PLOTLY_CONFIG, default_height=f"{height}px", default_width="100%")
+            + "</div>")
+
 
 #: Poses drawn along the path (fractions of its samples).
 POSE_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
@@ -74,15 +142,15 @@ def _summary(joints, feas, placement, command):
                      f"solved in full, worst margin {placement.margin:.3g}"))
     parts = ['<section id="summary"><h2>1. Summary</h2>']
     if command:
-        parts.append(f"<pre>{_esc(command)}</pre>")
-    parts.append(_table(["", ""], [list(r) for r in rows], table_id="robot-summary"))
+        parts.append(f"<pre>{html.escape(command)}</pre>")
+    parts.append(_table(["", ""], [list(r) for r in rows], "robot-summary"))
     parts.append(_table(["check", "result"], [[k, v] for k, v in feas.checks.items()],
-                        table_id="robot-checks"))
+                        "robot-checks"))
     if feas.violations:
         parts.append(_table(
             ["check", "from (s)", "to (s)", "worst at (s)", "reason"],
-            [[v.check, _num(v.start), _num(v.end), _num(v.peak_time), v.detail]
-             for v in feas.violations], table_id="robot-violations"))
+            [[v.check, v.start, v.end, v.peak_time, v.detail] for v in feas.violations],
+            "robot-violations"))
     else:
         parts.append('<p class="note">No violation: the robot can run this path.</p>')
     parts.append("</section>")
@@ -185,8 +253,6 @@ def render_robot_report(solver, joints, feas, path_xyz, *, placement=None, comma
     command : str, optional
         The command line, shown at the top.
     """
-    from plotly.offline import get_plotlyjs
-
     figs = _Figures()
     body = [_summary(joints, feas, placement, command),
             _robot_3d(figs, solver, joints, feas, np.asarray(path_xyz, dtype=float)),
@@ -194,17 +260,7 @@ def render_robot_report(solver, joints, feas, path_xyz, *, placement=None, comma
     nav = " ".join(f'<a href="#{a}">{t}</a>' for a, t in (
         ("summary", "Summary"), ("robot", "Robot"), ("joints", "Joints"),
         ("margins", "Margins")))
-    return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8">
-<meta name="viewport" content="width=device-width, initial-scale=1">
-<meta name="generator" content="keytraj {_esc(__version__)}">
-<title>keytraj robot report</title><style>{_CSS}</style>
-<script type="text/javascript">{get_plotlyjs()}</script>
-</head><body>
-<h1>keytraj robot report</h1><nav>{nav}</nav>
-{''.join(body)}
-</body></html>
-"""
+    return PAGE.substitute(version=html.escape(__version__), nav=nav, body="".join(body))
 
 
 def write_robot_report(path, solver, joints, feas, path_xyz, **kw) -> Path:

@@ -11,9 +11,13 @@ Steps (each documented where it is done):
    seed gives another point of the self-motion);
 3. each branch is followed along a subsample of the path (about 150 samples) and
    scored: samples missed, then joint jumps and self-collisions, then the worst
-   margin ``min(sigma_min / 0.1, limit distance / 0.1)``; the best one is
-   followed along every sample (:meth:`keytraj.robot._ik.PoseSolver.track`), and
-   the next ones only if it fails where another might not;
+   margin ``min(sigma_min / 0.1, limit distance / 0.1)`` up to 1 (comfortable);
+   margins within 0.05 of the best count as equal, and among equals the
+   earliest candidate is kept, the reference posture's first, so that a base
+   moved by a millimetre does not change the branch for a margin a hair
+   larger; the best one is followed along every
+   sample (:meth:`keytraj.robot._ik.PoseSolver.track`), and the next ones only
+   if it fails where another might not;
 4. the checks of :mod:`keytraj.robot._checks`;
 5. with ``retime``, where the joint speed, acceleration or continuity checks
    fail, the Cartesian trajectory is slowed uniformly
@@ -46,6 +50,11 @@ MAX_BRANCHES = 8
 #: Margins at which a branch counts as comfortable (singular value, range fraction).
 SIGMA_REFERENCE = 0.1
 LIMIT_REFERENCE = 0.1
+#: Branch margins are compared up to this (1: both comfortable), and as equal when
+#: within MARGIN_TIE of each other; then the earlier candidate (the reference
+#: posture's first) is kept.
+COMFORTABLE = 1.0
+MARGIN_TIE = 0.05
 #: Retiming rounds, and the largest slow-down retiming may apply.
 MAX_RETIME_ROUNDS = 8
 MAX_TIME_SCALE = 10.0
@@ -124,6 +133,8 @@ class Feasibility:
     tool_orientation : str
         Where the TCP orientation came from (``rpy``, ``quat``, ``fixed``, ``default``).
     free_tool_axis : bool
+    tool_axis : str
+        The TCP's axis that is free with ``free_tool_axis``.
     tcp_path : ndarray (N, 3)
         The TCP positions asked for, in the trajectory's frame and units (retimed
         when ``time_scale > 1``).
@@ -146,6 +157,7 @@ class Feasibility:
     branch: dict = field(default_factory=dict)
     tool_orientation: str = "rpy"
     free_tool_axis: bool = False
+    tool_axis: str = "z"
     tcp_path: np.ndarray = None
 
     def error_line(self) -> str:
@@ -184,6 +196,7 @@ class Feasibility:
             "checks": dict(self.checks), "units": self.units,
             "base": pose_list(self.base), "tcp": pose_list(self.tcp),
             "tool_orientation": self.tool_orientation, "free_tool_axis": self.free_tool_axis,
+            "tool_axis": self.tool_axis,
             "samples": int(len(self.position_error)),
             "max_position_error_mm": 1e3 * float(np.max(self.position_error)),
             "max_rotation_error_deg": float(np.rad2deg(np.max(self.rotation_error))),
@@ -324,10 +337,9 @@ def first_configurations(solver: PoseSolver, target, seeds):
     closest : ndarray (n,)
         The seed result with the smallest position error (used when nothing converges).
     """
-    T = solver.pin.SE3(np.asarray(target, dtype=float))
     solutions, closest, best = [], None, np.inf
     for s in seeds:
-        th, pe, re, ok, _, _ = solver.solve(s, T, max_iter=100)
+        th, pe, re, ok, _, _ = solver.solve(s, target, max_iter=100)
         if ok:
             th = _canonical(th, solver.lo, solver.hi)
             if all(np.max(np.abs(th - o)) > 1e-3 for o in solutions):
@@ -338,11 +350,12 @@ def first_configurations(solver: PoseSolver, target, seeds):
     return solutions, closest
 
 
-def _branch_score(solver, sol, time, *, collisions=False):
+def _branch_score(solver, sol, time, *, collisions=False, cap=np.inf):
     """(missed samples, jumps, -margin) of a followed branch: smaller is better.
 
     A jump is a step beyond twice what the speed limit allows; with ``collisions``
-    each sample in self-collision counts as a jump too.
+    each sample in self-collision counts as a jump too.  The margin is
+    ``min(sigma_min / 0.1, limit distance / 0.1)``, at most ``cap``.
     """
     robot = solver.robot
     missed = int(np.sum((sol.position_error > POSITION_TOLERANCE)
@@ -357,7 +370,7 @@ def _branch_score(solver, sol, time, *, collisions=False):
     lim = limit_margins(sol.theta, robot.lower, robot.upper)
     margin = min(float(sigma.min()) / SIGMA_REFERENCE,
                  float(np.min(lim)) / LIMIT_REFERENCE if np.isfinite(lim).any() else np.inf)
-    return missed, jumps, -margin
+    return missed, jumps, -min(margin, cap)
 
 
 def _colliding(solver, theta):
@@ -390,6 +403,21 @@ def spread_out(configurations, k):
     return [configurations[i] for i in sorted(keep)]
 
 
+def _preference(scores):
+    """Candidate indices, best first, from their :func:`_branch_score` tuples.
+
+    Fewest missed samples and jumps first; among those, margins within
+    :data:`MARGIN_TIE` of the best count as equal and the earliest candidate is
+    preferred (a margin a hair larger is no reason to change branch).
+    """
+    order = sorted(range(len(scores)), key=lambda i: scores[i])
+    head = scores[order[0]]
+    tied = [i for i in range(len(scores))
+            if scores[i][:2] == head[:2] and scores[i][2] <= head[2] + MARGIN_TIE]
+    first = min(tied)
+    return [first] + [i for i in order if i != first]
+
+
 def follow_best_branch(solver, targets, time, *, n_seeds=16, max_tries=3):
     """Choose the branch and follow it along every sample (steps 2 and 3 of the module).
 
@@ -410,13 +438,14 @@ def follow_best_branch(solver, targets, time, *, n_seeds=16, max_tries=3):
     scores = []
     for th in starts:
         sol = solver.track(th, coarse_targets, time[idx])
-        scores.append(_branch_score(solver, sol, time[idx], collisions=True))
-    order = sorted(range(len(starts)), key=lambda i: scores[i])
+        scores.append(_branch_score(solver, sol, time[idx], collisions=True,
+                                    cap=COMFORTABLE))
+    order = _preference(scores)
     full_targets = targets
     best, best_score, chosen = None, None, order[0]
     for i in order[:max_tries]:
         sol = solver.track(starts[i], full_targets, time)
-        score = _branch_score(solver, sol, time)
+        score = _branch_score(solver, sol, time, cap=COMFORTABLE)
         if best is None or score < best_score:
             best, best_score, chosen = sol, score, i
         if score[0] == 0 and score[1] == 0:
@@ -435,8 +464,8 @@ def _check_pose(value, name, default):
 
 
 def solve(trajectory, robot="ur5", *, base=None, tcp=None, units=None, tool_orientation=None,
-          free_tool_axis=False, retime=False, min_singular_value=0.01, n_seeds=16,
-          self_collision=True, urdf=None, tool_frame=None, max_joint_acc=None):
+          free_tool_axis=False, tool_axis="z", retime=False, min_singular_value=0.01,
+          n_seeds=16, self_collision=True, urdf=None, tool_frame=None, max_joint_acc=None):
     """Joint trajectory of ``robot`` for a Cartesian ``trajectory``, and its feasibility.
 
     Parameters
@@ -459,8 +488,12 @@ def solve(trajectory, robot="ur5", *, base=None, tcp=None, units=None, tool_orie
         One TCP orientation (radians) for every sample instead of the trajectory's;
         default for a position-only trajectory: z pointing down (roll = pi).
     free_tool_axis : bool, default False
-        The rotation about the TCP's z axis is free (a symmetric tool); the solver
-        uses it to stay away from the joint limits.
+        The rotation about the TCP's tool axis is free (a symmetric tool); the
+        solver uses it to stay away from the joint limits.  Position and the tool
+        axis' direction are still met.
+    tool_axis : {"z", "x", "y"}, default "z"
+        Which axis of the TCP frame is the tool's axis, for ``free_tool_axis``
+        (e.g. ``"y"`` for a recording whose tool frame has its y along the tool).
     retime : bool, default False
         Slow the path down until the joint speed and acceleration limits hold.
     min_singular_value : float, default 0.01
@@ -481,6 +514,8 @@ def solve(trajectory, robot="ur5", *, base=None, tcp=None, units=None, tool_orie
     ------
     InputError
         Unknown units, missing values, or columns without ``x, y, z``.
+    ValueError
+        A malformed pose, ``tool_orientation`` or ``tool_axis``.
     ImportError
         Without the ``robot`` extra (``pip install 'keytraj[robot]'``).
     """
@@ -497,35 +532,49 @@ def solve(trajectory, robot="ur5", *, base=None, tcp=None, units=None, tool_orie
             raise ValueError(f"tool_orientation should be (roll, pitch, yaw), got "
                              f"{tool_orientation.tolist()!r}.")
     scale = UNIT_TO_METRES[path.units]
-    solver = PoseSolver(robot, _scaled(tcp, scale), free_axis=free_tool_axis)
+    solver = PoseSolver(robot, _scaled(tcp, scale), free_axis=free_tool_axis,
+                        tool_axis=tool_axis)
     targets, where = targets_in_world(path, robot, base, tool_orientation=tool_orientation)
     sol, branch, first = follow_best_branch(solver, targets, path.time, n_seeds=n_seeds)
-    time, time_scale = path.time, 1.0
-    feas = _feasibility(solver, time, sol, path, robot, base, tcp, min_singular_value,
-                        self_collision, branch, where, free_tool_axis, time_scale)
+    task = _Task(solver, base, tcp, tool_orientation, min_singular_value, self_collision,
+                 branch, where)
+    time, feas = path.time, _feasibility(task, path.time, sol, path, 1.0)
     if retime:
-        time, sol, feas = _retime(solver, path, robot, base, tcp, feas, sol, first,
-                                  tool_orientation, min_singular_value, self_collision,
-                                  branch, where, free_tool_axis)
+        time, sol, feas = _retime(task, path, feas, sol, first)
     joints = JointTrajectory(time, sol.theta, robot.joint_names, robot.name)
     return joints, feas
 
 
-def _feasibility(solver, time, sol, path, robot, base, tcp, min_singular_value,
-                 self_collision, branch, where, free_axis, time_scale):
+@dataclass
+class _Task:
+    """What :func:`solve` was asked, for the checks and the retiming rounds."""
+
+    solver: PoseSolver
+    base: np.ndarray
+    tcp: np.ndarray
+    tool_orientation: object
+    min_singular_value: float
+    self_collision: bool
+    branch: dict
+    where: str
+
+
+def _feasibility(task, time, sol, path, time_scale):
+    solver = task.solver
+    robot = solver.robot
     sigma = singular_values(sol.jacobian, solver.length)
     margins = limit_margins(sol.theta, robot.lower, robot.upper)
     margin = np.min(margins, axis=1)
     collisions = None
     checks = {}
-    if not self_collision:
+    if not task.self_collision:
         checks["self-collision"] = "not checked: switched off"
     elif robot.geometry is None:
         checks["self-collision"] = f"not checked: {robot.collision_note}"
     else:
         collisions = collision_flags(solver, sol.theta)
     violations = check_path(time, sol.theta, sol.position_error, sol.rotation_error, sigma,
-                            robot, min_singular_value=min_singular_value,
+                            robot, min_singular_value=task.min_singular_value,
                             collisions=collisions)
     if robot.acceleration is None:
         checks["joint acceleration"] = ("not checked: the description has no acceleration "
@@ -537,9 +586,10 @@ def _feasibility(solver, time, sol, path, robot, base, tcp, min_singular_value,
     return Feasibility(
         feasible=not violations, violations=violations, position_error=sol.position_error,
         rotation_error=sol.rotation_error, sigma_min=sigma, limit_margin=margin,
-        checks=checks, time_scale=time_scale, base=base, tcp=tcp, units=path.units,
-        source=path.source, robot=robot.name, min_singular_value=min_singular_value,
-        branch=branch, tool_orientation=where, free_tool_axis=bool(free_axis),
+        checks=checks, time_scale=time_scale, base=task.base, tcp=task.tcp, units=path.units,
+        source=path.source, robot=robot.name, min_singular_value=task.min_singular_value,
+        branch=task.branch, tool_orientation=task.where, free_tool_axis=solver.free_axis,
+        tool_axis=solver.tool_axis,
         tcp_path=path.data[:, [list(path.columns).index(c) for c in "xyz"]].copy())
 
 
@@ -558,11 +608,11 @@ def required_joint_scale(time, theta, robot) -> float:
     return max(1.0, s)
 
 
-def _retime(solver, path, robot, base, tcp, feas, sol, first, tool_orientation,
-            min_singular_value, self_collision, branch, where, free_axis):
+def _retime(task, path, feas, sol, first):
     """Step 5 of the module notes."""
     from ..limits import scale_time
 
+    robot = task.solver.robot
     rate_checks = {"joint speed", "joint acceleration", "continuity"}
     time = path.time
     total = 1.0
@@ -575,9 +625,9 @@ def _retime(solver, path, robot, base, tcp, feas, sol, first, tool_orientation,
         total *= extra * (1.0 + 1e-9)
         new_time, new_data, total = scale_time(path.time, path.data, total)
         slowed = CartesianPath(new_time, new_data, path.columns, path.units, path.source)
-        targets, _ = targets_in_world(slowed, robot, base, tool_orientation=tool_orientation)
-        sol = solver.track(first, targets, new_time)
+        targets, _ = targets_in_world(slowed, robot, task.base,
+                                      tool_orientation=task.tool_orientation)
+        sol = task.solver.track(first, targets, new_time)
         time = new_time
-        feas = _feasibility(solver, time, sol, slowed, robot, base, tcp, min_singular_value,
-                            self_collision, branch, where, free_axis, total)
+        feas = _feasibility(task, time, sol, slowed, total)
     return time, sol, feas
