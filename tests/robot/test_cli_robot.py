@@ -1,5 +1,6 @@
 """keytraj robot on the command line: same result as the API, one-line errors, the extra."""
 import json
+import re
 import subprocess
 import sys
 import textwrap
@@ -12,7 +13,7 @@ from keytraj.cli import cli
 from keytraj.io import write_trajectory
 from keytraj.robot import CartesianPath, solve
 
-from robot_cases import PANEL_BASES, TCP
+from robot_cases import PANEL_BASES, PANEL_TCP as TCP
 
 pin = pytest.importorskip("pinocchio")
 
@@ -29,7 +30,7 @@ def panel_csv(small_model, tmp_path_factory):
 
 
 def test_cli_output_equals_the_api(panel_csv, tmp_path, small_model):
-    base, _ = PANEL_BASES["ur5"]
+    base = PANEL_BASES["ur5"]
     out, summary = tmp_path / "joints.csv", tmp_path / "summary.json"
     res = CliRunner().invoke(cli, ["robot", str(panel_csv), "--units", "mm", "--robot", "ur5",
                                    f"--base={_deg(np.array(base))}",
@@ -57,15 +58,17 @@ def test_infeasible_path_exits_2_with_one_line_and_writes_no_joints(panel_csv, t
                                    "--base=1500,1500,0,0,0,0", "--tcp", "0,0,100,180,0,0",
                                    "-o", str(out), "--json", str(summary)])
     assert res.exit_code == 2
-    lines = res.stderr.strip().splitlines() if hasattr(res, "stderr") else []
-    err = [ln for ln in res.output.splitlines() if ln.startswith("keytraj: error:")]
-    assert len(err) == 1 and err[0].startswith(f"keytraj: error: {panel_csv}: unreachable from ")
-    assert "beyond reach at" in err[0]
+    # stderr holds the one error line and nothing else; stdout the summary
+    assert res.stderr.count("\n") == 1, res.stderr
+    err = res.stderr.strip()
+    assert re.match(rf"^keytraj: error: {re.escape(str(panel_csv))}: unreachable from "
+                    r"\d+\.\d\d s to \d+\.\d\d s \(\d+ mm beyond reach at \d+\.\d\d s\)$",
+                    err), err
+    assert "NOT feasible" in res.stdout
     assert not out.exists()
     doc = json.loads(summary.read_text())
     assert doc["feasible"] is False
     assert all({"start", "end", "check", "message"} <= set(v) for v in doc["violations"])
-    del lines
 
 
 def test_units_must_be_known(panel_csv, tmp_path):
@@ -87,7 +90,7 @@ def test_rosbag2_holds_one_joint_trajectory(panel_csv, tmp_path, small_model):
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
-    base, _ = PANEL_BASES["ur5"]
+    base = PANEL_BASES["ur5"]
     bag = tmp_path / "joints_bag"
     res = CliRunner().invoke(cli, ["robot", str(panel_csv), "--units", "mm",
                                    f"--base={_deg(np.array(base))}",
@@ -108,7 +111,7 @@ def test_rosbag2_holds_one_joint_trajectory(panel_csv, tmp_path, small_model):
 
 
 def test_report_shows_the_robot_joints_and_margins(panel_csv, tmp_path):
-    base, _ = PANEL_BASES["ur5"]
+    base = PANEL_BASES["ur5"]
     report = tmp_path / "r.html"
     res = CliRunner().invoke(cli, ["robot", str(panel_csv), "--units", "mm",
                                    f"--base={_deg(np.array(base))}",

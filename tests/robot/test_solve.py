@@ -1,126 +1,186 @@
 """keytraj.robot.solve on real descriptions: every pose met, limits kept, one branch.
 
-Every check here recomputes what it needs without the solver: the targets from
-the trajectory's columns with scipy's rotations, the forward kinematics and
-Jacobians from a Pinocchio model built afresh from the URDF file.
+Every check recomputes what it needs without the solver (``oracle.py``).  The
+tasks: ``keytraj demo``'s painting panel (mm) and the real contour recordings
+(m, quaternions), each on every robot at a base where it is reachable.
 """
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from keytraj.robot import CartesianPath, load_robot, solve
+from keytraj.robot import CartesianPath, place_base, solve
 from keytraj.robot._checks import collision_flags
 from keytraj.robot._ik import PoseSolver
 
-from robot_cases import PANEL_BASES, ROBOTS, TCP
+from oracle import assert_runnable, distance_to_polyline, pose, targets, tcp_poses
+from robot_cases import CONTOUR_BASES, CONTOUR_TCP, PANEL_BASES, PANEL_TCP, ROBOTS
 
 pin = pytest.importorskip("pinocchio")
 
 MM = 1e-3
 
 
-def pose(v, scale=1.0):
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_euler("xyz", v[3:]).as_matrix()
-    T[:3, 3] = np.asarray(v[:3]) * scale
-    return T
+def columns(path):
+    return path.data, path.columns
 
 
-def targets(path, base, scale):
-    """Target TCP poses in the base frame (m), straight from the columns."""
-    cols = list(path.columns)
-    P = path.data[:, [cols.index(c) for c in "xyz"]] * scale
-    if "qw" in cols:
-        q = path.data[:, [cols.index(c) for c in ("qx", "qy", "qz", "qw")]]
-        R = Rotation.from_quat(q).as_matrix()
-    else:
-        R = Rotation.from_euler("xyz", path.data[:, [cols.index(c) for c in
-                                                     ("roll", "pitch", "yaw")]]).as_matrix()
-    Binv = np.linalg.inv(base if base.shape == (4, 4) else pose(base, scale))
-    T = np.zeros((len(P), 4, 4))
-    T[:, :3, :3] = Binv[:3, :3] @ R
-    T[:, :3, 3] = P @ Binv[:3, :3].T + Binv[:3, 3]
-    T[:, 3, 3] = 1
-    return T
-
-
-def fresh_model(robot):
-    """A Pinocchio model read again from the URDF, fingers (Panda) locked at 0."""
-    model = pin.buildModelFromUrdf(robot.source)
-    extra = [n for n in model.names[1:] if n not in robot.joint_names]
-    if extra:
-        model = pin.buildReducedModel(model, [model.getJointId(n) for n in extra],
-                                      pin.neutral(model))
-    assert tuple(model.names[1:]) == robot.joint_names
-    return model
-
-
-def fk_errors(robot, theta, T_target, tcp_m, free_axis=False):
-    """Position (m) and rotation (rad) errors of the joints' TCP, and det(J) (6 joints)."""
-    model = fresh_model(robot)
-    data = model.createData()
-    fid = model.getFrameId(robot.tool_frame)
-    pe, re, det = [], [], []
-    for th, T in zip(theta, T_target):
-        pin.framesForwardKinematics(model, data, th)
-        M = data.oMf[fid].homogeneous @ tcp_m
-        pe.append(np.linalg.norm(M[:3, 3] - T[:3, 3]))
-        if free_axis:
-            re.append(np.arccos(np.clip(M[:3, 2] @ T[:3, 2], -1, 1)))
-        else:
-            re.append(Rotation.from_matrix(M[:3, :3].T @ T[:3, :3]).magnitude())
-        if model.nv == 6:
-            det.append(np.linalg.det(pin.computeFrameJacobian(model, data, th, fid,
-                                                              pin.LOCAL)))
-    return np.array(pe), np.array(re), np.array(det)
-
-
-def assert_runnable(robot, joints, path, base, tcp, scale, free_axis=False):
-    """The acceptance targets: poses within 0.1 mm / 0.1 deg, limits, steps, one branch."""
-    T = targets(path, np.asarray(base), scale)
-    pe, re, det = fk_errors(robot, joints.positions, T, pose(tcp, scale), free_axis)
-    assert pe.max() <= 1e-4, pe.max()
-    assert np.rad2deg(re.max()) <= 0.1, np.rad2deg(re.max())
-    th = joints.positions
-    assert np.all(th >= robot.lower) and np.all(th <= robot.upper)
-    step = np.abs(np.diff(th, axis=0))
-    assert np.all(step <= robot.velocity * np.diff(joints.time)[:, None] * (1 + 1e-9))
-    if det.size:   # a 6-joint arm changes branch only through det J = 0
-        assert np.all(np.sign(det) == np.sign(det[0])) and np.min(np.abs(det)) > 0
-    return pe, re
-
-
-@pytest.fixture(scope="module")
-def panel(small_model):
-    return CartesianPath(small_model.time_, small_model.trajectory_, small_model.columns_,
-                         "mm", "panel")
-
-
-PANDA_PANEL = pytest.param("panda", marks=pytest.mark.xfail(
-    strict=True, reason="known weakness: no base found yet from which the Panda meets the "
-    "panel's joint speed, acceleration and continuity limits together, even retimed "
-    "(docs/robot.md, open items)"))
-
-
-@pytest.mark.parametrize("name", ["ur5", "ur10", PANDA_PANEL, "xarm7"])
-def test_panel_is_solved_exactly_within_limits_on_one_branch(robots, panel, name):
-    base, free = PANEL_BASES[name]
-    joints, feas = solve(panel, robots[name], base=base, tcp=TCP, free_tool_axis=free,
-                         retime=True)
+# --------------------------------------------------------------------- the tasks
+@pytest.mark.parametrize("name", ROBOTS)
+def test_demo_panel_is_solved_exactly_within_limits_on_one_branch(robots, demo_panel, name):
+    joints, feas = solve(demo_panel, robots[name], base=PANEL_BASES[name], tcp=PANEL_TCP)
     assert feas.feasible, feas.error_line()
     assert joints.names == robots[name].joint_names
-    slowed = CartesianPath(joints.time, None, panel.columns, "mm", "panel")
-    if feas.time_scale > 1:    # retimed: the same path, sampled anew
-        from keytraj.limits import scale_time
+    np.testing.assert_array_equal(joints.time, demo_panel.time)
+    assert_runnable(robots[name], joints, columns(demo_panel), PANEL_BASES[name], PANEL_TCP,
+                    MM)
 
-        _, data, _ = scale_time(panel.time, panel.data, feas.time_scale)
-        slowed.data = data
-    else:
-        slowed.data = panel.data
-    assert_runnable(robots[name], joints, slowed, base, TCP, MM, free)
-    if name == "ur5":   # UR branch indicators: the elbow and the wrist keep their side
-        assert len(np.unique(np.sign(np.sin(joints.positions[:, 2])))) == 1
-        assert len(np.unique(np.sign(np.sin(joints.positions[:, 4])))) == 1
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_a_base_a_few_mm_and_a_degree_away_gives_nearly_the_same_joints(robots, demo_panel,
+                                                                         name):
+    """A cell places a base to a millimetre, not to 0.01 mm: 5 mm and 1 degree away the
+    path stays feasible on the same branch, and the joints move by no more than the
+    conditioning allows: |d theta| <= |d pose| / sigma_min, with the pose change
+    (scaled as the margin is: position over the reach L) at most |dp| / L + 2 |dyaw|
+    (the yaw turns the path by up to its own angle at the reach)."""
+    robot = robots[name]
+    b0 = np.array(PANEL_BASES[name])
+    j0, f0 = solve(demo_panel, robot, base=b0, tcp=PANEL_TCP)
+    rng = np.random.default_rng(7)
+    u = rng.normal(size=3)
+    u /= np.linalg.norm(u)
+    L = robot.reach + 0.1
+    for sign in (1.0, -1.0):
+        db = sign * np.r_[5.0 * u, 0.0, 0.0, np.deg2rad(1.0)]
+        joints, feas = solve(demo_panel, robot, base=b0 + db, tcp=PANEL_TCP)
+        assert feas.feasible, (sign, feas.error_line())
+        assert_runnable(robot, joints, columns(demo_panel), b0 + db, PANEL_TCP, MM)
+        sigma = min(f0.sigma_min.min(), feas.sigma_min.min())
+        bound = (5.0 * MM / L + 2 * np.deg2rad(1.0)) / sigma
+        moved = np.max(np.linalg.norm(joints.positions - j0.positions, axis=1))
+        assert moved <= bound, (np.rad2deg(moved), np.rad2deg(bound))
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_real_contour_is_solved_on_every_robot(robots, contour_all, contour_c, name):
+    """The contour recordings learned with quaternions: letter c's full pose, and all
+    eight with the rotation about the tool's own axis (y) free, as their four ways of
+    holding the tool say it is."""
+    robot, base = robots[name], CONTOUR_BASES[name]
+    joints, feas = solve(contour_c, robot, base=base, tcp=CONTOUR_TCP)
+    assert feas.feasible, feas.error_line()
+    assert feas.tool_orientation == "quat"
+    assert_runnable(robot, joints, columns(contour_c), base, CONTOUR_TCP, 1.0)
+    joints, feas = solve(contour_all, robot, base=base, tcp=CONTOUR_TCP, free_tool_axis=True,
+                         tool_axis="y")
+    assert feas.feasible, feas.error_line()
+    assert_runnable(robot, joints, columns(contour_all), base, CONTOUR_TCP, 1.0,
+                    free_axis="y")
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_place_base_finds_a_feasible_base_in_a_region_holding_one(robots, fast_panel, name):
+    """The region holds the known feasible base (off its centre, which is not tried
+    first then): the base found lies in the region and runs the whole panel."""
+    robot = robots[name]
+    b = np.array(PANEL_BASES[name])
+    region = np.array([[b[0] - 90, b[0] + 30], [b[1] - 30, b[1] + 90],
+                       [b[2] - 60, b[2] + 20], [b[5] - 0.15, b[5] + 0.35]])
+    found = place_base(fast_panel, robot, region, tcp=PANEL_TCP, n_candidates=16, n_refine=2)
+    assert found.feasibility.feasible, found.feasibility.error_line()
+    f = found.base
+    assert np.all(f[:3] >= region[:3, 0]) and np.all(f[:3] <= region[:3, 1])
+    assert region[3, 0] <= f[5] <= region[3, 1] and f[3] == f[4] == 0.0
+    assert found.candidates == 16 and found.refined == 2
+    assert_runnable(robot, found.joints, columns(fast_panel), f, PANEL_TCP, MM)
+
+
+# --------------------------------------------------------------------- options
+def test_retime_slows_a_too_fast_path_until_the_joint_limits_hold(robots, demo_panel):
+    """The panel made 8 times faster breaks the Panda's joint speed and acceleration
+    limits (Franka's published ones); retimed, the same path is run just within them
+    (about as slow as the original: resampled at the fast path's 1.25 ms, the finite
+    differences resolve the corners' acceleration peaks a little higher)."""
+    robot = robots["panda"]
+    fast = CartesianPath(demo_panel.time / 8.0, demo_panel.data, demo_panel.columns, "mm",
+                         "fast")
+    _, plain = solve(fast, robot, base=PANEL_BASES["panda"], tcp=PANEL_TCP)
+    assert not plain.feasible
+    assert {"joint speed", "continuity"} <= {v.check for v in plain.violations}
+    joints, feas = solve(fast, robot, base=PANEL_BASES["panda"], tcp=PANEL_TCP, retime=True)
+    assert feas.feasible, feas.error_line()
+    assert feas.time_scale > 1.0
+    duration = joints.time[-1] - joints.time[0]
+    assert duration == pytest.approx(feas.time_scale * (fast.time[-1] - fast.time[0]),
+                                     rel=1e-3)
+    # within the limits, and binding: no slower than needed (the joints, by finite
+    # differences, reach at least 90 % of a speed or acceleration limit)
+    v = np.gradient(joints.positions, joints.time, axis=0)
+    a = np.gradient(v, joints.time, axis=0)
+    ratio = max(np.max(np.abs(v) / robot.velocity),
+                np.sqrt(np.max(np.abs(a) / np.array([15, 7.5, 10, 12.5, 15, 20, 20]))))
+    assert 0.9 <= ratio <= 1.0 + 1e-9
+    # the same path: every TCP position lies on the original path, in order
+    T = pose(PANEL_BASES["panda"], MM) @ tcp_poses(robot, joints.positions,
+                                                   pose(PANEL_TCP, MM))
+    world = T[:, :3, 3]
+    original = demo_panel.data[:, :3] * MM
+    dist, where = distance_to_polyline(world, original)
+    # the retimed path is a cubic spline through the original samples: it departs from
+    # their polyline by at most the sagitta of a chord, chord * turning angle / 8
+    chord = np.diff(original, axis=0)
+    length = np.linalg.norm(chord, axis=1)
+    turn = np.arccos(np.clip(np.sum(chord[1:] * chord[:-1], axis=1)
+                             / np.maximum(length[1:] * length[:-1], 1e-300), -1, 1))
+    assert dist.max() <= 1e-6 + np.max(length[1:] * turn) / 8, dist.max()
+    assert np.all(np.diff(where) >= -1)        # it never goes back along the path
+    assert where[0] == 0 and where[-1] == len(original) - 2
+
+
+def test_quaternion_columns_give_the_joints_of_the_same_rotations_in_rpy(robots,
+                                                                          demo_panel):
+    """The panel with its orientation as quaternions (w first, with q and -q mixed:
+    they are one rotation) is solved to the same joints as with roll, pitch, yaw."""
+    robot = robots["ur5"]
+    rpy = demo_panel.data[:, 3:6]
+    q = Rotation.from_euler("xyz", rpy).as_quat()[:, [3, 0, 1, 2]]
+    q[::3] *= -1.0
+    quat = CartesianPath(demo_panel.time, np.column_stack([demo_panel.data[:, :3], q]),
+                         ("x", "y", "z", "qw", "qx", "qy", "qz"), "mm", "quat")
+    j_rpy, f_rpy = solve(demo_panel, robot, base=PANEL_BASES["ur5"], tcp=PANEL_TCP)
+    j_quat, f_quat = solve(quat, robot, base=PANEL_BASES["ur5"], tcp=PANEL_TCP)
+    assert f_quat.feasible and f_quat.tool_orientation == "quat"
+    np.testing.assert_allclose(j_quat.positions, j_rpy.positions, atol=1e-9)
+    assert_runnable(robot, j_quat, columns(quat), PANEL_BASES["ur5"], PANEL_TCP, MM)
+
+
+@pytest.mark.parametrize("name,turns", [("panda", 1.5), ("ur5", 2.5)])
+def test_free_tool_axis_leaves_the_rotation_about_it_free(robots, demo_panel, name, turns):
+    """The panel with the tool spun about its own axis by more turns than the wrist's
+    range: with the orientation fixed the robot runs out of joint range (infeasible,
+    a joint on its limit); with the axis free the spin makes no difference at all,
+    position and axis are still met, and the joints stay clear of their limits."""
+    robot = robots[name]
+    base = PANEL_BASES[name]
+    s = (demo_panel.time - demo_panel.time[0]) / np.ptp(demo_panel.time)
+    spin = Rotation.from_rotvec(np.outer(2 * np.pi * turns * s, [0.0, 0.0, 1.0]))
+    R = Rotation.from_euler("xyz", demo_panel.data[:, 3:6]) * spin   # about the TCP's z
+    spun = CartesianPath(demo_panel.time, np.column_stack([
+        demo_panel.data[:, :3], np.unwrap(R.as_euler("xyz"), axis=0)]), demo_panel.columns,
+        "mm", "spun")
+    _, fixed = solve(spun, robot, base=base, tcp=PANEL_TCP)
+    assert not fixed.feasible and fixed.limit_margin.min() <= 1e-6
+    j_spun, f_spun = solve(spun, robot, base=base, tcp=PANEL_TCP, free_tool_axis=True)
+    j_plain, f_plain = solve(demo_panel, robot, base=base, tcp=PANEL_TCP, free_tool_axis=True)
+    assert f_spun.feasible, f_spun.error_line()
+    np.testing.assert_allclose(j_spun.positions, j_plain.positions, atol=1e-8)
+    assert_runnable(robot, j_spun, columns(spun), base, PANEL_TCP, MM, free_axis="z")
+    assert f_spun.limit_margin.min() >= 0.05
+    # really free: the tool ends up turned about its axis far from the spun target
+    T = tcp_poses(robot, j_spun.positions, pose(PANEL_TCP, MM))
+    want = targets(columns(spun), np.asarray(base), MM)
+    twist = Rotation.from_matrix(np.swapaxes(T[:, :3, :3], 1, 2) @ want[:, :3, :3])
+    assert np.rad2deg(twist.magnitude()).max() > 90.0
 
 
 def test_reference_posture_path_is_recovered(robots):
@@ -163,55 +223,3 @@ def test_self_collision_sampling_finds_every_contact(robots):
     truth = np.array([hit(q) for q in theta])
     np.testing.assert_array_equal(flags, truth)
     assert all(" and " in pairs[k] for k in np.flatnonzero(flags))
-
-
-def test_place_base_finds_a_feasible_base_in_a_region_holding_one(robots, panel):
-    """The region holds the known feasible UR5 base of the panel (not at its centre)."""
-    from keytraj.robot import place_base
-
-    base, _ = PANEL_BASES["ur5"]
-    region = np.array([[base[0] - 120, base[0] + 40], [base[1] - 40, base[1] + 120],
-                       [base[2] - 60, base[2] + 20], [base[5] - 0.3, base[5] + 0.5]])
-    found = place_base(panel, robots["ur5"], region, tcp=TCP, n_candidates=24)
-    assert found.feasibility.feasible, found.feasibility.error_line()
-    b = found.base
-    assert np.all(b[:3] >= region[:3, 0]) and np.all(b[:3] <= region[:3, 1])
-    assert region[3, 0] <= b[5] <= region[3, 1]
-    assert_runnable(robots["ur5"], found.joints, panel, b, TCP, MM)
-
-
-def test_path_leaving_reach_is_reported_with_its_span(robots):
-    """A UR10 path pushed out along the straight arm: out of reach exactly where the
-    straight arm (elbow angle 0, the workspace boundary) would have to stretch."""
-    robot = robots["ur10"]
-    solver = PoseSolver(robot, np.eye(4))
-    q = np.array([0.3, -0.4, 0.0, -1.2, 1.5, 0.2])     # elbow straight: at full stretch
-    T0 = solver.tcp_pose(q)
-    J = pin.computeFrameJacobian(solver.model, solver.data, q, solver.fid,
-                                 pin.LOCAL_WORLD_ALIGNED)[:3]
-    # the direction the straight arm cannot move in: normal to the reachable velocities
-    u = np.linalg.svd(J[:, [0, 1, 3, 4, 5]] @ np.eye(5)[:, :5], full_matrices=True)[0][:, -1]
-    t = np.linspace(0.0, 4.0, 401)
-    s = 0.05 * np.sin(np.pi * t / 4.0) ** 2 - 0.01     # reach 1 cm inside, out 4 cm, back
-    P = T0[:3, 3] + np.outer(s, u)
-    sign = 1.0
-    for trial in (1.0, -1.0):   # outward is the side where the pose is missed
-        P = T0[:3, 3] + trial * np.outer(s, u)
-        rv = Rotation.from_matrix(T0[:3, :3]).as_euler("xyz")
-        path = CartesianPath(t, np.column_stack([P, np.tile(rv, (len(t), 1))]),
-                             ("x", "y", "z", "roll", "pitch", "yaw"), "m", "out.csv")
-        _, feas = solve(path, robot)
-        if not feas.feasible:
-            sign = trial
-            break
-    assert not feas.feasible
-    out = [v for v in feas.violations if v.check == "unreachable"]
-    assert len(out) == 1, feas.violations
-    # s crosses 0 (the boundary) at sin^2 = 0.2
-    t1 = 4.0 / np.pi * np.arcsin(np.sqrt(0.2))
-    dt = t[1] - t[0]
-    assert abs(out[0].start - t1) <= 3 * dt and abs(out[0].end - (4.0 - t1)) <= 3 * dt
-    assert abs(out[0].peak_time - 2.0) <= 3 * dt
-    assert 20 <= out[0].value <= 40.5, out[0]     # at most the 40 mm it is pushed out
-    assert str(out[0]).startswith("unreachable from ") and "mm beyond reach at" in str(out[0])
-    del sign

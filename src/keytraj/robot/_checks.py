@@ -4,11 +4,14 @@ Every check turns a per-sample condition into spans of consecutive samples
 (:class:`RobotViolation`, "from A s to B s") with the worst value in each:
 
 ``unreachable``
-    The solver's closest pose misses the target by more than 0.1 mm or 0.1 deg
-    and no joint is on a limit: the pose lies outside the workspace.
+    The solver's closest pose misses the target by more than 0.1 mm or 0.1 deg,
+    and the same solver without joint limits misses it too: the pose lies outside
+    the workspace.
 ``joint limit``
-    The pose is missed and a joint sits on its position limit: the limit is what
-    stops the robot (the output never leaves the limits, which are constraints).
+    The pose is missed, but the solver without joint limits, followed along the
+    missed samples from where the path was last met, meets it: the limits of the
+    joints it takes past them are what stop the robot (the output never leaves
+    the limits, which are constraints).
 ``joint speed``, ``joint acceleration``
     ``|dtheta_j/dt|`` or ``|d2theta_j/dt2|`` (central finite differences,
     ``np.gradient``, as :mod:`keytraj.limits`) above the joint's limit.
@@ -35,7 +38,7 @@ from ..limits import _runs
 
 __all__ = ["RobotViolation", "POSITION_TOLERANCE", "ROTATION_TOLERANCE",
            "joint_derivatives", "check_path", "singular_values", "limit_margins",
-           "collision_flags"]
+           "collision_flags", "limiting_joints"]
 
 #: A target is met when the TCP is within 0.1 mm and 0.1 deg of it.
 POSITION_TOLERANCE = 1e-4
@@ -199,8 +202,36 @@ def collision_flags(solver, theta):
     return flags, pairs
 
 
+def limiting_joints(solver, theta, targets, time, missed):
+    """(N, n) bool: for each missed sample, the joints whose limits keep it from being met.
+
+    Every run of missed samples is followed again by the same solver without
+    position limits (:meth:`keytraj.robot._ik.PoseSolver.unlimited`), from the
+    joint angles of the sample before the run; where that meets the pose, the
+    joints it takes outside their limits are the limiting ones.  Where it misses
+    too, none (the pose is out of reach).
+
+    Parameters
+    ----------
+    solver : PoseSolver
+    theta : ndarray (N, n)
+    targets : ndarray (N, 4, 4)
+    time : ndarray (N,)
+    missed : ndarray (N,) bool
+    """
+    out = np.zeros(theta.shape, dtype=bool)
+    free = solver.unlimited()
+    lo, hi = solver.lo, solver.hi
+    for i, j in _runs(missed):
+        start = theta[i - 1] if i > 0 else theta[i]
+        sol = free.track(start, targets[i:j + 1], time[i:j + 1])
+        beyond = (sol.theta < lo) | (sol.theta > hi)
+        out[i:j + 1] = beyond & sol.converged[:, None]
+    return out
+
+
 def check_path(time, theta, position_error, rotation_error, sigma, robot, *,
-               min_singular_value=0.01, collisions=None) -> list[RobotViolation]:
+               min_singular_value=0.01, collisions=None, limiting=None) -> list[RobotViolation]:
     """Every violation of a solved path, in the order of :data:`ORDER`, then by time.
 
     Parameters
@@ -215,6 +246,9 @@ def check_path(time, theta, position_error, rotation_error, sigma, robot, *,
     min_singular_value : float
     collisions : (flags, pairs) or None
         From :func:`collision_flags`; None: not checked.
+    limiting : ndarray (N, n) bool, optional
+        The joints whose limits keep each missed pose from being met
+        (:func:`limiting_joints`); default: the joints sitting on a limit.
 
     Returns
     -------
@@ -225,7 +259,10 @@ def check_path(time, theta, position_error, rotation_error, sigma, robot, *,
     out = []
     missed = (position_error > POSITION_TOLERANCE) | (rotation_error > ROTATION_TOLERANCE)
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
-    on_limit = ((theta - lo) <= 1e-9 * span) | ((hi - theta) <= 1e-9 * span)
+    if limiting is None:
+        on_limit = ((theta - lo) <= 1e-9 * span) | ((hi - theta) <= 1e-9 * span)
+    else:
+        on_limit = np.asarray(limiting, dtype=bool)
     limited = missed & on_limit.any(axis=1)
     mm, deg = position_error * 1e3, np.rad2deg(rotation_error)
 

@@ -153,6 +153,16 @@ class PoseSolver:
         self.simple = robot._cont_q.size == 0
         self._eye = np.eye(6)
 
+    def unlimited(self) -> "PoseSolver":
+        """The same solver without joint position limits (to tell what a limit stops)."""
+        import copy
+
+        other = copy.copy(self)
+        other.lo = np.full(self.n, -np.inf)
+        other.hi = np.full(self.n, np.inf)
+        other.data = self.model.createData()
+        return other
+
     def q(self, theta) -> np.ndarray:
         """Pinocchio's configuration of joint angles ``theta``."""
         return theta if self.simple else self.robot.configuration(theta)

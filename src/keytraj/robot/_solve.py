@@ -37,7 +37,7 @@ import numpy as np
 from .._validation import InputError, check_float, check_int
 from ._checks import (ORDER, POSITION_TOLERANCE, ROTATION_TOLERANCE, RobotViolation,
                       check_path, collision_flags, joint_derivatives, limit_margins,
-                      singular_values)
+                      limiting_joints, singular_values)
 from ._ik import PoseSolver
 from ._models import RobotModel, load_robot
 from ._poses import UNIT_TO_METRES, pose_matrix, pose_vector, trajectory_poses
@@ -161,14 +161,9 @@ class Feasibility:
     tcp_path: np.ndarray = None
 
     def error_line(self) -> str:
-        """The first violation in one line, e.g. ``unreachable from 4.21 s to 4.80 s (...)``."""
-        if not self.violations:
-            return "feasible"
-        text = str(self.violations[0])
-        more = len(self.violations) - 1
-        if more:
-            text += f"; {more} more violation{'s' if more > 1 else ''}"
-        return text
+        """The first violation in one line, e.g. ``unreachable from 4.21 s to 4.80 s (38 mm
+        beyond reach at 4.50 s)``; :meth:`summary` and :meth:`to_dict` list them all."""
+        return str(self.violations[0]) if self.violations else "feasible"
 
     def summary(self) -> str:
         """A few lines for the terminal."""
@@ -538,7 +533,7 @@ def solve(trajectory, robot="ur5", *, base=None, tcp=None, units=None, tool_orie
     sol, branch, first = follow_best_branch(solver, targets, path.time, n_seeds=n_seeds)
     task = _Task(solver, base, tcp, tool_orientation, min_singular_value, self_collision,
                  branch, where)
-    time, feas = path.time, _feasibility(task, path.time, sol, path, 1.0)
+    time, feas = path.time, _feasibility(task, path.time, sol, path, targets, 1.0)
     if retime:
         time, sol, feas = _retime(task, path, feas, sol, first)
     joints = JointTrajectory(time, sol.theta, robot.joint_names, robot.name)
@@ -559,7 +554,7 @@ class _Task:
     where: str
 
 
-def _feasibility(task, time, sol, path, time_scale):
+def _feasibility(task, time, sol, path, targets, time_scale):
     solver = task.solver
     robot = solver.robot
     sigma = singular_values(sol.jacobian, solver.length)
@@ -573,9 +568,14 @@ def _feasibility(task, time, sol, path, time_scale):
         checks["self-collision"] = f"not checked: {robot.collision_note}"
     else:
         collisions = collision_flags(solver, sol.theta)
+    missed = ((sol.position_error > POSITION_TOLERANCE)
+              | (sol.rotation_error > ROTATION_TOLERANCE))
+    limiting = None
+    if missed.any():
+        limiting = limiting_joints(solver, sol.theta, targets, time, missed)
     violations = check_path(time, sol.theta, sol.position_error, sol.rotation_error, sigma,
                             robot, min_singular_value=task.min_singular_value,
-                            collisions=collisions)
+                            collisions=collisions, limiting=limiting)
     if robot.acceleration is None:
         checks["joint acceleration"] = ("not checked: the description has no acceleration "
                                         "limits (give --max-joint-acc)")
@@ -593,11 +593,12 @@ def _feasibility(task, time, sol, path, time_scale):
         tcp_path=path.data[:, [list(path.columns).index(c) for c in "xyz"]].copy())
 
 
-def required_joint_scale(time, theta, robot) -> float:
-    """``max(1, v / v_max, sqrt(a / a_max))`` over every joint and sample.
+def joint_rate_ratio(time, theta, robot) -> float:
+    """``max(v / v_max, sqrt(a / a_max))`` over every joint and sample.
 
     ``v`` is both the central difference of :func:`joint_derivatives` and the step
-    between two samples over their time (the continuity check).
+    between two samples over their time (the continuity check).  Slowing the path
+    down uniformly by this factor brings a fixed joint path just within its limits.
     """
     v, a = joint_derivatives(time, theta)
     step = np.abs(np.diff(theta, axis=0)) / np.diff(time)[:, None]
@@ -605,29 +606,51 @@ def required_joint_scale(time, theta, robot) -> float:
             float(np.max(step / robot.velocity)))
     if robot.acceleration is not None:
         s = max(s, float(np.sqrt(np.max(np.abs(a) / robot.acceleration))))
-    return max(1.0, s)
+    return s
 
 
 def _retime(task, path, feas, sol, first):
-    """Step 5 of the module notes."""
+    """Step 5 of the module notes: the smallest uniform slow-down that passes.
+
+    The slow-down is bracketed: ``low`` fails the rate checks, ``high`` passes.  Each
+    round tries ``scale * ratio * 1.005`` (:func:`joint_rate_ratio` of the last
+    solution, with 0.5 % headroom), or the middle of the bracket when that falls
+    outside it (the joint path of a redundant arm, or of a path too fast for the
+    null-space motion, changes with the timing), and stops once the bracket is
+    within 2 % or a passing solution uses 98 % of a limit.
+    """
     from ..limits import scale_time
 
     robot = task.solver.robot
     rate_checks = {"joint speed", "joint acceleration", "continuity"}
-    time = path.time
-    total = 1.0
+
+    def passes(f):
+        return not any(v.check in rate_checks for v in f.violations)
+
+    if passes(feas):
+        return path.time, sol, feas
+    low, high, best = 1.0, None, None
+    time, total = path.time, 1.0
     for _ in range(MAX_RETIME_ROUNDS):
-        if not any(v.check in rate_checks for v in feas.violations):
-            break
-        extra = required_joint_scale(time, sol.theta, robot)
-        if extra <= 1.0 or total * extra > MAX_TIME_SCALE:
-            break       # a jump or a singularity: slowing down is not the remedy
-        total *= extra * (1.0 + 1e-9)
-        new_time, new_data, total = scale_time(path.time, path.data, total)
+        guess = total * joint_rate_ratio(time, sol.theta, robot) * 1.005
+        top = MAX_TIME_SCALE if high is None else high
+        if not low < guess < top:
+            guess = np.sqrt(low * top)
+        new_time, new_data, total = scale_time(path.time, path.data, guess)
         slowed = CartesianPath(new_time, new_data, path.columns, path.units, path.source)
         targets, _ = targets_in_world(slowed, robot, task.base,
                                       tool_orientation=task.tool_orientation)
         sol = task.solver.track(first, targets, new_time)
         time = new_time
-        feas = _feasibility(task, time, sol, slowed, total)
-    return time, sol, feas
+        feas = _feasibility(task, time, sol, slowed, targets, total)
+        if passes(feas):
+            high, best = total, (time, sol, feas)
+            if joint_rate_ratio(time, sol.theta, robot) >= 0.98:
+                break
+        else:
+            low = total
+        if high is not None and high / low < 1.02:
+            break
+        if high is None and total >= MAX_TIME_SCALE:
+            break       # a jump or a singularity: slowing down is not the remedy
+    return best if best is not None else (time, sol, feas)
