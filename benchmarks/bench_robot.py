@@ -18,7 +18,11 @@ Prints one table (numbers for benchmarks/README.md):
   ``SE3`` operations and the damped step in NumPy (``reference_step``), to show
   why they are numba kernels;
 * ``pink``/``qp``: one Newton step through pink or a qpsolvers QP, if installed
-  (us per step), against one step of the kernel.
+  (us per step), against one step of the kernel;
+* ``seeds``: the first sample solved from 64 seeds with the exact Jacobian
+  (``Jlog6 J``, Pinocchio's ``log6``, the step in NumPy) and with the solver's
+  (``J`` alone, the error in the kernel): seeds converged and mean iterations,
+  the free-axis task too.
 
 Run: ``python benchmarks/bench_robot.py [--repeat 5]``.
 """
@@ -30,7 +34,6 @@ import platform
 import time
 
 import numpy as np
-
 
 #: Postures away from singularities that the benchmark paths swing around (rad).
 CENTRES = {"ur5": (0.3, -1.2, 1.6, -1.9, -1.5, 0.3), "ur10": (0.3, -1.2, 1.6, -1.9, -1.5, 0.3),
@@ -83,25 +86,23 @@ def numpy_track(solver, theta0, targets, t):
     from keytraj.robot import _ik
     from keytraj.robot._kernels import reference_step
 
-    eye = np.eye(6)
-
     def slow(M, T, jac, w, m, free, theta, lo, hi, tp, tr, out, A):
         iMd = pin.SE3(M).actInv(pin.SE3(T))
         err = pin.log6(iMd).vector
-        th, A_, p, r, c, ok = reference_step(eye, jac, err, iMd.translation, iMd.rotation, w,
+        th, A_, p, r, c, ok = reference_step(jac, err, iMd.translation, iMd.rotation, w,
                                              m, free, theta, lo, hi, tp, tr)
         out[:] = th
         A[:] = A_
         return p, r, c, ok
 
-    old = _ik.track_iteration
-    _ik.track_iteration = slow
+    old = _ik.lm_iteration
+    _ik.lm_iteration = slow
     try:
         t0 = time.perf_counter()
         solver.track(theta0, targets, t)
         return time.perf_counter() - t0
     finally:
-        _ik.track_iteration = old
+        _ik.lm_iteration = old
 
 
 def qp_step_us(solver, theta, target):
@@ -112,7 +113,7 @@ def qp_step_us(solver, theta, target):
 
         pin = solver.pin
         nxt, A = np.empty(solver.n), np.empty((solver.m, solver.n))
-        solver._iterate(theta, target, nxt, A, True)
+        solver._iterate(theta, target.homogeneous, nxt, A)
         q = solver.model
         err = pin.log6(solver.data.oMf[solver.fid].actInv(target)).vector
         solvers = [s for s in ("daqp", "quadprog", "proxqp") if s in qpsolvers.available_solvers]
@@ -147,6 +148,63 @@ def qp_step_us(solver, theta, target):
     except ImportError:
         pass
     return out
+
+
+def exact_newton(solver, theta, target, max_iter=100):
+    """The solver's Newton loop with the exact Jacobian Jlog6(T^-1 M) J (for comparison)."""
+    import pinocchio as pin
+
+    from keytraj.robot._kernels import reference_step
+
+    T = pin.SE3(solver.task_targets(target[None])[0])
+    theta = np.clip(theta, solver.lo, solver.hi)
+    best, stall = np.inf, 0
+    for it in range(max_iter + 1):
+        q = solver.q(theta)
+        pin.forwardKinematics(solver.model, solver.data, q)
+        M = pin.updateFramePlacement(solver.model, solver.data, solver.fid)
+        J = pin.computeFrameJacobian(solver.model, solver.data, q, solver.fid, pin.LOCAL)
+        iMd = M.actInv(T)
+        err = pin.log6(iMd).vector
+        if solver.free_axis:     # the swing, as the kernel: the error rotation about z dropped
+            from keytraj.robot._kernels import se3_error
+
+            e, tr, rot = np.empty(6), np.empty(3), np.empty((3, 3))
+            se3_error(M.homogeneous, T.homogeneous, True, e, tr, rot)
+            err = e
+            iMd = pin.SE3(pin.exp3(e[3:]), iMd.translation)
+        A = pin.Jlog6(iMd.inverse()) @ J
+        nxt, _, p, r, cost, ok = reference_step(A, err, iMd.translation, iMd.rotation,
+                                                solver.w, solver.m, solver.free_axis, theta,
+                                                solver.lo, solver.hi, solver.tol_p,
+                                                solver.tol_r)
+        if ok:
+            return True, it
+        if cost < best * (1 - 1e-9):
+            best, stall = cost, 0
+        else:
+            stall += 1
+            if stall >= 4:
+                return False, it
+        theta = nxt
+    return False, max_iter
+
+
+def seed_convergence(robot, target):
+    """(converged, mean iterations) from 64 seeds: exact Jacobian, then the solver's."""
+    from keytraj.robot._ik import PoseSolver
+    from keytraj.robot._solve import seed_configurations
+
+    rows = {}
+    for free in (False, True):
+        solver = PoseSolver(robot, np.eye(4), free_axis=free)
+        seeds = seed_configurations(robot, 64)
+        exact = [exact_newton(solver, s, target) for s in seeds]
+        ours = [solver.solve(s, target, max_iter=100) for s in seeds]
+        rows["free axis" if free else "full pose"] = (
+            sum(ok for ok, _ in exact), np.mean([it for _, it in exact]),
+            sum(r[3] for r in ours), np.mean([r[5] for r in ours]))
+    return rows
 
 
 def load():
@@ -209,17 +267,22 @@ def main():
         extra[name] = qp_step_us(solver, joints.positions[100], se3)
         nxt, A = np.empty(solver.n), np.empty((solver.m, solver.n))
         k = 2000
-        for label, target, exact in (("exact step (Jlog6)", se3, True),
-                                     ("path step (ours)", targets[101], False)):
-            c0 = time.process_time()
-            for _ in range(k):
-                solver._iterate(joints.positions[100], target, nxt, A, exact)
-            extra[name][label] = (time.process_time() - c0) / k * 1e6
+        c0 = time.process_time()
+        for _ in range(k):
+            solver._iterate(joints.positions[100], targets[101], nxt, A)
+        extra[name]["kernel step (ours)"] = (time.process_time() - c0) / k * 1e6
     print(f"# load average after: {load()}")
     print()
     print("us of CPU per Newton step (FK + Jacobian + step)")
     for name, row in extra.items():
         print(f"{name:6} " + ", ".join(f"{k}: {v:.1f}" for k, v in row.items()))
+    print()
+    print("first sample from 64 seeds: converged (mean iterations), exact Jlog6 J vs ours")
+    for name in names:
+        robot, solver, t, path = cases[name]
+        targets, _ = targets_in_world(path, robot, np.eye(4))
+        for task, (ce, ie, co, io) in seed_convergence(robot, targets[0]).items():
+            print(f"{name:6} {task:9}: exact {ce:2d} ({ie:.1f}), ours {co:2d} ({io:.1f})")
 
 
 if __name__ == "__main__":

@@ -14,14 +14,13 @@ import re
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from oracle import smallest_singular_value, tcp_poses
 from scipy.spatial.transform import Rotation
 
 from keytraj.cli import cli
 from keytraj.io import write_trajectory
 from keytraj.robot import CartesianPath, solve
 from keytraj.robot._ik import PoseSolver
-
-from oracle import smallest_singular_value, tcp_poses
 
 pin = pytest.importorskip("pinocchio")
 
@@ -179,9 +178,6 @@ def test_joint_acceleration_spans_are_where_the_joint_path_accelerates_too_much(
     assert max(v.value for v in spans) == pytest.approx(A * w * w, rel=0.01)
     # the same through the command line
     write_trajectory(path.source, path.time, path.data, path.columns)
-    from keytraj.robot import load_robot
-
-    del load_robot
     res = CliRunner().invoke(cli, ["robot", path.source, "--units", "m", "--robot", "ur5",
                                    "--max-joint-acc", f"{A * w * w / 2!r}",
                                    "-o", str(tmp_path / "j.csv")])

@@ -8,12 +8,12 @@ import textwrap
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from robot_cases import PANEL_BASES
+from robot_cases import PANEL_TCP as TCP
 
 from keytraj.cli import cli
 from keytraj.io import write_trajectory
 from keytraj.robot import CartesianPath, solve
-
-from robot_cases import PANEL_BASES, PANEL_TCP as TCP
 
 pin = pytest.importorskip("pinocchio")
 
@@ -154,3 +154,39 @@ def test_keytraj_help_does_not_import_pinocchio():
             "print('pinocchio' in sys.modules)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.stdout.strip().splitlines()[-1] == "False"
+
+
+def test_place_base_prints_the_base_in_the_units_of_base(panel_csv, tmp_path):
+    """--place-base on a region fixed in every coordinate: one candidate, the known
+    base, printed as --base reads it (degrees), and in the JSON summary."""
+    summary = tmp_path / "s.json"
+    res = CliRunner().invoke(cli, ["robot", str(panel_csv), "--units", "mm",
+                                   "--place-base", "230,733,-2,137", f"--tcp={_deg(np.array(TCP))}",
+                                   "-o", str(tmp_path / "j.csv"), "--json", str(summary)])
+    assert res.exit_code == 0, res.output
+    assert res.stdout.splitlines()[0] == "base: 230,733,-2,0,0,137"
+    doc = json.loads(summary.read_text())
+    assert doc["placement"]["candidates"] == 1 and doc["placement"]["feasible"] is True
+    np.testing.assert_allclose(doc["placement"]["base"], [230, 733, -2, 0, 0, 137])
+
+
+def test_tool_axis_and_joint_acceleration_options_reach_the_solver(panel_csv, tmp_path):
+    """--tool-axis x with --free-tool-axis, --max-joint-acc (checked, not "not checked");
+    a malformed --max-joint-acc is one line naming the option."""
+    summary = tmp_path / "s.json"
+    base = PANEL_BASES["ur5"]
+    res = CliRunner().invoke(cli, ["robot", str(panel_csv), "--units", "mm",
+                                   f"--base={_deg(np.array(base))}",
+                                   f"--tcp={_deg(np.array(TCP))}", "--free-tool-axis",
+                                   "--tool-axis", "x", "--max-joint-acc", "1000",
+                                   "-o", str(tmp_path / "j.csv"), "--json", str(summary), "-q"])
+    assert res.exit_code == 0 and res.output == ""
+    doc = json.loads(summary.read_text())
+    assert doc["free_tool_axis"] is True and doc["tool_axis"] == "x"
+    assert doc["checks"]["joint acceleration"] == "ok"      # checked: a limit was given
+    assert doc["max_rotation_error_deg"] <= 0.1             # the TCP's x axis is met
+    res = CliRunner().invoke(cli, ["robot", str(panel_csv), "--units", "mm",
+                                   "--max-joint-acc", "1,a", "-o", str(tmp_path / "j.csv")])
+    assert res.exit_code == 2
+    assert res.stderr.strip() == ("keytraj: error: --max-joint-acc should be numbers "
+                                  "separated by commas, got '1,a'.")

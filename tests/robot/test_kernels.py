@@ -3,8 +3,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from keytraj.robot._kernels import (clip_into, lm_iteration, null_step, reference_null_step,
-                                    reference_step, se3_error, spaced_samples)
+from keytraj.robot._kernels import (
+    clip_into,
+    lm_iteration,
+    null_step,
+    reference_null_step,
+    reference_step,
+    se3_error,
+    spaced_samples,
+)
 
 pin = pytest.importorskip("pinocchio")
 
@@ -82,7 +89,7 @@ def test_damped_step_matches_its_numpy_reference():
             theta = rng.uniform(-1, 1, n)
             lo, hi = theta - rng.uniform(0.01, 0.5, n), theta + rng.uniform(0.01, 0.5, n)
             out, A = np.empty(n), np.empty((m, n))
-            p, r, c, ok = lm_iteration(M, T, jac, w, m, free, theta, lo, hi, 1e-9, 1e-9, out, A)
+            p, _, _, ok = lm_iteration(M, T, jac, w, m, free, theta, lo, hi, 1e-9, 1e-9, out, A)
             err, trans, rot = np.empty(6), np.empty(3), np.empty((3, 3))
             se3_error(M, T, free, err, trans, rot)
             ref = reference_step(jac, err, trans, rot, w, m, free, theta, lo, hi, 1e-9, 1e-9)

@@ -6,14 +6,13 @@ tasks: ``keytraj demo``'s painting panel (mm) and the real contour recordings
 """
 import numpy as np
 import pytest
+from oracle import assert_runnable, distance_to_polyline, pose, targets, tcp_poses
+from robot_cases import CONTOUR_BASES, CONTOUR_TCP, PANEL_BASES, PANEL_TCP, ROBOTS
 from scipy.spatial.transform import Rotation
 
 from keytraj.robot import CartesianPath, place_base, solve
 from keytraj.robot._checks import collision_flags
 from keytraj.robot._ik import PoseSolver
-
-from oracle import assert_runnable, distance_to_polyline, pose, targets, tcp_poses
-from robot_cases import CONTOUR_BASES, CONTOUR_TCP, PANEL_BASES, PANEL_TCP, ROBOTS
 
 pin = pytest.importorskip("pinocchio")
 
@@ -147,7 +146,7 @@ def test_quaternion_columns_give_the_joints_of_the_same_rotations_in_rpy(robots,
     q[::3] *= -1.0
     quat = CartesianPath(demo_panel.time, np.column_stack([demo_panel.data[:, :3], q]),
                          ("x", "y", "z", "qw", "qx", "qy", "qz"), "mm", "quat")
-    j_rpy, f_rpy = solve(demo_panel, robot, base=PANEL_BASES["ur5"], tcp=PANEL_TCP)
+    j_rpy, _ = solve(demo_panel, robot, base=PANEL_BASES["ur5"], tcp=PANEL_TCP)
     j_quat, f_quat = solve(quat, robot, base=PANEL_BASES["ur5"], tcp=PANEL_TCP)
     assert f_quat.feasible and f_quat.tool_orientation == "quat"
     np.testing.assert_allclose(j_quat.positions, j_rpy.positions, atol=1e-9)
@@ -171,7 +170,7 @@ def test_free_tool_axis_leaves_the_rotation_about_it_free(robots, demo_panel, na
     _, fixed = solve(spun, robot, base=base, tcp=PANEL_TCP)
     assert not fixed.feasible and fixed.limit_margin.min() <= 1e-6
     j_spun, f_spun = solve(spun, robot, base=base, tcp=PANEL_TCP, free_tool_axis=True)
-    j_plain, f_plain = solve(demo_panel, robot, base=base, tcp=PANEL_TCP, free_tool_axis=True)
+    j_plain, _ = solve(demo_panel, robot, base=base, tcp=PANEL_TCP, free_tool_axis=True)
     assert f_spun.feasible, f_spun.error_line()
     np.testing.assert_allclose(j_spun.positions, j_plain.positions, atol=1e-8)
     assert_runnable(robot, j_spun, columns(spun), base, PANEL_TCP, MM, free_axis="z")

@@ -314,7 +314,7 @@ def check_path(time, theta, position_error, rotation_error, sigma, robot, *,
                 vals = values[:, c]
                 out += _span_violations(
                     what, time, vals > limits[c] * (1.0 + _RTOL), vals, limits[c], unit,
-                    lambda k, c=c, name=name, vals=vals: (
+                    lambda k, c=c, name=name, vals=vals, unit=unit, limits=limits: (
                         f"{name} {vals[k]:.3g} {unit} > {limits[c]:.3g} {unit}"), joint=name)
     low = sigma < min_singular_value
     out += _span_violations("singularity", time, low, -sigma, min_singular_value, "",

@@ -26,9 +26,18 @@ from .._validation import check_int
 from ._ik import PoseSolver
 from ._models import RobotModel, load_robot
 from ._poses import UNIT_TO_METRES, pose_matrix, pose_vector
-from ._solve import (LIMIT_REFERENCE, SIGMA_REFERENCE, _branch_score, _halton, _scaled,
-                     as_cartesian_path, first_configurations, seed_configurations, solve,
-                     targets_in_world)
+from ._solve import (
+    LIMIT_REFERENCE,
+    SIGMA_REFERENCE,
+    _branch_score,
+    _halton,
+    _scaled,
+    as_cartesian_path,
+    first_configurations,
+    seed_configurations,
+    solve,
+    targets_in_world,
+)
 
 __all__ = ["Placement", "place_base"]
 
@@ -76,11 +85,17 @@ def _margin(feas) -> float:
 
 
 def candidate_bases(region, roll, pitch, n):
-    """(n, 6) base poses: the region's centre, then Halton points (radians)."""
+    """(<= n, 6) base poses: the region's centre, then Halton points (radians).
+
+    Only the coordinates with a range vary; the others stay at their one value,
+    and repeated poses (a region fixed in every coordinate) are drawn once.
+    """
     region = np.asarray(region, dtype=float)
     lo, hi = region[:, 0], region[:, 1]
     pts = lo + (hi - lo) * _halton(max(n - 1, 0), 4)
     pts = np.vstack([0.5 * (lo + hi), pts])
+    _, first = np.unique(pts, axis=0, return_index=True)
+    pts = pts[np.sort(first)]
     return np.column_stack([pts[:, :3], np.full(len(pts), roll), np.full(len(pts), pitch),
                             pts[:, 3]])
 

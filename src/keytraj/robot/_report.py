@@ -39,14 +39,13 @@ PAGE = Template("""<!DOCTYPE html>
 <meta name="generator" content="keytraj $version">
 <title>keytraj robot report</title>
 <style>
-body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;margin:0 auto;max-width:1200px;
-padding:0 1.5em 3em;color:#222;line-height:1.4}
-h1{margin-top:.8em}h2{border-bottom:2px solid #ddd;padding-bottom:.2em;margin-top:2em}
-nav a{margin-right:1em}table{border-collapse:collapse;margin:.5em 0 1em;font-size:.9em}
-th,td{border:1px solid #ddd;padding:.25em .6em;text-align:left;vertical-align:top}
-td.num{text-align:right;font-variant-numeric:tabular-nums}th{background:#f4f4f4}
-pre{background:#f6f8fa;padding:.6em;overflow-x:auto;white-space:pre-wrap}
-.note{color:#777;font-style:italic}.figure{margin:1em 0}
+body{font:15px/1.45 system-ui,sans-serif;color:#1b1b1b;max-width:74rem;margin:auto;padding:0 1.2rem 2.5rem}
+h2{margin-top:1.8em;padding-bottom:.15em;border-bottom:1px solid #ccc}
+nav a{padding-right:.9em}
+table{border-collapse:collapse;font-size:.88em;margin:.4em 0 1em}
+td,th{padding:.2em .55em;border:1px solid #d8d8d8;text-align:left}
+th{background:#f2f2f2}td.num{text-align:right;font-variant-numeric:tabular-nums}
+pre{white-space:pre-wrap;background:#f5f5f5;padding:.5em}.note{color:#666}
 </style>
 </head><body>
 <h1>keytraj robot report</h1><nav>$nav</nav>
@@ -58,11 +57,10 @@ _PLOTLY_CONFIG = {"displaylogo": False, "responsive": True,
                   "toImageButtonOptions": {"format": "png"}}
 
 
-def _thin(n, limit=MAX_DISPLAY_POINTS):
-    """Indices of at most ``limit`` evenly spread samples of ``n``, first and last kept."""
-    if n <= limit:
-        return np.arange(n)
-    return np.unique(np.linspace(0, n - 1, limit).round().astype(int))
+def _every(n, limit=MAX_DISPLAY_POINTS):
+    """Every k-th of ``n`` sample indices, at most about ``limit``, the last included."""
+    step = max(1, -(-n // limit))
+    return np.r_[np.arange(0, n - 1, step), n - 1] if n > 1 else np.arange(n)
 
 
 def _cell(value):
@@ -79,20 +77,15 @@ def _table(headers, rows, table_id):
             f"<tbody>{body}</tbody></table>")
 
 
-class _Figures:
-    """plotly figures as ``<div>`` snippets with fixed ids; plotly.js in the first only."""
-
-    def __init__(self):
-        self.count = 0
-
-    def html(self, fig, fig_id, height=480):
-        fig.update_layout(template="plotly_white", height=height,
-                          margin=dict(l=60, r=20, t=50, b=50))
-        self.count += 1
-        return ('<div class="figure">' + fig.to_html(
-            full_html=False, include_plotlyjs=self.count == 1, div_id=fig_id,
-            config=_PLOTLY_CONFIG, default_height=f"{height}px", default_width="100%")
-            + "</div>")
+def _figure_div(fig, fig_id, height, with_plotlyjs):
+    """One figure as a ``<div>`` with a fixed id (no random uuid); plotly.js inlined
+    when ``with_plotlyjs`` (the page's first figure)."""
+    fig.update_layout(template="plotly_white", height=height,
+                      margin=dict(l=60, r=20, t=50, b=50))
+    div = fig.to_html(full_html=False, include_plotlyjs=bool(with_plotlyjs), div_id=fig_id,
+                      config=_PLOTLY_CONFIG, default_height=f"{height}px",
+                      default_width="100%")
+    return f'<div class="figure">{div}</div>'
 
 
 #: Poses drawn along the path (fractions of its samples).
@@ -157,11 +150,11 @@ def _summary(joints, feas, placement, command):
     return "".join(parts)
 
 
-def _robot_3d(figs, solver, joints, feas, path_xyz):
+def _robot_3d(solver, joints, feas, path_xyz):
     import plotly.graph_objects as go
 
     fig = go.Figure()
-    idx = _thin(len(joints.time))
+    idx = _every(len(joints.time))
     bad = np.zeros(len(joints.time), dtype=bool)
     for v in feas.violations:
         bad |= (joints.time >= v.start) & (joints.time <= v.end)
@@ -186,18 +179,17 @@ def _robot_3d(figs, solver, joints, feas, path_xyz):
                             f"({feas.units})",
                       scene=dict(aspectmode="data", xaxis_title="x", yaxis_title="y",
                                  zaxis_title="z"))
-    return ('<section id="robot"><h2>2. Robot</h2>' + figs.html(fig, "robot-3d", 620)
-            + "</section>")
+    return fig, "robot-3d", 620
 
 
-def _joints(figs, joints, robot):
+def _joints(joints, robot):
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
     n = len(joints.names)
     fig = make_subplots(rows=n, cols=1, shared_xaxes=True, subplot_titles=joints.names,
                         vertical_spacing=0.25 / max(n, 1))
-    idx = _thin(len(joints.time), 4000)
+    idx = _every(len(joints.time), 4000)
     t = joints.time[idx]
     deg = np.rad2deg(joints.positions[idx])
     for j in range(n):
@@ -213,18 +205,17 @@ def _joints(figs, joints, robot):
     fig.update_yaxes(title_text="deg")
     fig.update_xaxes(title_text="time (s)", row=n, col=1)
     fig.update_layout(title="Joint angles and their limits (dashed)")
-    return ('<section id="joints"><h2>3. Joints</h2>'
-            + figs.html(fig, "robot-joints", 170 * n + 80) + "</section>")
+    return fig, "robot-joints", 170 * n + 80
 
 
-def _margins(figs, joints, feas):
+def _margins(joints, feas):
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
     fig = make_subplots(rows=2, cols=1, shared_xaxes=True, subplot_titles=(
         "singularity margin: smallest singular value (linear rows / reach)",
         "distance to the nearest joint limit (fraction of its range)"))
-    idx = _thin(len(joints.time), 4000)
+    idx = _every(len(joints.time), 4000)
     t = joints.time[idx]
     fig.add_trace(go.Scatter(x=t, y=feas.sigma_min[idx], mode="lines", name="sigma_min"),
                   row=1, col=1)
@@ -234,8 +225,7 @@ def _margins(figs, joints, feas):
     lim = np.where(np.isfinite(feas.limit_margin), feas.limit_margin, np.nan)
     fig.add_trace(go.Scatter(x=t, y=lim[idx], mode="lines", name="limit margin"), row=2, col=1)
     fig.update_xaxes(title_text="time (s)", row=2, col=1)
-    return ('<section id="margins"><h2>4. Margins</h2>'
-            + figs.html(fig, "robot-margins", 560) + "</section>")
+    return fig, "robot-margins", 560
 
 
 def render_robot_report(solver, joints, feas, path_xyz, *, placement=None, command=None):
@@ -253,10 +243,14 @@ def render_robot_report(solver, joints, feas, path_xyz, *, placement=None, comma
     command : str, optional
         The command line, shown at the top.
     """
-    figs = _Figures()
-    body = [_summary(joints, feas, placement, command),
-            _robot_3d(figs, solver, joints, feas, np.asarray(path_xyz, dtype=float)),
-            _joints(figs, joints, solver.robot), _margins(figs, joints, feas)]
+    figures = [("robot", "2. Robot",
+                _robot_3d(solver, joints, feas, np.asarray(path_xyz, dtype=float))),
+               ("joints", "3. Joints", _joints(joints, solver.robot)),
+               ("margins", "4. Margins", _margins(joints, feas))]
+    body = [_summary(joints, feas, placement, command)]
+    for k, (anchor, title, (fig, fig_id, height)) in enumerate(figures):
+        body.append(f'<section id="{anchor}"><h2>{title}</h2>'
+                    f"{_figure_div(fig, fig_id, height, k == 0)}</section>")
     nav = " ".join(f'<a href="#{a}">{t}</a>' for a, t in (
         ("summary", "Summary"), ("robot", "Robot"), ("joints", "Joints"),
         ("margins", "Margins")))

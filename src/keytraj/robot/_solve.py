@@ -35,9 +35,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validation import InputError, check_float, check_int
-from ._checks import (ORDER, POSITION_TOLERANCE, ROTATION_TOLERANCE, RobotViolation,
-                      check_path, collision_flags, joint_derivatives, limit_margins,
-                      limiting_joints, singular_values)
+from ._checks import (
+    ORDER,
+    POSITION_TOLERANCE,
+    ROTATION_TOLERANCE,
+    check_path,
+    collision_flags,
+    joint_derivatives,
+    limit_margins,
+    limiting_joints,
+    singular_values,
+)
 from ._ik import PoseSolver
 from ._models import RobotModel, load_robot
 from ._poses import UNIT_TO_METRES, pose_matrix, pose_vector, trajectory_poses
