@@ -844,7 +844,7 @@ def robot(input_path, robot, urdf, tool_frame, base, tcp, units, tool_orientatio
 
     \b
     Example:
-      keytraj robot gen.csv --units mm --robot ur5 --base=250,-300,0,0,0,90 \\
+      keytraj robot gen.csv --units mm --robot ur5 --base=230,733,-2,0,0,137 \\
           --tcp 0,0,100,180,0,0 -o joints.csv --json summary.json --report robot.html
     """
     from .robot._run import run_robot

@@ -5,8 +5,11 @@ the forward kinematics and Jacobians with a Pinocchio model read afresh from the
 URDF file, the limits from that model.
 """
 import numpy as np
-import pinocchio as pin
+import pytest
 from scipy.spatial.transform import Rotation
+
+pin = pytest.importorskip("pinocchio", reason="the robot extra is not installed "
+                          "(pip install 'keytraj[robot]')")
 
 AXES = {"x": 0, "y": 1, "z": 2}
 

@@ -14,13 +14,14 @@ import re
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from oracle import smallest_singular_value, tcp_poses
 from scipy.spatial.transform import Rotation
 
 from keytraj.cli import cli
 from keytraj.io import write_trajectory
 from keytraj.robot import CartesianPath, solve
 from keytraj.robot._ik import PoseSolver
+
+from .oracle import smallest_singular_value, tcp_poses
 
 pin = pytest.importorskip("pinocchio")
 

@@ -8,12 +8,12 @@ import textwrap
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from robot_cases import PANEL_BASES
-from robot_cases import PANEL_TCP as TCP
 
 from keytraj.cli import cli
 from keytraj.io import write_trajectory
 from keytraj.robot import CartesianPath, solve
+
+from .robot_cases import PANEL_BASES, PANEL_TCP as TCP
 
 pin = pytest.importorskip("pinocchio")
 
@@ -190,3 +190,17 @@ def test_tool_axis_and_joint_acceleration_options_reach_the_solver(panel_csv, tm
     assert res.exit_code == 2
     assert res.stderr.strip() == ("keytraj: error: --max-joint-acc should be numbers "
                                   "separated by commas, got '1,a'.")
+
+
+def test_readme_runs_the_ur5_at_the_tested_base():
+    """The README's command places the UR5 where the tests show the panel feasible."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    m = re.search(r"keytraj robot keytraj-demo/panel_generalized\.csv --units mm --robot ur5"
+                  r" \\\n\s+--base=([-\d.,]+) --tcp ([-\d.,]+)", text)
+    assert m, "the README's keytraj robot example"
+    np.testing.assert_allclose([float(v) for v in m[1].split(",")],
+                               np.r_[PANEL_BASES["ur5"][:3], np.rad2deg(PANEL_BASES["ur5"][3:])])
+    np.testing.assert_allclose([float(v) for v in m[2].split(",")],
+                               np.r_[TCP[:3], np.rad2deg(TCP[3:])])

@@ -3,10 +3,11 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from robot_cases import ROBOTS
 from scipy.spatial.transform import Rotation
 
 from keytraj.robot import load_robot
+
+from .robot_cases import ROBOTS
 
 # Zero posture, from the manufacturers' published kinematic parameters (m):
 #   UR5  (a2, a3, d1, d4, d5, d6) = (-0.425, -0.39225, 0.089159, 0.10915, 0.09465, 0.0823):

@@ -6,13 +6,14 @@ tasks: ``keytraj demo``'s painting panel (mm) and the real contour recordings
 """
 import numpy as np
 import pytest
-from oracle import assert_runnable, distance_to_polyline, pose, targets, tcp_poses
-from robot_cases import CONTOUR_BASES, CONTOUR_TCP, PANEL_BASES, PANEL_TCP, ROBOTS
 from scipy.spatial.transform import Rotation
 
 from keytraj.robot import CartesianPath, place_base, solve
 from keytraj.robot._checks import collision_flags
 from keytraj.robot._ik import PoseSolver
+
+from .oracle import assert_runnable, distance_to_polyline, pose, targets, tcp_poses
+from .robot_cases import CONTOUR_BASES, CONTOUR_TCP, PANEL_BASES, PANEL_TCP, ROBOTS
 
 pin = pytest.importorskip("pinocchio")
 

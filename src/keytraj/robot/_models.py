@@ -174,7 +174,7 @@ def _joint_layout(model, path):
         else:
             raise InputError(f"joint {model.names[j]!r} is a {short}; keytraj robot handles "
                              "revolute, continuous and prismatic joints only", path=path)
-    as_int = lambda a: np.array(a, dtype=int)
+    as_int = lambda a: np.array(a, dtype=int)  # noqa: E731
     return tuple(names), as_int(simple_q), as_int(simple_v), as_int(cont_q), as_int(cont_v)
 
 
