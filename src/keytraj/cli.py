@@ -781,7 +781,7 @@ def batch(task_dirs, out_dir, scheduler, workers, serial, force, quiet, inputs, 
         click.echo(f"wrote {out_dir / 'batch.json'}")
 
 
-@cli.command()
+@cli.command(short_help="Turn a trajectory into the checked joint trajectory of a robot.")
 @click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
 @click.option("--robot", default="ur5", show_default=True,
               type=click.Choice(["ur5", "ur10", "panda", "xarm7"]),

@@ -39,7 +39,8 @@ PAGE = Template("""<!DOCTYPE html>
 <meta name="generator" content="keytraj $version">
 <title>keytraj robot report</title>
 <style>
-body{font:15px/1.45 system-ui,sans-serif;color:#1b1b1b;max-width:74rem;margin:auto;padding:0 1.2rem 2.5rem}
+body{font:15px/1.45 system-ui,sans-serif;color:#1b1b1b;max-width:74rem;margin:auto;
+padding:0 1.2rem 2.5rem}
 h2{margin-top:1.8em;padding-bottom:.15em;border-bottom:1px solid #ccc}
 nav a{padding-right:.9em}
 table{border-collapse:collapse;font-size:.88em;margin:.4em 0 1em}
@@ -126,7 +127,8 @@ def _summary(joints, feas, placement, command):
              ", ".join(f"{v:.4g}" for v in pose_list(feas.base))),
             ("TCP in the tool frame", ", ".join(f"{v:.4g}" for v in pose_list(feas.tcp))),
             ("TCP orientation from", feas.tool_orientation),
-            ("free tool axis", "yes" if feas.free_tool_axis else "no"),
+            ("free tool axis", f"yes (the TCP's {feas.tool_axis})" if feas.free_tool_axis
+             else "no"),
             ("retimed", f"{feas.time_scale:.3g} times slower" if feas.time_scale > 1 else "no"),
             ("feasible", "yes" if feas.feasible else "NO")]
     if placement is not None:
