@@ -651,7 +651,7 @@ def test_help_lists_every_command_and_each_help_works():
     assert proc.returncode == 0
     listed = re.findall(r"^  (\w+)\s", proc.stdout.split("Commands:")[1], flags=re.M)
     assert sorted(listed) == sorted(cli.commands) == ["batch", "compare", "demo", "learn",
-                                                      "plot", "report", "screen"]
+                                                      "plot", "report", "robot", "screen"]
     for name in cli.commands:
         res = ok(invoke([name, "--help"]))
         assert res.stdout.startswith("Usage: ") and f" {name} " in res.stdout.splitlines()[0]

@@ -777,6 +777,86 @@ def batch(task_dirs, out_dir, scheduler, workers, serial, force, quiet, inputs, 
     click.get_current_context().exit(130 if interrupted else exit_status(rows))
 
 
+@cli.command(short_help="Turn a trajectory into the checked joint trajectory of a robot.")
+@click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
+@click.option("--robot", default="ur5", show_default=True,
+              type=click.Choice(["ur5", "ur10", "panda", "xarm7"]),
+              help="A robot description of example-robot-data (the name shown with --urdf).")
+@click.option("--urdf", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Any URDF file instead (needs --tool-frame).")
+@click.option("--tool-frame", default=None,
+              help="The frame --tcp is given in (default: the flange: tool0, panda_link8, "
+                   "link_eef).")
+@click.option("--base", default=None,
+              help="The robot's root frame in the trajectory's frame: x,y,z,roll,pitch,yaw "
+                   "(trajectory units, degrees); default 0,0,0,0,0,0.")
+@click.option("--tcp", default=None,
+              help="The tool centre point in the tool frame: x,y,z,roll,pitch,yaw "
+                   "(trajectory units, degrees); default the flange.")
+@click.option("--units", type=click.Choice(["mm", "m"]), default=None,
+              help="Units of the trajectory when the file does not state them (CSV, model).")
+@click.option("--tool-orientation", default=None,
+              help="roll,pitch,yaw (degrees) of the TCP for every sample, instead of the "
+                   "trajectory's; default for positions only: 180,0,0 (pointing down).")
+@click.option("--free-tool-axis", is_flag=True,
+              help="Leave the rotation about the tool axis free (a symmetric tool); it "
+                   "is used to stay away from joint limits.")
+@click.option("--tool-axis", type=click.Choice(["z", "x", "y"]), default="z",
+              show_default=True,
+              help="The TCP frame's axis that is the tool's axis, for --free-tool-axis.")
+@click.option("--retime", is_flag=True,
+              help="Slow the path down until the joint speed and acceleration limits hold.")
+@click.option("--max-joint-acc", default=None,
+              help="Joint acceleration limits (rad/s^2): one value, or one per joint "
+                   "(default: the Panda's published limits; none for the others).")
+@click.option("--min-singular-value", type=float, default=0.01, show_default=True,
+              help="Singularity margin below which a sample fails (docs/robot.md).")
+@click.option("--place-base", "region", default=None,
+              help="Search the base in x0:x1,y0:y1,z0:z1[,yaw0:yaw1] (trajectory units, "
+                   "degrees), with the roll and pitch of --base; prints the pose found.")
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="The joint trajectory: CSV (t and one column per joint, radians) or a "
+                   "ROS 2 bag folder (--output-format rosbag2).")
+@click.option("--output-format", default="csv", show_default=True,
+              type=click.Choice(["csv", "rosbag2"]),
+              help="rosbag2: one trajectory_msgs/JointTrajectory on /keytraj/joint_trajectory.")
+@click.option("--json", "json_path", default=None,
+              help="Write the feasibility summary (every violation with its span) to this "
+                   "JSON file ('-': print it).")
+@click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Write an HTML report: the robot along the path, joints "
+                                 "against limits, margins.")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors and warnings.")
+@handle_errors
+def robot(input_path, robot, urdf, tool_frame, base, tcp, units, tool_orientation,
+          free_tool_axis, tool_axis, retime, max_joint_acc, min_singular_value, region, output,
+          output_format, json_path, report_path, quiet):
+    """Turn a trajectory (INPUT: keytraj learn's output or model) into robot joints.
+
+    Inverse kinematics on Pinocchio with a description of example-robot-data (or
+    --urdf), checked for reach, joint limits, speed and acceleration, singularities,
+    continuity and self-collision. An infeasible path exits with status 2 and the
+    first violation; --json lists them all. Needs: pip install 'keytraj[robot]'.
+
+    \b
+    Example:
+      keytraj robot gen.csv --units mm --robot ur5 --base=230,733,-2,0,0,137 \\
+          --tcp 0,0,100,180,0,0 -o joints.csv --json summary.json --report robot.html
+    """
+    from .robot._run import run_robot
+
+    run = run_robot(input_path, output, robot=robot, urdf=urdf, tool_frame=tool_frame,
+                    base=base, tcp=tcp, units=units, tool_orientation=tool_orientation,
+                    free_tool_axis=free_tool_axis, tool_axis=tool_axis, retime=retime,
+                    max_joint_acc=max_joint_acc, min_singular_value=min_singular_value,
+                    region=region, output_format=output_format, json_path=json_path,
+                    report_path=report_path, command=command_line())
+    for line in run.lines(quiet):
+        click.echo(line)
+    if run.error:
+        raise DataError(run.error)
+
+
 def main(argv=None):
     """Console-script entry point: exit 0, 1 (failures), 2 (bad input) or 130 (Ctrl-C)."""
     try:
