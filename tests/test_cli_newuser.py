@@ -199,18 +199,31 @@ def test_learn_on_the_demo_data_prints_no_warning(tmp_path):
 def test_ctrl_c_exits_130_without_a_traceback(tmp_path):
     from keytraj.datasets import painting_panel, save_csv_set
 
-    files = save_csv_set(painting_panel(random_state=4), tmp_path, "p")   # a few seconds
+    # a long task (several CPU seconds), interrupted once it has used 1.5 s of CPU: past
+    # the imports (about 0.5 s), whatever the machine's load
+    files = save_csv_set(painting_panel(random_state=4, duration_scale=2.0), tmp_path, "p")
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     proc = subprocess.Popen([sys.executable, "-m", "keytraj", "learn", *map(str, files),
                              "-o", str(tmp_path / "o.csv")], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env)
-    time.sleep(1.5)          # past the imports, into reading or learning
+    while proc.poll() is None and _cpu_seconds(proc.pid) < 1.5:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the task ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, (out, err)
     assert "Traceback" not in err
     assert err.strip().splitlines()[-1] == "keytraj: interrupted"
     assert not (tmp_path / "o.csv").exists()
+
+
+def _cpu_seconds(pid):
+    """User + system CPU time of a running process (Linux /proc), 0 once it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def test_top_level_help_summaries_are_whole_sentences():
