@@ -489,7 +489,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         warnings.warn(message, KeytrajWarning, stacklevel=3)
 
     # ---------------------------------------------------------------------- fit
-    def fit(self, demonstrations, *, times=None, columns=None):
+    def fit(self, demonstrations, *, times=None, columns=None, frames=None):
         """Learn the generalized trajectory.
 
         Parameters
@@ -501,6 +501,10 @@ class TrajectoryLearner(TrajectoryEstimator):
             Time stamps in seconds for plain arrays.
         columns : sequence of str, optional
             Column names for plain arrays; ``roll``, ``pitch``, ``yaw`` are angles.
+        frames : dict, optional
+            Task frames: ``{name: one pose per demonstration}`` (4x4, or ``x, y, z,
+            roll, pitch, yaw``, or ``x, y, z, qw, qx, qy, qz``), for :meth:`adapt`;
+            see :mod:`keytraj.adaptation`. The trajectory does not depend on them.
 
         Returns
         -------
@@ -534,7 +538,20 @@ class TrajectoryLearner(TrajectoryEstimator):
         with self._timed("weighting_interpolation"):
             self._weight()
             self._interpolate()
+        from .adaptation import fit_frame_model
+
+        fit_frame_model(self, frames)   # the tube and the frame model, for adapt()
         return self
+
+    def adapt(self, frames=None, start=None, goal=None, via=None):
+        """The learned task in a new scene, through exact start, goal and via poses.
+
+        Returns a new fitted model and leaves this one unchanged; see
+        :func:`keytraj.adaptation.adapt_model` for the arguments.
+        """
+        from .adaptation import adapt_model
+
+        return adapt_model(self, frames=frames, start=start, goal=goal, via=via)
 
     # Step 1 -----------------------------------------------------------------
     def _preprocess(self, raw):

@@ -1,0 +1,393 @@
+"""Learning in each task frame, and fusing the frames in a new scene (TP-GMM style).
+
+Notation
+--------
+M demonstrations, K key-point clusters (``key_points_`` (M, K, D)), F frames.
+``A_{m,f} = [[R_{m,f}, t_{m,f}], [0, 1]]`` is the pose of frame f in demonstration
+m. Positions use the d position columns (``x, y, z``; otherwise every column that
+is not an orientation); orientation uses ``roll, pitch, yaw`` or ``qw, qx, qy, qz``.
+
+Per frame and cluster
+---------------------
+Every member is expressed in every frame, ``p^f_{m,j} = R_{m,f}^T (p_{m,j} - t_{m,f})``
+and ``R^f_{m,j} = R_{m,f}^T R_{m,j}``. Cluster j then has in frame f
+
+* a position mean ``mu_{f,j}`` and covariance ``S_{f,j}``;
+* a rotation mean ``Rbar_{f,j}`` (Karcher mean on SO(3)) and the covariance
+  ``G_{f,j}`` of the body tangent vectors ``log(Rbar^T R^f_{m,j})``.
+
+With M members the sample covariance has rank M - 1 at most (2 at M = 3 in 3-D),
+so a direction in which the M members happen to agree would look infinitely
+precise. Each covariance is therefore shrunk towards ``tr(S)/d I`` by the
+Oracle Approximating Shrinkage of Chen et al. (2010) (scikit-learn's ``oas``, which
+the tests use as the oracle), then a floor ``s^2 I`` is added, where ``s^2`` is
+taken from the data: the median over clusters of the spread (``tr/d``) in the
+frame where the cluster varies least. That is the demonstrators' repeatability,
+tremor included; no frame is trusted beyond it.
+
+Relevance
+---------
+``frame_relevance_[j, f]`` is the precision of frame f at cluster j relative to
+the other frames: ``det(S_{f,j})^{-1/d}``, normalised over f. A part of the task
+whose members agree in the part's frame and scatter in the others belongs to the
+part: the user does not segment the task.
+
+Fusion
+------
+In a new scene with frame poses ``A'_f`` the prediction of frame f is
+``m_f = R'_f mu_f + t'_f`` with precision ``L_f = R'_f S_f^{-1} R'_f^T``, and the
+frames are fused by the product of their Gaussians,
+``Sigma = (sum_f L_f)^{-1}``, ``mu = Sigma sum_f L_f m_f`` (Calinon 2016, TP-GMM).
+Orientation is fused the same way on SO(3): the weighted Karcher mean of the
+predictions ``Q_f = R'_f Rbar_f`` with the body precisions ``G_f^{-1}`` transported
+to the current estimate. Both are smooth functions of the frame poses, so moving a
+frame never makes the result jump.
+
+Start and goal frames
+---------------------
+Every model has the frames ``"world"`` (the identity in every demonstration: a
+fixed panel belongs to it), ``"start"`` and ``"goal"``: the position of the first
+and of the last key point of each demonstration, with the world's orientation
+(translation only, so a new goal orientation does not swing the path around the
+goal). Without task frames they are the only ones, as in TP-GMM.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import frames as _fr
+from .tube import cluster_statistics, cluster_times, world_tube
+
+__all__ = ["ColumnLayout", "column_layout", "oas_shrink", "fit_frame_model",
+           "fuse_key_points", "frame_pose_distance", "FRAME_ATTRIBUTES"]
+
+#: The fitted attributes :func:`fit_frame_model` sets (saved by ``model_io``).
+FRAME_ATTRIBUTES = ("frame_poses_", "frame_means_", "frame_covariances_",
+                    "frame_rotations_", "frame_rotation_covariances_", "frame_relevance_",
+                    "frame_key_times_", "frame_key_weights_", "covariance_", "std_")
+
+
+@dataclass(frozen=True)
+class ColumnLayout:
+    """Which columns are positions, which orientation, which neither.
+
+    ``orientation`` is ``"rpy"``, ``"quat"`` or ``None``; ``rotation`` holds its
+    column indices (roll, pitch, yaw or qw, qx, qy, qz, in that order).
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+    orientation: str | None
+    other: np.ndarray
+
+    @property
+    def xyz(self) -> bool:
+        """True when the positions are exactly x, y, z (task frames need them)."""
+        return self.position.size == 3 and self.names_xyz
+
+    names_xyz: bool = False
+
+
+def column_layout(columns) -> ColumnLayout:
+    """The :class:`ColumnLayout` of a model's ``columns_``."""
+    names = [str(c).lower() for c in columns]
+    rot, kind = [], None
+    if all(c in names for c in ("roll", "pitch", "yaw")):
+        rot, kind = [names.index(c) for c in ("roll", "pitch", "yaw")], "rpy"
+    elif all(c in names for c in ("qw", "qx", "qy", "qz")):
+        rot, kind = [names.index(c) for c in ("qw", "qx", "qy", "qz")], "quat"
+    angle_like = {"roll", "pitch", "yaw", "qw", "qx", "qy", "qz"}
+    xyz = [names.index(c) for c in ("x", "y", "z") if c in names]
+    pos = xyz if xyz else [i for i, c in enumerate(names) if c not in angle_like]
+    other = [i for i in range(len(names)) if i not in pos and i not in rot]
+    return ColumnLayout(np.array(pos, dtype=int), np.array(rot, dtype=int), kind,
+                        np.array(other, dtype=int), names_xyz=len(xyz) == 3)
+
+
+def rotations_of(values, layout) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of rows (..., D) of a model's columns."""
+    r = values[..., layout.rotation]
+    return _fr.rpy_to_matrix(r) if layout.orientation == "rpy" else _fr.quat_to_matrix(r)
+
+
+# ----------------------------------------------------------------------------- kernels
+def oas_shrink(cov, count) -> np.ndarray:
+    """Oracle Approximating Shrinkage of maximum-likelihood covariances (..., d, d).
+
+    scikit-learn's ``sklearn.covariance.oas`` formula (Chen et al. 2010, eq. 23
+    without the 2/p terms), applied to a stack: with ``mu = tr(S)/d`` and
+    ``alpha = mean(S**2)``, the shrinkage is ``min(1, (alpha + mu^2) / ((n + 1)
+    (alpha - mu^2 / d)))`` and the result ``(1 - s) S + s mu I``.
+
+    Parameters
+    ----------
+    cov : ndarray (..., d, d)
+        Maximum-likelihood (``ddof=0``) covariances.
+    count : int or ndarray (...)
+        Samples n behind each covariance.
+    """
+    d = cov.shape[-1]
+    mu = np.trace(cov, axis1=-2, axis2=-1) / d
+    alpha = np.mean(cov ** 2, axis=(-2, -1))
+    num = alpha + mu ** 2
+    den = (np.asarray(count, dtype=float) + 1.0) * (alpha - mu ** 2 / d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(den > 0, np.minimum(num / np.where(den > 0, den, 1.0), 1.0), 1.0)
+    return (1.0 - s)[..., None, None] * cov + (s * mu)[..., None, None] * np.eye(d)
+
+
+def _in_frames(P, poses):
+    """Members (M, K, d) expressed in every frame: (F, M, K, d)."""
+    d = P.shape[-1]
+    R = poses[..., :d, :d]                 # (M, F, d, d)
+    t = poses[..., :d, d]                  # (M, F, d)
+    diff = P[None, :, :, :] - np.moveaxis(t, 1, 0)[:, :, None, :]     # (F, M, K, d)
+    return np.einsum("fmji,fmkj->fmki", np.moveaxis(R, 1, 0), diff)
+
+
+def _floor(cov, valid_clusters, scale):
+    """The data floor s^2: median over clusters of the smallest per-frame spread tr/d."""
+    d = cov.shape[-1]
+    spread = np.trace(cov, axis1=-2, axis2=-1) / d          # (F, K)
+    best = spread[:, valid_clusters].min(axis=0)
+    s2 = float(np.median(best)) if best.size else 0.0
+    return max(s2, (1e-9 * scale) ** 2, np.finfo(float).tiny)
+
+
+def _regularised(cov_ml, count, valid_clusters, scale):
+    shrunk = oas_shrink(cov_ml, count)
+    s2 = _floor(shrunk, valid_clusters, scale)
+    return shrunk + s2 * np.eye(cov_ml.shape[-1]), s2
+
+
+def _karcher_members(Rf, valid):
+    """Karcher mean over members: Rf (F, M, K, 3, 3) -> (F, K, 3, 3), and residuals."""
+    Rk = np.moveaxis(Rf, 1, 2)                                 # (F, K, M, 3, 3)
+    w = np.broadcast_to(valid.T.astype(float), Rk.shape[:3])  # (F, K, M)
+    w = np.where(w.sum(axis=-1, keepdims=True) > 0, w, 1.0)
+    mean = _fr.karcher_mean(Rk, w)
+    res = _fr.log_so3(np.swapaxes(mean, -1, -2)[:, :, None] @ Rk)   # (F, K, M, 3)
+    return mean, np.moveaxis(res, 2, 1)                        # (F, M, K, 3)
+
+
+# ----------------------------------------------------------------------------- fitting
+def default_frames(key_points, valid, layout):
+    """The world, start and goal frames: (M, 3, d+1, d+1) poses.
+
+    The world is the identity; start and goal are translations to the first and
+    the last valid key point of each demonstration.
+    """
+    P = key_points[..., layout.position]
+    M, K, d = P.shape
+    poses = np.zeros((M, 3, d + 1, d + 1))
+    poses[..., :d, :d] = np.eye(d)
+    poses[..., d, d] = 1.0
+    for m in range(M):
+        ok = np.flatnonzero(valid[m])
+        poses[m, 1, :d, d] = P[m, ok[0]]
+        poses[m, 2, :d, d] = P[m, ok[-1]]
+    return poses
+
+
+def check_task_frames(frames, n_demos, layout):
+    """Validate ``fit(frames=...)``: ``{name: (M, 4, 4) or M poses}`` -> (names, (M, F, 4, 4))."""
+    if frames is None:
+        return (), np.zeros((n_demos, 0, 4, 4))
+    if not hasattr(frames, "items"):
+        raise TypeError("frames should be a dict {frame name: one pose per demonstration}, "
+                        f"got {type(frames).__name__}.")
+    if not layout.xyz:
+        raise ValueError("frames need the position columns x, y, z; this model's position "
+                         f"columns are {layout.position.tolist()} (by index).")
+    names, poses = [], []
+    for name, value in frames.items():
+        name = str(name)
+        if not name or name.lower() in _fr.RESERVED_FRAMES:
+            raise ValueError(f"frames: name {name!r} is reserved or empty; keytraj defines "
+                             "'world', 'start' and 'goal' itself.")
+        seq = list(value) if not isinstance(value, np.ndarray) else list(value)
+        if len(seq) != n_demos:
+            raise ValueError(f"frames[{name!r}] should hold one pose per demonstration "
+                             f"({n_demos}), got {len(seq)}.")
+        poses.append(np.stack([_fr.as_pose(p, f"frames[{name!r}][{m}]")
+                               for m, p in enumerate(seq)]))
+        names.append(name)
+    return tuple(names), np.stack(poses, axis=1)
+
+
+def fit_frame_model(model, frames=None):
+    """Compute the frame model and the tube of a fitted learner; set them on ``model``.
+
+    Reads ``key_points_``, ``null_mask_``, ``aligned_key_times_``, ``weights_``,
+    ``columns_`` and ``time_``; changes nothing the pipeline computed.
+
+    Parameters
+    ----------
+    model : TrajectoryLearner
+        Fitted (this runs at the end of ``fit``).
+    frames : dict, optional
+        ``{name: M poses}``, each pose a 4x4 matrix, ``(x, y, z, roll, pitch, yaw)``
+        or ``(x, y, z, qw, qx, qy, qz)``, in the order of the demonstrations.
+
+    Sets
+    ----
+    frame_names_ : tuple of str (F,)
+        ``("world", "start", "goal", *task frames)``.
+    frame_poses_ : ndarray (M, F, d+1, d+1)
+        The demonstrated poses (start and goal: translations only).
+    frame_means_, frame_covariances_ : ndarray (F, K, d), (F, K, d, d)
+        Position statistics in each frame (regularised, see the module docstring).
+    frame_rotations_, frame_rotation_covariances_ : ndarray (F, K, 3, 3)
+        Orientation statistics (absent without orientation columns).
+    frame_relevance_ : ndarray (K, F)
+    frame_key_times_ : ndarray (K,)
+        Cluster times (s); ``frame_key_weights_`` (K,) the spline weights of the
+        clusters (``weights_`` times the number of valid members).
+    position_floor_, rotation_floor_ : float
+        The floors s^2 (position units^2, rad^2).
+    covariance_, std_ : ndarray (n, D, D), (n, D)
+        The world tube (:func:`keytraj.adaptation.tube.world_tube`).
+    """
+    layout = column_layout(model.columns_)
+    kp = np.asarray(model.key_points_, dtype=float)
+    valid = ~np.asarray(model.null_mask_, dtype=bool)
+    M = kp.shape[0]
+    model.covariance_, model.std_ = world_tube(kp, valid, model.aligned_key_times_,
+                                               model.time_)
+    names, user = check_task_frames(frames, M, layout)
+    P = kp[..., layout.position]
+    d = P.shape[-1]
+    poses = default_frames(kp, valid, layout)
+    if user.shape[1]:
+        poses = np.concatenate([poses, user], axis=1)
+    model.frame_names_ = ("world", "start", "goal") + names
+    model.frame_poses_ = poses
+    times = cluster_times(model.aligned_key_times_, valid)
+    X = _in_frames(P, poses)                                     # (F, M, K, d)
+    mean, cov_ml, count = cluster_statistics(X, valid, ddof=0)
+    ok = (count >= 2) & np.isfinite(times)
+    span = np.nanmax(P.reshape(-1, d), axis=0) - np.nanmin(P.reshape(-1, d), axis=0)
+    scale = float(np.linalg.norm(span)) or 1.0
+    cov, s2 = _regularised(cov_ml, count, ok, scale)
+    model.frame_means_ = mean[:, ok]
+    model.frame_covariances_ = cov[:, ok]
+    model.position_floor_ = s2
+    prec = np.linalg.det(cov[:, ok]) ** (-1.0 / d)               # (F, K)
+    model.frame_relevance_ = (prec / prec.sum(axis=0)).T
+    model.frame_key_times_ = times[ok]
+    model.frame_key_weights_ = (np.broadcast_to(model.weights_, valid.shape) * valid).sum(
+        axis=0)[ok]
+    if layout.orientation is not None:
+        Rm = rotations_of(kp, layout)                             # (M, K, 3, 3)
+        Rframe = np.eye(3) * np.ones(poses.shape[:2] + (1, 1))
+        if d == 3:
+            Rframe = poses[..., :3, :3]
+        Rf = np.einsum("mfji,mkjl->fmkil", Rframe, np.where(valid[..., None, None], Rm,
+                                                             np.eye(3)))
+        rmean, res = _karcher_members(Rf, valid)
+        _, rcov_ml, _ = cluster_statistics(res, valid, ddof=0)
+        # the residuals are centred on the Karcher mean already: recentre is a no-op
+        rcov, r2 = _regularised(rcov_ml, count, ok, np.pi)
+        model.frame_rotations_ = rmean[:, ok]
+        model.frame_rotation_covariances_ = rcov[:, ok]
+        model.rotation_floor_ = r2
+    return model
+
+
+# ----------------------------------------------------------------------------- fusion
+def _fuse_rotations(Q, G, relevance, n_iter=8):
+    """Weighted Karcher mean of predictions Q (F, K, 3, 3) with body covariances G."""
+    Ginv = np.linalg.inv(G)
+    start = np.argmax(relevance.T, axis=0)                       # (K,)
+    R = np.take_along_axis(Q, start[None, :, None, None], axis=0)[0]
+    for _ in range(n_iter):
+        E = np.swapaxes(R, -1, -2)[None] @ Q                     # (F, K, 3, 3)
+        e = _fr.log_so3(E)                                        # (F, K, 3)
+        Gt = E @ Ginv @ np.swapaxes(E, -1, -2)
+        H = Gt.sum(axis=0)
+        step = np.linalg.solve(H, np.einsum("fkij,fkj->ki", Gt, e)[..., None])[..., 0]
+        R = R @ _fr.exp_so3(step)
+        if np.max(np.abs(step), initial=0.0) < 1e-12:
+            break
+    E = np.swapaxes(R, -1, -2)[None] @ Q
+    H = (E @ Ginv @ np.swapaxes(E, -1, -2)).sum(axis=0)
+    return R, np.linalg.inv(H)
+
+
+def fuse_key_points(model, poses):
+    """Product of the per-frame Gaussians at every cluster, for frame poses ``poses``.
+
+    Parameters
+    ----------
+    model : fitted learner with a frame model
+    poses : ndarray (F, d+1, d+1)
+        The pose of every frame of ``frame_names_`` in the new scene.
+
+    Returns
+    -------
+    mean : ndarray (K, d)
+    cov : ndarray (K, d, d)
+    rot : ndarray (K, 3, 3) or None
+    rot_cov : ndarray (K, 3, 3) or None
+        Body-frame tangent covariance of ``rot``.
+    """
+    d = model.frame_means_.shape[-1]
+    R = poses[:, :d, :d]
+    t = poses[:, :d, d]
+    m = np.einsum("fij,fkj->fki", R, model.frame_means_) + t[:, None, :]
+    L = R[:, None] @ np.linalg.inv(model.frame_covariances_) @ np.swapaxes(R, -1, -2)[:, None]
+    H = L.sum(axis=0)
+    cov = np.linalg.inv(H)
+    cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
+    mean = np.einsum("kij,kj->ki", cov, np.einsum("fkij,fkj->ki", L, m))
+    if getattr(model, "frame_rotations_", None) is None:
+        return mean, cov, None, None
+    Rr = np.eye(3) * np.ones((poses.shape[0], 1, 1)) if d != 3 else R
+    Q = Rr[:, None] @ model.frame_rotations_
+    rot, rot_cov = _fuse_rotations(Q, model.frame_rotation_covariances_,
+                                   model.frame_relevance_)
+    return mean, cov, rot, rot_cov
+
+
+def frame_pose_distance(demo_poses, pose, position_floor, rotation_floor):
+    """How far a frame pose lies from the demonstrated ones, in standard deviations.
+
+    The translation and the rotation (tangent vector from the demonstrated poses'
+    Karcher mean) are measured separately by a Mahalanobis distance to the
+    demonstrated poses' mean, with the OAS-shrunk covariance plus the model's
+    floors (so a frame that never moved has the demonstrators' repeatability as
+    its spread); the larger of the two is returned.
+
+    Parameters
+    ----------
+    demo_poses : ndarray (M, d+1, d+1)
+    pose : ndarray (d+1, d+1)
+    position_floor, rotation_floor : float
+        Variances added to the covariances (units^2, rad^2).
+
+    Returns
+    -------
+    distance : float
+    offset : float
+        Distance (position units) from the demonstrated poses' mean translation.
+    angle : float
+        Angle (degrees) from their mean rotation.
+    """
+    d = pose.shape[0] - 1
+    t = demo_poses[:, :d, d]
+    M = t.shape[0]
+    mt = t.mean(axis=0)
+    ct = oas_shrink(np.cov(t.T, ddof=0).reshape(d, d), M) + position_floor * np.eye(d)
+    dt = pose[:d, d] - mt
+    dist_t = float(np.sqrt(dt @ np.linalg.solve(ct, dt)))
+    angle, dist_r = 0.0, 0.0
+    if d == 3:
+        Rm = _fr.karcher_mean(demo_poses[:, :3, :3])
+        res = _fr.log_so3(Rm.T @ demo_poses[:, :3, :3])
+        cr = oas_shrink(np.cov(res.T, ddof=0).reshape(3, 3), M) + rotation_floor * np.eye(3)
+        dr = _fr.log_so3(Rm.T @ pose[:3, :3])
+        dist_r = float(np.sqrt(dr @ np.linalg.solve(cr, dr)))
+        angle = float(np.rad2deg(np.linalg.norm(dr)))
+    return max(dist_t, dist_r), float(np.linalg.norm(dt)), angle
