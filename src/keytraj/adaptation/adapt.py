@@ -41,6 +41,11 @@ __all__ = ["adapt_model", "FAR_OUTSIDE", "ADAPTATION_ATTRIBUTES"]
 #: demonstrated poses is "far outside": the result extrapolates, with a warning.
 FAR_OUTSIDE = 3.0
 
+#: Bounds (s) of the time over which a deformation fades where the tube is typical
+#: (:func:`~keytraj.adaptation.deform.default_stiffness`): the mean HMM state
+#: duration, kept within human movement segments.
+STIFFNESS_TIME = (0.1, 0.5)
+
 #: The attributes an adapted model has beyond a fitted one.
 ADAPTATION_ATTRIBUTES = ("adaptation_",)
 
@@ -99,14 +104,16 @@ def _orientation_columns(R, layout, reference):
 
 
 def _euler_jacobian_inv(rpy):
-    """d(roll, pitch, yaw) / d(world rotation vector), (n, 3, 3), for ``Rz Ry Rx``."""
-    r, p, y = rpy[:, 0], rpy[:, 1], rpy[:, 2]
+    """d(roll, pitch, yaw) / d(world rotation vector), (n, 3, 3), for ``Rz Ry Rx``.
+
+    The inverse of ``E = [Rz Ry e_x, Rz e_y, e_z]`` (the world axes of the three
+    angle rates), in closed form; infinite at gimbal lock (cos pitch = 0).
+    """
+    p, y = rpy[:, 1], rpy[:, 2]
     cp, sp, cy, sy = np.cos(p), np.sin(p), np.cos(y), np.sin(y)
     z, o = np.zeros_like(p), np.ones_like(p)
-    # columns: the world axes of d roll (Rz Ry e_x), d pitch (Rz e_y), d yaw (e_z)
-    E = np.stack([np.stack([cp * cy, -sy, z], -1), np.stack([cp * sy, cy, z], -1),
-                  np.stack([-sp, z, o], -1)], -2)
-    return np.linalg.inv(E)
+    return np.stack([np.stack([cy / cp, sy / cp, z], -1), np.stack([-sy, cy, z], -1),
+                     np.stack([cy * sp / cp, sy * sp / cp, o], -1)], -2)
 
 
 def _orientation_cov(R, cov_body, layout, cols):
@@ -263,7 +270,9 @@ def adapt_model(model, frames=None, start=None, goal=None, via=None):
         Crot = interpolate_covariance(tk, rot_cov, t)
 
     # exact constraints
-    lam_tau = duration / max(int(getattr(model, "n_states_", 10)), 1)
+    # the deformation fades over about one HMM state where the tube is typical
+    lam_tau = float(np.clip(duration / max(int(getattr(model, "n_states_", 10)), 1),
+                            STIFFNESS_TIME[0], STIFFNESS_TIME[1]))
     dt = duration / max(n - 1, 1)
     if cons:
         W = np.linalg.inv(Cpos)

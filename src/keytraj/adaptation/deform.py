@@ -154,8 +154,18 @@ def deform(X0, W, C, b, lam):
         return X0.copy()
     r = b - C @ X0.reshape(-1)
     ab = _banded_hessian(W, lam)
-    cb = cholesky_banded(ab)
-    Y = cho_solve_banded((cb, False), C.T)            # H^-1 C^T, (n d, c)
+    try:
+        cb = cholesky_banded(ab)
+        Y = cho_solve_banded((cb, False), C.T)        # H^-1 C^T, (n d, c)
+    except np.linalg.LinAlgError:                     # round-off on a very stiff H: LU
+        from scipy.linalg import solve_banded
+
+        u = ab.shape[0] - 1
+        full = np.zeros((2 * u + 1, ab.shape[1]))
+        full[:u + 1] = ab
+        for o in range(1, u + 1):                     # the lower band mirrors the upper
+            full[u + o, :-o] = ab[u - o, o:]
+        Y = solve_banded((u, u), full, C.T)
     G = C @ Y
     G = 0.5 * (G + G.T)
     fac = cho_factor(G)

@@ -93,29 +93,28 @@ def quat_to_matrix(q) -> np.ndarray:
 
 
 def matrix_to_quat(R) -> np.ndarray:
-    """Unit quaternions (..., 4) ``(qw, qx, qy, qz)`` with ``qw >= 0`` (Shepperd's method)."""
+    """Unit quaternions (..., 4) ``(qw, qx, qy, qz)`` with ``qw >= 0`` (Shepperd's method).
+
+    Each quaternion is computed from the largest of its four squared components,
+    so it stays accurate at every angle, pi included.
+    """
     R = np.asarray(R, dtype=float)
-    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
-    # 4 q_i^2 from the diagonal; divide by the largest for stability
+    shape = R.shape[:-2]
+    m = R.reshape(-1, 9)
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = m.T
     cand = np.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22,
                      1 - m00 - m11 + m22], -1)
     k = np.argmax(cand, axis=-1)
-    s = np.sqrt(np.maximum(np.take_along_axis(cand, k[..., None], -1)[..., 0], 1e-300)) * 2
-    q = np.empty(R.shape[:-2] + (4,))
-    r21, r12 = R[..., 2, 1], R[..., 1, 2]
-    r02, r20 = R[..., 0, 2], R[..., 2, 0]
-    r10, r01 = R[..., 1, 0], R[..., 0, 1]
-    rows = [
-        np.stack([s / 4, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s], -1),
-        np.stack([(r21 - r12) / s, s / 4, (r01 + r10) / s, (r02 + r20) / s], -1),
-        np.stack([(r02 - r20) / s, (r01 + r10) / s, s / 4, (r12 + r21) / s], -1),
-        np.stack([(r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, s / 4], -1),
-    ]
-    for i in range(4):
-        sel = k == i
-        q[sel] = rows[i][sel]
-    q *= np.where(q[..., :1] < 0, -1.0, 1.0)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    s = 2.0 * np.sqrt(np.maximum(cand[np.arange(k.size), k], 1e-300))
+    a, b, c = m21 - m12, m02 - m20, m10 - m01          # 4 w x, 4 w y, 4 w z
+    e, f, g = m01 + m10, m02 + m20, m12 + m21          # 4 x y, 4 x z, 4 y z
+    table = np.stack([np.stack([s * s / 4, a, b, c], -1), np.stack([a, s * s / 4, e, f], -1),
+                      np.stack([b, e, s * s / 4, g], -1), np.stack([c, f, g, s * s / 4], -1)],
+                     1)                                  # (n, 4, 4): row i = 4 q_i q
+    q = table[np.arange(k.size), k] / s[:, None]
+    q *= np.where(q[:, :1] < 0, -1.0, 1.0)
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    return q.reshape(shape + (4,))
 
 
 def _hat(w):

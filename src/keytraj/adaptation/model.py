@@ -40,7 +40,9 @@ frames are fused by the product of their Gaussians,
 ``Sigma = (sum_f L_f)^{-1}``, ``mu = Sigma sum_f L_f m_f`` (Calinon 2016, TP-GMM).
 Orientation is fused the same way on SO(3): the weighted Karcher mean of the
 predictions ``Q_f = R'_f Rbar_f`` with the body precisions ``G_f^{-1}`` transported
-to the current estimate. Both are smooth functions of the frame poses, so moving a
+to the current estimate. The start and goal frames carry the world's orientation,
+so for orientation they are not counted beside the world (the product assumes
+independent frames). Both are smooth functions of the frame poses, so moving a
 frame never makes the result jump.
 
 Start and goal frames
@@ -172,7 +174,154 @@ def _karcher_members(Rf, valid):
     return mean, np.moveaxis(res, 2, 1)                        # (F, M, K, 3)
 
 
+def _monotone_snap(Y, key_frames, means, band):
+    """In one frame: the frame of each demonstration closest to each cluster mean, in order.
+
+    A dynamic programme per (frame, demonstration), all at once: member j is the
+    frame ``v_j`` within ``key_frames[m, j] +- band`` minimising
+    ``sum_j ||Y_m(v_j) - mean_j||^2`` subject to ``v_1 <= v_2 <= ...`` (the
+    demonstration is not allowed to run backwards); the first and the last
+    members stay where they are.
+
+    Parameters
+    ----------
+    Y : ndarray (F, M, N, d)
+        The demonstrations expressed in every frame, padded with NaN to N frames.
+    key_frames : ndarray (M, K) int
+    means : ndarray (F, K, d)
+    band : int
+
+    Returns
+    -------
+    ndarray (F, M, K) int
+    """
+    F, M, N, d = Y.shape
+    K = key_frames.shape[1]
+    offs = np.arange(-band, band + 1)
+    W = offs.size
+    fi = np.arange(F)[:, None, None]
+    mi = np.arange(M)[None, :, None]
+
+    def row(j):
+        a = key_frames[:, j][:, None] + offs[None, :]                  # (M, W)
+        ok = (a >= 0) & (a < N)
+        pts = Y[fi, mi, np.clip(a, 0, N - 1)[None]]                    # (F, M, W, d)
+        c = np.sum((pts - means[:, j][:, None, None, :]) ** 2, axis=-1)
+        c = np.where(ok[None] & np.isfinite(c), c, np.inf)
+        if j in (0, K - 1):
+            c = np.broadcast_to(np.where(offs == 0, 0.0, np.inf), c.shape).copy()
+        return a, c
+
+    a_prev, best = row(0)
+    back = np.zeros((K, F, M, W), dtype=np.int16 if W < 2 ** 15 else np.int64)
+    for j in range(1, K):
+        a, c = row(j)
+        run = np.minimum.accumulate(best, axis=-1)                     # best up to offset
+        # argmin of the running minimum
+        idx = np.broadcast_to(np.arange(W), best.shape)
+        take = best <= run
+        arg = np.maximum.accumulate(np.where(take & (best == run), idx, 0), axis=-1)
+        # the previous member may be at most at a_j: its offset in the previous row
+        lim = a - a_prev[:, :1]  # (M, W): absolute a minus the previous row's first index
+        lim = np.clip(lim - 0, -1, W - 1)                              # (M, W)
+        limb = np.broadcast_to(lim[None], best.shape)
+        prev_best = np.where(limb >= 0, np.take_along_axis(run, np.maximum(limb, 0), -1),
+                             np.inf)
+        back[j] = np.take_along_axis(arg, np.maximum(limb, 0), -1)
+        best = c + prev_best
+        a_prev = a
+    out = np.zeros((F, M, K), dtype=np.int64)
+    o = np.argmin(best, axis=-1)                                       # (F, M)
+    for j in range(K - 1, -1, -1):
+        out[:, :, j] = key_frames[:, j][None, :] + offs[o]
+        if j:
+            o = np.take_along_axis(back[j], o[..., None], -1)[..., 0]
+    return out
+
+
+def snapped_members(demonstrations, key_frames, poses, layout, *, n_iter=3, band=0.1):
+    """Cluster members re-matched in every frame by :func:`_monotone_snap`.
+
+    keytraj's correspondences come from DTW in the world; when a part moves from
+    one demonstration to the next, members of a cluster on the part can sit tens
+    of mm apart along the path in the part's frame. In each frame the members are
+    moved, along their own demonstration, to the frames closest to the cluster's
+    mean there, ``n_iter`` times (the means re-computed each time), within
+    ``band`` times the longest demonstration of their original frame.
+
+    Returns
+    -------
+    X : ndarray (F, M, K, d)
+        Positions of the members in each frame.
+    frames : ndarray (F, M, K) int
+        Their frame indices.
+    """
+    M = len(demonstrations)
+    N = max(x.shape[0] for x in demonstrations)
+    d = layout.position.size
+    Pw = np.full((M, N, d), np.nan)
+    for m, x in enumerate(demonstrations):
+        Pw[m, :x.shape[0]] = x[:, layout.position]
+    Y = _in_frames(Pw, poses)                                          # (F, M, N, d)
+    F = Y.shape[0]
+    idx = np.broadcast_to(key_frames[None], (F,) + key_frames.shape).copy()
+    b = max(1, int(round(band * N)))
+    for _ in range(int(n_iter)):
+        X = np.take_along_axis(Y, idx[..., None], axis=2)
+        means = X.mean(axis=1)
+        new = _monotone_snap(Y, key_frames, means, b)
+        if np.array_equal(new, idx):
+            break
+        idx = new
+    return np.take_along_axis(Y, idx[..., None], axis=2), idx
+
+
 # ----------------------------------------------------------------------------- fitting
+#: Spacing (s) of the dense clusters the frame model uses when task frames are given.
+DENSE_SPACING = 0.05
+
+
+def _clusters(model, dense):
+    """The clusters the frame model is built on: (points, frames, valid, times, weights).
+
+    Without task frames, the learner's own clusters. With task frames
+    (``dense=True``, ``"dtw"`` correspondence only), clusters every
+    :data:`DENSE_SPACING` seconds of the reference, each demonstration's member the
+    frame its DTW path matches there (:func:`keytraj.correspondence.matched_frames`),
+    timed and weighted by interpolating the learner's cluster times and weights.
+    keytraj's key points are sparse where the motion is slow (the start of a seam
+    after a stop: one cluster per 1.5 s was measured), which a new scene then
+    smooths over; the dense clusters keep such corners.
+    """
+    kp = np.asarray(model.key_points_, dtype=float)
+    valid = ~np.asarray(model.null_mask_, dtype=bool)
+    times = cluster_times(model.aligned_key_times_, valid)
+    weights = (np.broadcast_to(model.weights_, valid.shape) * valid).sum(axis=0)
+    frames = np.asarray(model.key_point_frames_)
+    if not (dense and valid.all() and getattr(model, "dtw_paths_", None) is not None
+            and getattr(model, "reference_key_frames_", None) is not None):
+        return kp, frames, valid, times, weights
+    from ..correspondence import matched_frames
+
+    L = int(model.reference_length_)
+    step = max(1.0, DENSE_SPACING / float(model.dt_))
+    ref_kf = np.asarray(model.reference_key_frames_, dtype=float)
+    grid = np.arange(0.0, L - 1, step)
+    near = np.abs(grid[:, None] - ref_kf[None, :]).min(axis=1) < step / 2
+    u = np.unique(np.concatenate([grid[~near], [L - 1.0], ref_kf]))
+    ui = np.clip(np.round(u).astype(int), 0, L - 1)
+    dense_frames = np.stack([
+        np.clip(np.round(matched_frames(p, L)[ui]).astype(np.int64), 0, len(x) - 1)
+        for p, x in zip(model.dtw_paths_, model.demonstrations_)])
+    dense_frames = np.maximum.accumulate(dense_frames, axis=1)
+    points = np.stack([np.asarray(x)[f] for x, f in zip(model.demonstrations_, dense_frames)])
+    order = np.argsort(ref_kf, kind="stable")
+    t_dense = np.interp(u, ref_kf[order], times[order])
+    w_dense = np.interp(t_dense, times[order], weights[order]) * (times.size / u.size)
+    return (points, dense_frames, np.ones(dense_frames.shape, dtype=bool), t_dense,
+            w_dense)
+
+
 def default_frames(key_points, valid, layout):
     """The world, start and goal frames: (M, 3, d+1, d+1) poses.
 
@@ -251,12 +400,12 @@ def fit_frame_model(model, frames=None):
         The world tube (:func:`keytraj.adaptation.tube.world_tube`).
     """
     layout = column_layout(model.columns_)
-    kp = np.asarray(model.key_points_, dtype=float)
-    valid = ~np.asarray(model.null_mask_, dtype=bool)
-    M = kp.shape[0]
-    model.covariance_, model.std_ = world_tube(kp, valid, model.aligned_key_times_,
-                                               model.time_)
+    M = len(model.key_points_)
+    model.covariance_, model.std_ = world_tube(
+        np.asarray(model.key_points_, dtype=float), ~np.asarray(model.null_mask_, dtype=bool),
+        model.aligned_key_times_, model.time_)
     names, user = check_task_frames(frames, M, layout)
+    kp, key_frames, valid, times, weights = _clusters(model, dense=user.shape[1] > 0)
     P = kp[..., layout.position]
     d = P.shape[-1]
     poses = default_frames(kp, valid, layout)
@@ -264,8 +413,12 @@ def fit_frame_model(model, frames=None):
         poses = np.concatenate([poses, user], axis=1)
     model.frame_names_ = ("world", "start", "goal") + names
     model.frame_poses_ = poses
-    times = cluster_times(model.aligned_key_times_, valid)
-    X = _in_frames(P, poses)                                     # (F, M, K, d)
+    snap = (valid.all() and user.shape[1] > 0
+            and getattr(model, "demonstrations_", None) is not None)
+    if snap:
+        X, member_frames = snapped_members(model.demonstrations_, key_frames, poses, layout)
+    else:
+        X = _in_frames(P, poses)                                 # (F, M, K, d)
     mean, cov_ml, count = cluster_statistics(X, valid, ddof=0)
     ok = (count >= 2) & np.isfinite(times)
     span = np.nanmax(P.reshape(-1, d), axis=0) - np.nanmin(P.reshape(-1, d), axis=0)
@@ -277,15 +430,20 @@ def fit_frame_model(model, frames=None):
     prec = np.linalg.det(cov[:, ok]) ** (-1.0 / d)               # (F, K)
     model.frame_relevance_ = (prec / prec.sum(axis=0)).T
     model.frame_key_times_ = times[ok]
-    model.frame_key_weights_ = (np.broadcast_to(model.weights_, valid.shape) * valid).sum(
-        axis=0)[ok]
+    model.frame_key_weights_ = weights[ok]
     if layout.orientation is not None:
-        Rm = rotations_of(kp, layout)                             # (M, K, 3, 3)
         Rframe = np.eye(3) * np.ones(poses.shape[:2] + (1, 1))
         if d == 3:
             Rframe = poses[..., :3, :3]
-        Rf = np.einsum("mfji,mkjl->fmkil", Rframe, np.where(valid[..., None, None], Rm,
-                                                             np.eye(3)))
+        if snap:
+            rows = np.stack([np.asarray(model.demonstrations_[m])[member_frames[:, m]]
+                             for m in range(M)], axis=1)             # (F, M, K, D)
+            Rm = rotations_of(rows, layout)                           # (F, M, K, 3, 3)
+            Rf = np.einsum("mfji,fmkjl->fmkil", Rframe, Rm)
+        else:
+            Rm = rotations_of(kp, layout)                             # (M, K, 3, 3)
+            Rf = np.einsum("mfji,mkjl->fmkil", Rframe,
+                           np.where(valid[..., None, None], Rm, np.eye(3)))
         rmean, res = _karcher_members(Rf, valid)
         _, rcov_ml, _ = cluster_statistics(res, valid, ddof=0)
         # the residuals are centred on the Karcher mean already: recentre is a no-op
@@ -344,10 +502,12 @@ def fuse_key_points(model, poses):
     mean = np.einsum("kij,kj->ki", cov, np.einsum("fkij,fkj->ki", L, m))
     if getattr(model, "frame_rotations_", None) is None:
         return mean, cov, None, None
+    # the start and goal frames have the world's orientation: counted once, as the world
+    own = np.array([n not in ("start", "goal") for n in model.frame_names_])
     Rr = np.eye(3) * np.ones((poses.shape[0], 1, 1)) if d != 3 else R
-    Q = Rr[:, None] @ model.frame_rotations_
-    rot, rot_cov = _fuse_rotations(Q, model.frame_rotation_covariances_,
-                                   model.frame_relevance_)
+    Q = Rr[own][:, None] @ model.frame_rotations_[own]
+    rot, rot_cov = _fuse_rotations(Q, model.frame_rotation_covariances_[own],
+                                   model.frame_relevance_[:, own])
     return mean, cov, rot, rot_cov
 
 
