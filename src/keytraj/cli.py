@@ -331,6 +331,10 @@ def _groups(files, regex):
 @click.option("--repair-spikes", is_flag=True,
               help="Interpolate over tracking glitches (a few frames off the path and back) "
                    "before learning, with a warning naming the files.")
+@click.option("--task-frames", "task_frames_path", default=None,
+              type=click.Path(dir_okay=False, path_type=Path),
+              help="CSV of task-frame poses per demonstration (demo,frame,x,y,z,roll,pitch,"
+                   "yaw), for 'keytraj adapt'; see docs/adaptation.md.")
 @screen_options
 @limit_options
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
@@ -357,6 +361,7 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
     from .io import write_trajectory
 
     report_path = params.pop("report_path")
+    task_frames = load_task_frames(params.pop("task_frames_path"), files)
     output_format = check_output(output, output_format, model_path, plot_dir=plot_dir,
                                  inputs=files)
     check_report_path(report_path)
@@ -398,6 +403,8 @@ def learn(files, output, output_format, method, gmr_components, columns, model_p
 
         warn_if_paths_differ(demos)
     model, est = fit_method(method, demos, rate=rate, gmr_components=gmr_components, **params)
+    if task_frames is not None:
+        fit_task_frames(model, task_frames, files, sources)
     time_, traj = limited_result(est, max_speed=max_speed, max_acc=max_acc, retime=retime,
                                  unit=getattr(demos[0], "units", None) or "units",
                                  echo=click.echo)
@@ -899,6 +906,139 @@ def batch(task_dirs, out_dir, scheduler, workers, serial, force, columns, quiet,
     if not quiet:
         click.echo(format_table(rows))
         click.echo(f"wrote {out_dir / 'batch.json'}")
+
+
+# ------------------------------------------------------------------------- adapt
+def load_task_frames(path, files):
+    """``--task-frames``: the poses of every frame for every FILE (None without the option).
+
+    Read before fitting, so that a bad file is reported at once.
+    """
+    if path is None:
+        return None
+    from .adaptation import read_task_frames
+
+    return read_task_frames(path, [str(f) for f in files])
+
+
+def fit_task_frames(model, frames, files, sources):
+    """The frame model of ``model`` for the demonstrations it learned from (``sources``)."""
+    from .adaptation import fit_frame_model
+
+    index = [[str(f) for f in files].index(s) for s in sources]
+    fit_frame_model(model, {k: v[index] for k, v in frames.items()})
+
+
+def _adapt_arguments(set_frames, start, goal, vias):
+    """``--set-frame``, ``--start``, ``--goal`` and ``--via`` as ``adapt``'s arguments."""
+    from .adaptation import parse_pose
+
+    sizes = tuple(range(1, 8))
+    frames = {}
+    for item in set_frames:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise click.BadParameter(f"should be NAME=x,y,z,roll,pitch,yaw, got {item!r}",
+                                     param_hint="'--set-frame'")
+        frames[name.strip()] = parse_pose(value, f"--set-frame {name.strip()}", sizes=(3, 6, 7))
+    via = []
+    for item in vias:
+        t, sep, value = item.partition(":")
+        try:
+            t = float(t)
+        except ValueError:
+            t = None
+        if not sep or t is None:
+            raise click.BadParameter(f"should be T:x,y,z[,roll,pitch,yaw] with T in seconds, "
+                                     f"got {item!r}", param_hint="'--via'")
+        via.append((t, parse_pose(value, f"--via {item}", sizes=sizes)))
+    return (frames, None if start is None else parse_pose(start, "--start", sizes=sizes),
+            None if goal is None else parse_pose(goal, "--goal", sizes=sizes), via)
+
+
+@cli.command()
+@click.argument("model_path", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--set-frame", "set_frames", multiple=True,
+              help="The pose of a task frame in the new scene, NAME=x,y,z,roll,pitch,yaw "
+                   "(or x,y,z,qw,qx,qy,qz); repeatable. Frames not given keep their "
+                   "demonstrated mean pose.")
+@click.option("--start", default=None, help="Start pose x,y,z[,roll,pitch,yaw], met exactly.")
+@click.option("--goal", default=None, help="Goal pose x,y,z[,roll,pitch,yaw], met exactly.")
+@click.option("--via", "vias", multiple=True,
+              help="T:x,y,z[,roll,pitch,yaw]: a pose met exactly at T seconds of the learned "
+                   "trajectory; repeatable.")
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="The adapted trajectory: .csv, .json, .npz (the columns of learn's).")
+@click.option("--output-format", default=None,
+              type=click.Choice(["csv", "json", "npz", "rosbag2"]),
+              help="Output format (default: from the extension).")
+@click.option("--model", "adapted_model", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Also save the adapted model (keytraj-model .npz).")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print the frame distances, constraint errors and warnings as JSON.")
+@click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Also write an HTML report of the adaptation (the tube as "
+                                 "a band).")
+@limit_options
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors and warnings.")
+@handle_errors
+@with_progress
+def adapt(model_path, set_frames, start, goal, vias, output, output_format, adapted_model,
+          as_json, report_path, max_speed, max_acc, retime, quiet):
+    """Adapt a learned model to a new scene: frame poses, start, goal and via poses.
+
+    The shape is kept in the frame each part of the task belongs to; start, goal
+    and via poses are met exactly (docs/adaptation.md).
+
+    \b
+    Example:
+      keytraj adapt m.npz --set-frame part=650,40,0,0,0,0.5 --start 150,-450,450 \\
+          --via 12.5:640,20,30 -o new.csv --json
+    """
+    import json
+
+    from . import __version__
+    from .io import write_trajectory
+    from .learner import TrajectoryLearner
+
+    output_format = check_output(output, output_format, adapted_model, inputs=[model_path],
+                                 extra=[(report_path, "report", "file")])
+    check_report_path(report_path)
+    check_retime(retime, max_speed, max_acc)
+    frames, start_pose, goal_pose, via = _adapt_arguments(set_frames, start, goal, vias)
+    model = TrajectoryLearner.load(model_path)
+    new = model.adapt(frames=frames, start=start_pose, goal=goal_pose, via=via)
+    time_, traj = limited_result(new, max_speed=max_speed, max_acc=max_acc, retime=retime,
+                                 echo=None if as_json else click.echo)
+    info = new.adaptation_
+    meta = {"keytraj_version": __version__, "method": "keytraj adapt",
+            "model": str(model_path), "adaptation": info,
+            "std": {"columns": list(new.columns_), "values": new.std_.tolist()}}
+    from ._files import staged_outputs
+
+    with staged_outputs():
+        write_trajectory(output, time_, traj, new.columns_, format=output_format,
+                         metadata=meta)
+        if adapted_model is not None:
+            new.save(adapted_model)
+        if report_path is not None:
+            from .adaptation.report import write_adaptation_report
+
+            write_adaptation_report(report_path, model, new, command=command_line(),
+                                    result=(time_, traj))
+    if as_json:
+        click.echo(json.dumps({"output": str(output), "samples": int(time_.size),
+                               "duration": float(time_[-1] - time_[0]),
+                               "retimed": time_ is not new.time_,
+                               "frame_distances": info["frame_distances"],
+                               "constraint_errors": info["constraint_errors"],
+                               "warnings": info["warnings"]}, indent=2))
+    elif not quiet:
+        for err in info["constraint_errors"]:
+            click.echo(f"constraint at {err['t']:.3f} s: position error {err['position']:.2e}"
+                       + (f", orientation {err['orientation_deg']:.2e} deg"
+                          if "orientation_deg" in err else ""))
+        click.echo(f"wrote {output}")
 
 
 def main(argv=None):

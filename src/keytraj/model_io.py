@@ -60,6 +60,14 @@ _OPTIONAL_ARRAYS = (
     "reference_refined_", "reference_key_frames_", "turn_frames_", "cluster_centers_",
 )
 _OPTIONAL_JSON = ("params_", "alignment_stride_", "refine_updates_")
+#: The tube and the frame model (:mod:`keytraj.adaptation`); files written before
+#: them load without, and ``adapt`` recomputes the default frames.
+_ADAPTATION_ARRAYS = (
+    "covariance_", "std_", "frame_poses_", "frame_means_", "frame_covariances_",
+    "frame_rotations_", "frame_rotation_covariances_", "frame_relevance_", "frame_key_times_",
+    "frame_key_weights_",
+)
+_ADAPTATION_JSON = ("frame_names_", "position_floor_", "rotation_floor_", "adaptation_")
 
 
 def _version():
@@ -101,7 +109,7 @@ def save_model(model, path):
     arrays = {}
     for name in _ARRAYS:
         arrays[name] = np.asarray(getattr(model, name))
-    for name in _OPTIONAL_ARRAYS:
+    for name in _OPTIONAL_ARRAYS + _ADAPTATION_ARRAYS:
         if hasattr(model, name):
             arrays[name] = np.asarray(getattr(model, name))
     for name in _RAGGED:
@@ -121,8 +129,8 @@ def save_model(model, path):
         "keytraj_version": _version(),
         "params": _to_builtin(model.get_params()),
         "scalars": {name: _to_builtin(getattr(model, name)) for name in _SCALARS + _JSON},
-        "optional": {name: _to_builtin(getattr(model, name)) for name in _OPTIONAL_JSON
-                     if hasattr(model, name)},
+        "optional": {name: _to_builtin(getattr(model, name))
+                     for name in _OPTIONAL_JSON + _ADAPTATION_JSON if hasattr(model, name)},
         "hmm": {"n_iter_": int(hmm.n_iter_), "converged_": bool(hmm.converged_),
                 "log_likelihood_history_": [float(v) for v in hmm.log_likelihood_history_],
                 "n_iter": int(hmm.n_iter), "tol": float(hmm.tol)},
@@ -280,6 +288,38 @@ def _check_arrays(npz, meta, path, max_frames):
         raise _bad(path, f"'dt_' should be > 0, got {scalars['dt_']!r}")
 
 
+def _check_frame_model(model, path):
+    """The frame model's arrays agree with each other and with the trajectory."""
+    names = model.frame_names_
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise _bad(path, "'frame_names_' should be a list of frame names")
+    model.frame_names_ = tuple(names)
+    need = ("frame_poses_", "frame_means_", "frame_covariances_", "frame_relevance_",
+            "frame_key_times_", "frame_key_weights_")
+    missing = [n for n in need if not hasattr(model, n)]
+    if missing:
+        raise _bad(path, f"the frame model has no {missing[0]!r}")
+    F, (M, D) = len(names), (len(model.lengths_), len(model.columns_))
+    mean = model.frame_means_
+    if mean.ndim != 3 or mean.shape[0] != F:
+        raise _bad(path, f"'frame_means_' should have shape ({F}, K, d), got {mean.shape}")
+    K, d = mean.shape[1:]
+    shapes = {"frame_poses_": (M, F, d + 1, d + 1), "frame_covariances_": (F, K, d, d),
+              "frame_relevance_": (K, F), "frame_key_times_": (K,),
+              "frame_key_weights_": (K,)}
+    if hasattr(model, "frame_rotations_"):
+        shapes.update(frame_rotations_=(F, K, 3, 3), frame_rotation_covariances_=(F, K, 3, 3))
+    n = model.trajectory_.shape[0]
+    if hasattr(model, "covariance_"):
+        shapes.update(covariance_=(n, D, D), std_=(n, D))
+    for name, shape in shapes.items():
+        if getattr(model, name).shape != shape:
+            raise _bad(path, f"{name!r} should have shape {shape}, got "
+                             f"{getattr(model, name).shape}")
+    if not _is_number(getattr(model, "position_floor_", None)):
+        raise _bad(path, "'position_floor_' should be a number")
+
+
 def _is_number(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
@@ -312,7 +352,7 @@ def _read(npz, path, cls):
     model = cls(**meta["params"])
     for name in _ARRAYS:
         setattr(model, name, npz[name])
-    for name in _OPTIONAL_ARRAYS:
+    for name in _OPTIONAL_ARRAYS + _ADAPTATION_ARRAYS:
         if name in npz:
             if npz[name].dtype.kind not in "biuf":
                 raise _bad(path, f"array {name!r} should be numeric, got dtype "
@@ -321,7 +361,7 @@ def _read(npz, path, cls):
     optional = meta.get("optional", {})
     if not isinstance(optional, dict):
         raise _bad(path, "__meta__ 'optional' should be a JSON object")
-    for name in _OPTIONAL_JSON:
+    for name in _OPTIONAL_JSON + _ADAPTATION_JSON:
         if name in optional:
             setattr(model, name, optional[name])
     for name in _RAGGED:
@@ -356,4 +396,6 @@ def _read(npz, path, cls):
     hmm.converged_ = h["converged_"]
     hmm.log_likelihood_history_ = list(h["log_likelihood_history_"])
     model.hmm_ = hmm
+    if hasattr(model, "frame_names_"):
+        _check_frame_model(model, path)
     return model
