@@ -239,6 +239,48 @@ def _monotone_snap(Y, key_frames, means, band):
     return out
 
 
+def frame_aligned_members(model, u, poses, layout, *, band=0.25):
+    """Cluster members found by keytraj's DTW run in each frame.
+
+    keytraj's correspondences come from DTW in the world. When a part moves and
+    turns from one demonstration to the next, the demonstrations differ in the
+    world by more than their shape, and the world alignment can be off by a second
+    or more (measured: 1.45 s on four noise-free copies of one curve on a part
+    turned by +-15 deg). In each frame f, every demonstration expressed in f is
+    aligned (:func:`keytraj.dtw.dtw`, eq. 4 on the positions) to the re-timed
+    reference X_y,warped expressed in f, so that the members of cluster j in frame
+    f are the frames matched to reference frame ``u_j``.
+
+    Returns
+    -------
+    X : ndarray (F, M, K, d)
+        Positions of the members in each frame.
+    frames : ndarray (F, M, K) int
+    """
+    from ..correspondence import matched_frames
+    from ..dtw import dtw
+
+    demos = model.demonstrations_
+    M, F = len(demos), poses.shape[1]
+    L = int(model.reference_length_)
+    ref_w = np.asarray(model.reference_warped_)[:, layout.position]
+    y = int(model.reference_)
+    ui = np.clip(np.round(u).astype(int), 0, L - 1)
+    d = layout.position.size
+    X = np.empty((F, M, ui.size, d))
+    idx = np.empty((F, M, ui.size), dtype=np.int64)
+    for f in range(F):
+        ref = _in_frames(ref_w[None], poses[y:y + 1, f:f + 1])[0, 0]
+        for m, x in enumerate(demos):
+            xf = _in_frames(np.asarray(x)[None][..., layout.position], poses[m:m + 1, f:f + 1])[0, 0]
+            _, path = dtw(np.ascontiguousarray(ref), np.ascontiguousarray(xf), band=band,
+                          max_cells=getattr(model, "dtw_max_cells", None))
+            v = np.clip(np.round(matched_frames(path, L)[ui]).astype(np.int64), 0, len(x) - 1)
+            idx[f, m] = np.maximum.accumulate(v)
+            X[f, m] = xf[idx[f, m]]
+    return X, idx
+
+
 def snapped_members(demonstrations, key_frames, poses, layout, *, n_iter=3, band=0.1):
     """Cluster members re-matched in every frame by :func:`_monotone_snap`.
 
@@ -300,7 +342,7 @@ def _clusters(model, dense):
     frames = np.asarray(model.key_point_frames_)
     if not (dense and valid.all() and getattr(model, "dtw_paths_", None) is not None
             and getattr(model, "reference_key_frames_", None) is not None):
-        return kp, frames, valid, times, weights
+        return kp, frames, valid, times, weights, None
     from ..correspondence import matched_frames
 
     L = int(model.reference_length_)
@@ -319,7 +361,7 @@ def _clusters(model, dense):
     t_dense = np.interp(u, ref_kf[order], times[order])
     w_dense = np.interp(t_dense, times[order], weights[order]) * (times.size / u.size)
     return (points, dense_frames, np.ones(dense_frames.shape, dtype=bool), t_dense,
-            w_dense)
+            w_dense, u)
 
 
 def default_frames(key_points, valid, layout):
@@ -405,7 +447,7 @@ def fit_frame_model(model, frames=None):
         np.asarray(model.key_points_, dtype=float), ~np.asarray(model.null_mask_, dtype=bool),
         model.aligned_key_times_, model.time_)
     names, user = check_task_frames(frames, M, layout)
-    kp, key_frames, valid, times, weights = _clusters(model, dense=user.shape[1] > 0)
+    kp, key_frames, valid, times, weights, u = _clusters(model, dense=user.shape[1] > 0)
     P = kp[..., layout.position]
     d = P.shape[-1]
     poses = default_frames(kp, valid, layout)
@@ -413,10 +455,9 @@ def fit_frame_model(model, frames=None):
         poses = np.concatenate([poses, user], axis=1)
     model.frame_names_ = ("world", "start", "goal") + names
     model.frame_poses_ = poses
-    snap = (valid.all() and user.shape[1] > 0
-            and getattr(model, "demonstrations_", None) is not None)
+    snap = u is not None and getattr(model, "reference_warped_", None) is not None
     if snap:
-        X, member_frames = snapped_members(model.demonstrations_, key_frames, poses, layout)
+        X, member_frames = frame_aligned_members(model, u, poses, layout)
     else:
         X = _in_frames(P, poses)                                 # (F, M, K, d)
     mean, cov_ml, count = cluster_statistics(X, valid, ddof=0)
