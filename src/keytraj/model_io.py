@@ -67,7 +67,8 @@ _ADAPTATION_ARRAYS = (
     "frame_rotations_", "frame_rotation_covariances_", "frame_relevance_", "frame_key_times_",
     "frame_key_weights_",
 )
-_ADAPTATION_JSON = ("frame_names_", "position_floor_", "rotation_floor_", "adaptation_")
+_ADAPTATION_JSON = ("frame_names_", "position_floor_", "rotation_floor_", "frame_dense_",
+                    "adaptation_")
 
 
 def _version():

@@ -11,10 +11,11 @@ The steps, each a function of this package:
 3. the product of the per-frame Gaussians at every key-point cluster
    (:func:`~keytraj.adaptation.model.fuse_key_points`);
 4. the same weighted smoothing spline keytraj fits (Section IV-C, same weights
-   and smoothing ``smoothing_p_``) through the fused positions; the fused
-   orientations as a smooth left correction ``Q(t)`` of the learned orientation,
-   splined on sign-continuous rotation vectors, so the result is continuous
-   through +-pi;
+   and smoothing ``smoothing_p_``) through the fused positions. The fused
+   orientations: with task frames (dense clusters, every 50 ms) the geodesic
+   between consecutive ones; otherwise (keytraj's sparser clusters) a smooth left
+   correction ``Q(t)`` of the learned orientation, splined on sign-continuous
+   rotation vectors. Either way the result is continuous through +-pi;
 5. the tube of the new scene (the fused covariances, interpolated in time);
 6. the start, goal and via poses met exactly by the deformation of
    :mod:`keytraj.adaptation.deform`, positions and orientation (in the tangent
@@ -258,7 +259,15 @@ def adapt_model(model, frames=None, start=None, goal=None, via=None):
     pos = _spline(model, tk, mean, wk, t)
     Cpos = interpolate_covariance(tk, cov, t)
     R_new = Crot = None
-    if rot is not None:
+    if rot is not None and getattr(model, "frame_dense_", False):
+        # dense clusters (task frames): the geodesic between consecutive fused rotations
+        i = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, tk.size - 2)
+        h = tk[i + 1] - tk[i]
+        a = np.clip(np.where(h > 0, (t - tk[i]) / np.where(h > 0, h, 1.0), 0.0), 0.0, 1.0)
+        step = _fr.log_so3(np.swapaxes(rot[:-1], -1, -2) @ rot[1:])
+        R_new = rot[i] @ _fr.exp_so3(a[:, None] * step[i])
+        Crot = interpolate_covariance(tk, rot_cov, t)
+    elif rot is not None:
         R_base = rotations_of(base, layout)
         base_at_k = np.column_stack([np.interp(tk, t, base[:, c]) for c in range(D)])
         Q = rot @ np.swapaxes(rotations_of(base_at_k, layout), -1, -2)

@@ -471,6 +471,7 @@ def fit_frame_model(model, frames=None):
     prec = np.linalg.det(cov[:, ok]) ** (-1.0 / d)               # (F, K)
     model.frame_relevance_ = (prec / prec.sum(axis=0)).T
     model.frame_key_times_ = times[ok]
+    model.frame_dense_ = bool(snap)
     model.frame_key_weights_ = weights[ok]
     if layout.orientation is not None:
         Rframe = np.eye(3) * np.ones(poses.shape[:2] + (1, 1))
