@@ -512,7 +512,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         fit_frame_model(self, frames)   # the tube and the frame model, for adapt()
         return self
 
-    def adapt(self, frames=None, start=None, goal=None, via=None):
+    def adapt(self, frames=None, start=None, goal=None, via=None, *, timing="scaled"):
         """The learned task in a new scene, through exact start, goal and via poses.
 
         Returns a new fitted model and leaves this one unchanged; see
@@ -520,7 +520,8 @@ class TrajectoryLearner(TrajectoryEstimator):
         """
         from .adaptation import adapt_model
 
-        return adapt_model(self, frames=frames, start=start, goal=goal, via=via)
+        return adapt_model(self, frames=frames, start=start, goal=goal, via=via,
+                           timing=timing)
 
     # Step 1: preprocessing (Section V-A) and the features alpha (Section II-B) ------
     def _preprocess(self, raw):

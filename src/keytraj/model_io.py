@@ -69,6 +69,7 @@ _ADAPTATION_ARRAYS = (
     "frame_key_weights_",
 )
 _ADAPTATION_JSON = ("frame_names_", "position_floor_", "rotation_floor_", "frame_dense_",
+                    "frame_speed_exponent_",
                     "adaptation_")
 
 

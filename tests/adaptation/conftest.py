@@ -15,7 +15,7 @@ def _fit(demos, times, columns, frames=None):
 
 @pytest.fixture(scope="session")
 def seam():
-    from keytraj.adaptation.datasets import seam_task
+    from keytraj.datasets import seam_task
 
     return seam_task(5, random_state=0)
 

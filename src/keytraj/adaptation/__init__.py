@@ -29,8 +29,8 @@ Modules
     The exactly constrained, variability-weighted deformation.
 :mod:`.adapt`
     :meth:`TrajectoryLearner.adapt <keytraj.learner.TrajectoryLearner.adapt>`.
-:mod:`.datasets`
-    Task families with ground truth for ``benchmarks/adaptation.py``.
+
+The task families with ground truth are in :mod:`keytraj.datasets.frames`.
 """
 from .adapt import FAR_OUTSIDE, adapt_model
 from .frames import parse_pose, read_task_frames

@@ -33,10 +33,11 @@ from .._validation import KeytrajWarning, check_float
 from . import frames as _fr
 from .deform import constraint_rows, default_stiffness, deform
 from .model import column_layout, fit_frame_model, frame_pose_distance, fuse_key_points, \
-    rotations_of
+    dense_weight_scale, mean_pose, precision_weights, rotations_of, \
+    scaled_times
 from .tube import interpolate_covariance
 
-__all__ = ["adapt_model", "FAR_OUTSIDE", "ADAPTATION_ATTRIBUTES"]
+__all__ = ["adapt_model", "FAR_OUTSIDE", "ADAPTATION_ATTRIBUTES", "TIMINGS"]
 
 #: A frame pose more than this many standard deviations (Mahalanobis) from the
 #: demonstrated poses is "far outside": the result extrapolates, with a warning.
@@ -49,16 +50,6 @@ STIFFNESS_TIME = (0.1, 0.5)
 
 #: The attributes an adapted model has beyond a fitted one.
 ADAPTATION_ATTRIBUTES = ("adaptation_",)
-
-
-def _karcher_pose(poses):
-    """The mean pose (d+1, d+1) of poses (M, d+1, d+1): mean translation, Karcher rotation."""
-    d = poses.shape[-1] - 1
-    out = np.eye(d + 1)
-    out[:d, d] = poses[:, :d, d].mean(axis=0)
-    if d == 3:
-        out[:3, :3] = _fr.karcher_mean(poses[:, :3, :3])
-    return out
 
 
 def _target(value, name, layout, d):
@@ -139,7 +130,7 @@ def _spline(model, x, Y, w, t):
 def _new_poses(model, frames, start_pos, goal_pos):
     names = list(model.frame_names_)
     demo = np.asarray(model.frame_poses_, dtype=float)
-    poses = np.stack([_karcher_pose(demo[:, f]) for f in range(len(names))])
+    poses = np.stack([mean_pose(demo[:, f]) for f in range(len(names))])
     given = {}
     d = poses.shape[-1] - 1
     for name, value in (frames or {}).items():
@@ -190,7 +181,19 @@ def _check_via(via, duration):
     return out
 
 
-def adapt_model(model, frames=None, start=None, goal=None, via=None):
+def _rotation_at(R, t, tc):
+    """The rotation of samples R (n, 3, 3) at times t, read at tc along the geodesic."""
+    n = len(t)
+    i = int(np.clip(np.searchsorted(t, tc, side="right") - 1, 0, n - 2))
+    a = float(np.clip((tc - t[i]) / (t[i + 1] - t[i]), 0.0, 1.0))
+    return R[i] @ _fr.exp_so3(a * _fr.log_so3(R[i].T @ R[i + 1]))
+
+
+#: How ``adapt`` times the adapted trajectory (with task frames).
+TIMINGS = ("scaled", "learned")
+
+
+def adapt_model(model, frames=None, start=None, goal=None, via=None, *, timing="scaled"):
     """A new fitted model: ``model``'s task in the scene ``frames``, through the constraints.
 
     Parameters
@@ -208,6 +211,14 @@ def adapt_model(model, frames=None, start=None, goal=None, via=None):
         pose. Met exactly; the start and goal frames move with the positions.
     via : sequence of (t, pose), optional
         Poses (same forms) at times t (s) of the learned trajectory, met exactly.
+    timing : {"scaled", "learned"}, default "scaled"
+        With task frames: ``"scaled"`` gives every stretch between two clusters
+        the time the demonstrations took for a stretch of its new length
+        (:func:`~keytraj.adaptation.model.scaled_times`), so a transit that grew
+        because its frames moved apart is not run faster; ``"learned"`` keeps the
+        learned time axis. Without task frames the learned time axis is kept.
+        The via times are times of the learned trajectory either way, carried to
+        the adapted time axis.
 
     Returns
     -------
@@ -220,6 +231,8 @@ def adapt_model(model, frames=None, start=None, goal=None, via=None):
     """
     model._check_fitted()
     tic = _time.perf_counter()
+    if timing not in TIMINGS:
+        raise ValueError(f"timing should be one of {TIMINGS}, got {timing!r}.")
     if not hasattr(model, "frame_means_"):
         model = fit_frame_model(copy.copy(model))
     layout = column_layout(model.columns_)
@@ -255,18 +268,46 @@ def adapt_model(model, frames=None, start=None, goal=None, via=None):
 
     mean, cov, rot, rot_cov = fuse_key_points(model, poses)
     tk, wk = model.frame_key_times_, model.frame_key_weights_
+    dense = bool(getattr(model, "frame_dense_", False))
+    if dense:   # inverse-variance weights in the new scene (model.precision_weights)
+        wk = precision_weights(cov, model.position_floor_, dense_weight_scale(model))
+    Tk = tk
+    if dense and timing == "scaled":
+        # the lengths along the path the spline makes of the fused means (where the
+        # task changes hands, the means jump and the spline bridges them)
+        first = _spline(model, tk + t[0] - tk[0], mean, wk, t)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(first, axis=0), axis=1))])
+        Tk = scaled_times(model, np.diff(np.interp(tk + t[0] - tk[0], t, arc)))
+    # the adapted time axis: the same rate, over the (re-timed) duration
+    t0 = float(t[0])
+    new_duration = float(Tk[-1] - Tk[0]) if Tk is not tk else duration
+    if Tk is tk:
+        t_new = t
+    else:
+        m = int(round(new_duration / (duration / max(n - 1, 1)))) + 1
+        t_new = t0 + np.linspace(0.0, new_duration, max(m, 2))
+        cons = [(float(np.interp(c[0], tk + t0 - tk[0], Tk + t0 - Tk[0])),) + c[1:]
+                for c in cons]
+        # the columns frames do not fuse, and the world tube, at the matching learned time
+        t_learned = np.interp(t_new - t0, Tk - Tk[0], tk - tk[0]) + t0
+        base = np.column_stack([np.interp(t_learned, t, base[:, c]) for c in range(D)])
+        if hasattr(model, "covariance_"):
+            world = interpolate_covariance(t, np.asarray(model.covariance_, float), t_learned)
+    t_shift = t_new[0] - Tk[0]
+    t, n = t_new, t_new.size
     X = base.copy()
-    pos = _spline(model, tk, mean, wk, t)
-    Cpos = interpolate_covariance(tk, cov, t)
+    pos = _spline(model, Tk + t_shift, mean, wk, t)
+    Cpos = interpolate_covariance(Tk + t_shift, cov, t)
     R_new = Crot = None
-    if rot is not None and getattr(model, "frame_dense_", False):
+    if rot is not None and dense:
         # dense clusters (task frames): the geodesic between consecutive fused rotations
-        i = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, tk.size - 2)
-        h = tk[i + 1] - tk[i]
-        a = np.clip(np.where(h > 0, (t - tk[i]) / np.where(h > 0, h, 1.0), 0.0), 0.0, 1.0)
+        tt = Tk + t_shift
+        i = np.clip(np.searchsorted(tt, t, side="right") - 1, 0, tt.size - 2)
+        h = tt[i + 1] - tt[i]
+        a = np.clip(np.where(h > 0, (t - tt[i]) / np.where(h > 0, h, 1.0), 0.0), 0.0, 1.0)
         step = _fr.log_so3(np.swapaxes(rot[:-1], -1, -2) @ rot[1:])
         R_new = rot[i] @ _fr.exp_so3(a[:, None] * step[i])
-        Crot = interpolate_covariance(tk, rot_cov, t)
+        Crot = interpolate_covariance(tt, rot_cov, t)
     elif rot is not None:
         R_base = rotations_of(base, layout)
         base_at_k = np.column_stack([np.interp(tk, t, base[:, c]) for c in range(D)])
@@ -282,7 +323,7 @@ def adapt_model(model, frames=None, start=None, goal=None, via=None):
     # the deformation fades over about one HMM state where the tube is typical
     lam_tau = float(np.clip(duration / max(int(getattr(model, "n_states_", 10)), 1),
                             STIFFNESS_TIME[0], STIFFNESS_TIME[1]))
-    dt = duration / max(n - 1, 1)
+    dt = float(t[-1] - t[0]) / max(n - 1, 1)
     if cons:
         W = np.linalg.inv(Cpos)
         C = constraint_rows(n, d, t, [c[0] for c in cons])
@@ -291,19 +332,18 @@ def adapt_model(model, frames=None, start=None, goal=None, via=None):
         rc = [c for c in cons if c[2] is not None]
         if R_new is not None and rc:
             Wr = np.linalg.inv(Crot)
-            targets = []
-            for tc, _, Rt in rc:
-                i = int(np.clip(np.searchsorted(t, tc, side="right") - 1, 0, n - 2))
-                a = float(np.clip((tc - t[i]) / (t[i + 1] - t[i]), 0.0, 1.0))
-                R0 = R_new[i] @ _fr.exp_so3(a * _fr.log_so3(R_new[i].T @ R_new[i + 1]))
-                targets.append(_fr.log_so3(R0.T @ Rt))
+            targets = [_fr.log_so3(_rotation_at(R_new, t, tc).T @ Rt) for tc, _, Rt in rc]
             Cr = constraint_rows(n, 3, t, [c[0] for c in rc])
             omega = deform(np.zeros((n, 3)), Wr, Cr, np.concatenate(targets),
                            default_stiffness(Wr, dt, lam_tau))
             R_new = R_new @ _fr.exp_so3(omega)
     X[:, layout.position] = pos
-    cov_cols = np.array(model.covariance_, dtype=float, copy=True) if hasattr(
-        model, "covariance_") else np.zeros((n, D, D))
+    if not hasattr(model, "covariance_"):
+        cov_cols = np.zeros((n, D, D))
+    elif Tk is tk:
+        cov_cols = np.array(model.covariance_, dtype=float, copy=True)
+    else:
+        cov_cols = world
     p = layout.position
     cov_cols[:, p[:, None], p[None, :]] = Cpos
     if R_new is not None:
@@ -318,19 +358,21 @@ def adapt_model(model, frames=None, start=None, goal=None, via=None):
         got = np.array([np.interp(tc, t, pos[:, a]) for a in range(d)])
         err = {"t": tc - float(t[0]), "position": float(np.linalg.norm(got - pt))}
         if Rt is not None and R_new is not None:
-            i = int(np.clip(np.searchsorted(t, tc, side="right") - 1, 0, n - 2))
-            a = float(np.clip((tc - t[i]) / (t[i + 1] - t[i]), 0.0, 1.0))
-            Ri = R_new[i] @ _fr.exp_so3(a * _fr.log_so3(R_new[i].T @ R_new[i + 1]))
+            Ri = _rotation_at(R_new, t, tc)
             err["orientation_deg"] = float(np.rad2deg(np.linalg.norm(_fr.log_so3(Ri.T @ Rt))))
         errors.append(err)
 
     out = copy.copy(model)
+    out.time_ = t
     out.trajectory_ = X
     out.covariance_ = cov_cols
     out.std_ = np.sqrt(np.maximum(np.einsum("nii->ni", cov_cols), 0.0))
     out.adaptation_ = {
         "frames": {name: poses[i].tolist() for i, name in enumerate(model.frame_names_)},
         "given": sorted(given),
+        "timing": timing if dense else "learned",
+        "speed_exponent": float(getattr(model, "frame_speed_exponent_", 0.0)) if dense else 0.0,
+        "duration": float(t[-1] - t[0]), "learned_duration": duration,
         "constraints": [{"t": c[0] - float(t[0]), "position": c[1].tolist(),
                          "rotation": None if c[2] is None else c[2].tolist()} for c in cons],
         "frame_distances": distances,

@@ -35,15 +35,32 @@ part: the user does not segment the task.
 Fusion
 ------
 In a new scene with frame poses ``A'_f`` the prediction of frame f is
-``m_f = R'_f mu_f + t'_f`` with precision ``L_f = R'_f S_f^{-1} R'_f^T``, and the
-frames are fused by the product of their Gaussians,
-``Sigma = (sum_f L_f)^{-1}``, ``mu = Sigma sum_f L_f m_f`` (Calinon 2016, TP-GMM).
-Orientation is fused the same way on SO(3): the weighted Karcher mean of the
-predictions ``Q_f = R'_f Rbar_f`` with the body precisions ``G_f^{-1}`` transported
-to the current estimate. The start and goal frames carry the world's orientation,
-so for orientation they are not counted beside the world (the product assumes
-independent frames). Both are smooth functions of the frame poses, so moving a
-frame never makes the result jump.
+``m_f = R'_f mu_f + t'_f`` with precision ``L_f = R'_f S_f^{-1} R'_f^T``. TP-GMM
+(Calinon 2016) fuses the frames by the product of their Gaussians,
+``(sum_f L_f)^{-1}``. That product assumes independent frames, but every frame's
+Gaussian is computed from the same M demonstrations: a seam on a moving part
+scatters in the world only because the part moved, and the world's Gaussian,
+though wide, still pulls the seam towards where the part was on average. The
+pull grows with how far the new scene is from the demonstrated ones (measured:
+1 to 3 deg of tool axis where the part was turned 75 deg beyond its mean, the
+world 1/6 as precise as the part about the tool's x and y axes). The frames are
+therefore fused by the generalized product of experts (Cao and Fleet 2014),
+each frame's Gaussian raised to the power of its relevance ``r_{j,f}``
+(``sum_f r_{j,f} = 1``):
+
+``Sigma_j = (sum_f r_{j,f} L_{f,j})^{-1}``, ``mu_j = Sigma_j sum_f r_{j,f} L_{f,j} m_{f,j}``,
+
+a weighted geometric mean of the frames' densities: a frame that does not own a
+part of the task (relevance near 0) no longer pulls it, and the fused covariance
+is not over-confident for counting the same demonstrations F times. Orientation
+is fused the same way on SO(3): the weighted Karcher mean of the predictions
+``Q_f = R'_f Rbar_f`` with the body precisions ``r^R_{j,f} G_{f,j}^{-1}``
+transported to the current estimate, where ``r^R`` is the relevance computed
+from the orientation spreads (``det(G_{f,j})^{-1/3}``, normalised). The start and
+goal frames carry the world's orientation, so for orientation they are not
+counted beside the world. The relevance is a smooth function of time and both
+fusions are smooth functions of the frame poses: a handover between frames
+never makes a jump.
 
 Start and goal frames
 ---------------------
@@ -174,73 +191,8 @@ def _karcher_members(Rf, valid):
     return mean, np.moveaxis(res, 2, 1)                        # (F, M, K, 3)
 
 
-def _monotone_snap(Y, key_frames, means, band):
-    """In one frame: the frame of each demonstration closest to each cluster mean, in order.
-
-    A dynamic programme per (frame, demonstration), all at once: member j is the
-    frame ``v_j`` within ``key_frames[m, j] +- band`` minimising
-    ``sum_j ||Y_m(v_j) - mean_j||^2`` subject to ``v_1 <= v_2 <= ...`` (the
-    demonstration is not allowed to run backwards); the first and the last
-    members stay where they are.
-
-    Parameters
-    ----------
-    Y : ndarray (F, M, N, d)
-        The demonstrations expressed in every frame, padded with NaN to N frames.
-    key_frames : ndarray (M, K) int
-    means : ndarray (F, K, d)
-    band : int
-
-    Returns
-    -------
-    ndarray (F, M, K) int
-    """
-    F, M, N, d = Y.shape
-    K = key_frames.shape[1]
-    offs = np.arange(-band, band + 1)
-    W = offs.size
-    fi = np.arange(F)[:, None, None]
-    mi = np.arange(M)[None, :, None]
-
-    def row(j):
-        a = key_frames[:, j][:, None] + offs[None, :]                  # (M, W)
-        ok = (a >= 0) & (a < N)
-        pts = Y[fi, mi, np.clip(a, 0, N - 1)[None]]                    # (F, M, W, d)
-        c = np.sum((pts - means[:, j][:, None, None, :]) ** 2, axis=-1)
-        c = np.where(ok[None] & np.isfinite(c), c, np.inf)
-        if j in (0, K - 1):
-            c = np.broadcast_to(np.where(offs == 0, 0.0, np.inf), c.shape).copy()
-        return a, c
-
-    a_prev, best = row(0)
-    back = np.zeros((K, F, M, W), dtype=np.int16 if W < 2 ** 15 else np.int64)
-    for j in range(1, K):
-        a, c = row(j)
-        run = np.minimum.accumulate(best, axis=-1)                     # best up to offset
-        # argmin of the running minimum
-        idx = np.broadcast_to(np.arange(W), best.shape)
-        take = best <= run
-        arg = np.maximum.accumulate(np.where(take & (best == run), idx, 0), axis=-1)
-        # the previous member may be at most at a_j: its offset in the previous row
-        lim = a - a_prev[:, :1]  # (M, W): absolute a minus the previous row's first index
-        lim = np.clip(lim - 0, -1, W - 1)                              # (M, W)
-        limb = np.broadcast_to(lim[None], best.shape)
-        prev_best = np.where(limb >= 0, np.take_along_axis(run, np.maximum(limb, 0), -1),
-                             np.inf)
-        back[j] = np.take_along_axis(arg, np.maximum(limb, 0), -1)
-        best = c + prev_best
-        a_prev = a
-    out = np.zeros((F, M, K), dtype=np.int64)
-    o = np.argmin(best, axis=-1)                                       # (F, M)
-    for j in range(K - 1, -1, -1):
-        out[:, :, j] = key_frames[:, j][None, :] + offs[o]
-        if j:
-            o = np.take_along_axis(back[j], o[..., None], -1)[..., 0]
-    return out
-
-
 def frame_aligned_members(model, u, poses, layout, *, band=0.25):
-    """Cluster members found by keytraj's DTW run in each frame.
+    """Cluster members and timings found by keytraj's DTW run in each frame.
 
     keytraj's correspondences come from DTW in the world. When a part moves and
     turns from one demonstration to the next, the demonstrations differ in the
@@ -249,15 +201,20 @@ def frame_aligned_members(model, u, poses, layout, *, band=0.25):
     turned by +-15 deg). In each frame f, every demonstration expressed in f is
     aligned (:func:`keytraj.dtw.dtw`, eq. 4 on the positions) to the re-timed
     reference X_y,warped expressed in f, so that the members of cluster j in frame
-    f are the frames matched to reference frame ``u_j``.
+    f are the frames matched to reference frame ``u_j``, and the timing of frame f
+    is the demonstrations' central timing along those paths
+    (:func:`keytraj.correspondence.median_progress`, or the mean with the
+    learner's ``timing="mean"``), as the learner times its own clusters.
 
     Returns
     -------
     X : ndarray (F, M, K, d)
         Positions of the members in each frame.
     frames : ndarray (F, M, K) int
+    progress : ndarray (F, L)
+        Normalised time (0 to 1) of every reference frame, per frame.
     """
-    from ..correspondence import matched_frames
+    from ..correspondence import average_progress, matched_frames, median_progress
     from ..dtw import dtw
 
     demos = model.demonstrations_
@@ -267,55 +224,189 @@ def frame_aligned_members(model, u, poses, layout, *, band=0.25):
     y = int(model.reference_)
     ui = np.clip(np.round(u).astype(int), 0, L - 1)
     d = layout.position.size
+    lengths = [len(x) for x in demos]
+    median = getattr(model, "params_", {}).get("timing", "median") == "median"
     X = np.empty((F, M, ui.size, d))
     idx = np.empty((F, M, ui.size), dtype=np.int64)
+    progress = np.empty((F, L))
     for f in range(F):
         ref = _in_frames(ref_w[None], poses[y:y + 1, f:f + 1])[0, 0]
+        paths, v_of_u = [], []
         for m, x in enumerate(demos):
             xf = _in_frames(np.asarray(x)[None][..., layout.position], poses[m:m + 1, f:f + 1])[0, 0]
             _, path = dtw(np.ascontiguousarray(ref), np.ascontiguousarray(xf), band=band,
                           max_cells=getattr(model, "dtw_max_cells", None))
-            v = np.clip(np.round(matched_frames(path, L)[ui]).astype(np.int64), 0, len(x) - 1)
-            idx[f, m] = np.maximum.accumulate(v)
+            v = matched_frames(path, L)
+            paths.append(path)
+            v_of_u.append(v)
+            idx[f, m] = np.maximum.accumulate(
+                np.clip(np.round(v[ui]).astype(np.int64), 0, len(x) - 1))
             X[f, m] = xf[idx[f, m]]
-    return X, idx
+        progress[f] = (median_progress(paths, lengths, L) if median
+                       else average_progress(v_of_u, lengths))
+    return X, idx, progress
 
 
-def snapped_members(demonstrations, key_frames, poses, layout, *, n_iter=3, band=0.1):
-    """Cluster members re-matched in every frame by :func:`_monotone_snap`.
+def fused_progress(progress, u, relevance):
+    """One timing from the frames' timings: their increments weighted by relevance.
 
-    keytraj's correspondences come from DTW in the world; when a part moves from
-    one demonstration to the next, members of a cluster on the part can sit tens
-    of mm apart along the path in the part's frame. In each frame the members are
-    moved, along their own demonstration, to the frames closest to the cluster's
-    mean there, ``n_iter`` times (the means re-computed each time), within
-    ``band`` times the longest demonstration of their original frame.
+    ``dtau(u) = sum_f r_f(u) dtau_f(u)`` with ``r_f`` the relevance of frame f
+    interpolated linearly between the clusters at reference frames ``u``, then
+    ``tau = cumsum(dtau) / sum(dtau)``. Each part of the task keeps the timing of
+    the frame it belongs to; a weighted sum of non-negative increments never runs
+    backwards, and the relevance changes smoothly, so neither does the timing jump.
+
+    Parameters
+    ----------
+    progress : ndarray (F, L)
+        Non-decreasing normalised timings, 0 to 1.
+    u : ndarray (K,)
+        Increasing reference frames of the clusters.
+    relevance : ndarray (K, F)
 
     Returns
     -------
-    X : ndarray (F, M, K, d)
-        Positions of the members in each frame.
-    frames : ndarray (F, M, K) int
-        Their frame indices.
+    ndarray (L,)
+        Non-decreasing from 0 to 1.
     """
-    M = len(demonstrations)
-    N = max(x.shape[0] for x in demonstrations)
-    d = layout.position.size
-    Pw = np.full((M, N, d), np.nan)
-    for m, x in enumerate(demonstrations):
-        Pw[m, :x.shape[0]] = x[:, layout.position]
-    Y = _in_frames(Pw, poses)                                          # (F, M, N, d)
-    F = Y.shape[0]
-    idx = np.broadcast_to(key_frames[None], (F,) + key_frames.shape).copy()
-    b = max(1, int(round(band * N)))
-    for _ in range(int(n_iter)):
-        X = np.take_along_axis(Y, idx[..., None], axis=2)
-        means = X.mean(axis=1)
-        new = _monotone_snap(Y, key_frames, means, b)
-        if np.array_equal(new, idx):
-            break
-        idx = new
-    return np.take_along_axis(Y, idx[..., None], axis=2), idx
+    F, L = progress.shape
+    grid = np.arange(L, dtype=float)
+    r = np.stack([np.interp(grid, u, relevance[:, f]) for f in range(F)])   # (F, L)
+    inc = np.diff(progress, axis=1)
+    dtau = np.sum(0.5 * (r[:, 1:] + r[:, :-1]) * np.maximum(inc, 0.0), axis=0)
+    tau = np.concatenate([[0.0], np.cumsum(dtau)])
+    return tau / tau[-1] if tau[-1] > 0 else grid / max(L - 1, 1)
+
+
+def precision_weights(cov, floor, scale) -> np.ndarray:
+    """Spline weights of the dense clusters: their precision relative to the floor.
+
+    ``w_j = scale min(1, s^2 / sigma_j^2)`` with ``sigma_j^2 = tr(Sigma_j) / d`` the
+    (fused) variance of cluster j and ``s^2`` the data floor (the demonstrators'
+    repeatability): the inverse-variance weights of a smoothing spline, which no
+    cluster earns beyond the repeatability. Where the task changes hands between
+    frames that moved apart, the fused means trace the handover as fast as the
+    relevance changes; their variance is large there, so the spline bridges them
+    as smoothly as the tight parts on either side allow instead of following them.
+
+    Parameters
+    ----------
+    cov : ndarray (K, d, d)
+    floor : float
+    scale : float
+        The weight of a cluster as tight as the floor.
+
+    Returns
+    -------
+    ndarray (K,)
+    """
+    var = np.trace(cov, axis1=-2, axis2=-1) / cov.shape[-1]
+    return scale * np.minimum(1.0, floor / np.maximum(var, np.finfo(float).tiny))
+
+
+def dense_weight_scale(model) -> float:
+    """The spline weight of a dense cluster as tight as the floor.
+
+    The learner's largest cluster weight (times its M members), spread over the
+    dense clusters so that their total weight is the learner's.
+    """
+    w = (np.broadcast_to(model.weights_, np.shape(model.null_mask_))
+         * ~np.asarray(model.null_mask_, dtype=bool)).sum(axis=0)
+    return float(np.max(w)) * w.size / len(model.frame_key_times_)
+
+
+def scaled_times(model, lengths) -> np.ndarray:
+    """Cluster times of a new scene: every interval timed by the demonstrations' law.
+
+    Interval j between consecutive clusters took ``T_j`` in the learned time axis
+    over the length ``l_j`` (:func:`interval_lengths`, in the frames that own it).
+    In the new scene it is ``l'_j`` long (``lengths``: along the adapted path) and
+    takes ``T_j ((l'_j + s) / (l_j + s))^beta`` with beta the model's
+    ``frame_speed_exponent_`` (:func:`speed_exponent`) and s the repeatability
+    (square root of ``position_floor_``), below which a length is tremor. A part
+    of the task that moves rigidly with its frame keeps its timing.
+
+    Parameters
+    ----------
+    model : fitted learner with a dense frame model
+    lengths : ndarray (K - 1,)
+
+    Returns
+    -------
+    ndarray (K,)
+        Increasing, from ``frame_key_times_[0]``.
+    """
+    tk = np.asarray(model.frame_key_times_, dtype=float)
+    beta = float(getattr(model, "frame_speed_exponent_", 0.0))
+    if beta == 0.0 or tk.size < 2:
+        return tk
+    s = float(np.sqrt(model.position_floor_))
+    l0 = interval_lengths(model.frame_means_, model.frame_relevance_)
+    ratio = ((np.asarray(lengths, dtype=float) + s) / (l0 + s)) ** beta
+    return np.concatenate([[tk[0]], tk[0] + np.cumsum(np.diff(tk) * ratio)])
+
+
+def interval_lengths(means, relevance) -> np.ndarray:
+    """Length of every interval between consecutive clusters, in the frames that own it.
+
+    ``l_j = sum_f r_{j,f} ||mu_{f,j+1} - mu_{f,j}||`` (a rigid frame keeps lengths,
+    so a part of the task that moves with its frame keeps its interval lengths).
+
+    Parameters
+    ----------
+    means : ndarray (F, K, d)
+    relevance : ndarray (K, F)
+
+    Returns
+    -------
+    ndarray (K - 1,)
+    """
+    step = np.linalg.norm(np.diff(means, axis=1), axis=-1)          # (F, K-1)
+    r = 0.5 * (relevance[1:] + relevance[:-1])                       # (K-1, F)
+    return np.einsum("kf,fk->k", r, step)
+
+
+def speed_exponent(X, member_frames, relevance, dt, noise) -> float:
+    """How the demonstrations' time over a stretch scales with its length: beta.
+
+    For every interval j between consecutive dense clusters and demonstration m,
+    the length ``l_{m,j}`` and the duration ``t_{m,j}`` of that stretch (members
+    and their frames in each frame, weighted by the relevance). Over the intervals
+    every demonstration moves along by more than ``noise``, ``y = log t`` and
+    ``x = log l`` are centred over the demonstrations and over the intervals (a
+    two-way fixed-effects model ``y_{m,j} = a_m + b_j + beta x_{m,j}``: ``a_m``
+    takes a subject who is faster everywhere, ``b_j`` the stretch's own pace),
+    and ``beta = sum x y / sum x^2``, clipped to [0, 1] (0: the same duration
+    whatever the length; 1: the same speed). A demonstrator who covers a longer
+    stretch because the part lay farther away takes longer, by this law.
+
+    Parameters
+    ----------
+    X : ndarray (F, M, K, d)
+        Members in every frame.
+    member_frames : ndarray (F, M, K) int
+    relevance : ndarray (K, F)
+    dt : float
+    noise : float
+        Lengths below this (position units) are tremor, not motion.
+
+    Returns
+    -------
+    float
+        0 when no interval varies in length.
+    """
+    r = 0.5 * (relevance[1:] + relevance[:-1]).T[:, None, :]         # (F, 1, K-1)
+    length = np.sum(r * np.linalg.norm(np.diff(X, axis=2), axis=-1), axis=0)      # (M, K-1)
+    duration = np.sum(r * np.diff(member_frames, axis=2) * dt, axis=0)
+    ok = np.all((length > noise) & (duration > 0), axis=0)
+    if np.count_nonzero(ok) < 2:
+        return 0.0
+    x = np.log(length[:, ok])
+    y = np.log(duration[:, ok])
+    x = x - x.mean(axis=0) - x.mean(axis=1, keepdims=True) + x.mean()
+    y = y - y.mean(axis=0) - y.mean(axis=1, keepdims=True) + y.mean()
+    sxx = float(np.sum(x * x))
+    return float(np.clip(np.sum(x * y) / sxx, 0.0, 1.0)) if sxx > 0 else 0.0
 
 
 # ----------------------------------------------------------------------------- fitting
@@ -455,9 +546,10 @@ def fit_frame_model(model, frames=None):
         poses = np.concatenate([poses, user], axis=1)
     model.frame_names_ = ("world", "start", "goal") + names
     model.frame_poses_ = poses
+    model.frame_speed_exponent_ = 0.0
     snap = u is not None and getattr(model, "reference_warped_", None) is not None
     if snap:
-        X, member_frames = frame_aligned_members(model, u, poses, layout)
+        X, member_frames, progress = frame_aligned_members(model, u, poses, layout)
     else:
         X = _in_frames(P, poses)                                 # (F, M, K, d)
     mean, cov_ml, count = cluster_statistics(X, valid, ddof=0)
@@ -470,6 +562,17 @@ def fit_frame_model(model, frames=None):
     model.position_floor_ = s2
     prec = np.linalg.det(cov[:, ok]) ** (-1.0 / d)               # (F, K)
     model.frame_relevance_ = (prec / prec.sum(axis=0)).T
+    if snap:    # every dense cluster is valid: ok is all True
+        L = progress.shape[1]
+        tau = fused_progress(progress, u, model.frame_relevance_)
+        times = np.interp(u, np.arange(L, dtype=float), tau) * (L - 1) * float(model.dt_)
+        model.frame_key_times_ = times
+        scale = dense_weight_scale(model)
+        centre = np.stack([mean_pose(poses[:, f]) for f in range(poses.shape[1])])
+        _, fused = fuse_positions(centre, mean, cov, model.frame_relevance_)
+        weights = precision_weights(fused, s2, scale)
+        model.frame_speed_exponent_ = speed_exponent(   # motion: 5 times the repeatability
+            X, member_frames, model.frame_relevance_, float(model.dt_), 5.0 * float(np.sqrt(s2)))
     model.frame_key_times_ = times[ok]
     model.frame_dense_ = bool(snap)
     model.frame_key_weights_ = weights[ok]
@@ -497,9 +600,19 @@ def fit_frame_model(model, frames=None):
 
 
 # ----------------------------------------------------------------------------- fusion
+def rotation_relevance(G) -> np.ndarray:
+    """Relevance of each frame for orientation, (F, K, 3, 3) covariances -> (K, F).
+
+    ``det(G_{f,j})^{-1/3}`` normalised over f, as ``frame_relevance_`` for positions.
+    """
+    prec = np.linalg.det(G) ** (-1.0 / 3.0)
+    return (prec / prec.sum(axis=0)).T
+
+
 def _fuse_rotations(Q, G, relevance, n_iter=8):
-    """Weighted Karcher mean of predictions Q (F, K, 3, 3) with body covariances G."""
-    Ginv = np.linalg.inv(G)
+    """Weighted Karcher mean of predictions Q (F, K, 3, 3) with body covariances G
+    (F, K, 3, 3), each frame's precision times its relevance (K, F)."""
+    Ginv = relevance.T[..., None, None] * np.linalg.inv(G)
     start = np.argmax(relevance.T, axis=0)                       # (K,)
     R = np.take_along_axis(Q, start[None, :, None, None], axis=0)[0]
     for _ in range(n_iter):
@@ -516,8 +629,44 @@ def _fuse_rotations(Q, G, relevance, n_iter=8):
     return R, np.linalg.inv(H)
 
 
+def fuse_positions(poses, means, covs, relevance):
+    """The generalized product of the per-frame position Gaussians (module docstring).
+
+    Parameters
+    ----------
+    poses : ndarray (F, d+1, d+1)
+    means, covs : ndarray (F, K, d), (F, K, d, d)
+        In each frame.
+    relevance : ndarray (K, F)
+
+    Returns
+    -------
+    mean, cov : ndarray (K, d), (K, d, d)
+    """
+    d = means.shape[-1]
+    R = poses[:, :d, :d]
+    t = poses[:, :d, d]
+    m = np.einsum("fij,fkj->fki", R, means) + t[:, None, :]
+    L = relevance.T[..., None, None] * (R[:, None] @ np.linalg.inv(covs)
+                                        @ np.swapaxes(R, -1, -2)[:, None])
+    cov = np.linalg.inv(L.sum(axis=0))
+    cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
+    mean = np.einsum("kij,kj->ki", cov, np.einsum("fkij,fkj->ki", L, m))
+    return mean, cov
+
+
+def mean_pose(poses) -> np.ndarray:
+    """The mean pose (d+1, d+1) of poses (M, d+1, d+1): mean translation, Karcher rotation."""
+    d = poses.shape[-1] - 1
+    out = np.eye(d + 1)
+    out[:d, d] = poses[:, :d, d].mean(axis=0)
+    if d == 3:
+        out[:3, :3] = _fr.karcher_mean(poses[:, :3, :3])
+    return out
+
+
 def fuse_key_points(model, poses):
-    """Product of the per-frame Gaussians at every cluster, for frame poses ``poses``.
+    """The generalized product of the per-frame Gaussians at every cluster, for ``poses``.
 
     Parameters
     ----------
@@ -535,21 +684,16 @@ def fuse_key_points(model, poses):
     """
     d = model.frame_means_.shape[-1]
     R = poses[:, :d, :d]
-    t = poses[:, :d, d]
-    m = np.einsum("fij,fkj->fki", R, model.frame_means_) + t[:, None, :]
-    L = R[:, None] @ np.linalg.inv(model.frame_covariances_) @ np.swapaxes(R, -1, -2)[:, None]
-    H = L.sum(axis=0)
-    cov = np.linalg.inv(H)
-    cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
-    mean = np.einsum("kij,kj->ki", cov, np.einsum("fkij,fkj->ki", L, m))
+    mean, cov = fuse_positions(poses, model.frame_means_, model.frame_covariances_,
+                               model.frame_relevance_)
     if getattr(model, "frame_rotations_", None) is None:
         return mean, cov, None, None
     # the start and goal frames have the world's orientation: counted once, as the world
     own = np.array([n not in ("start", "goal") for n in model.frame_names_])
     Rr = np.eye(3) * np.ones((poses.shape[0], 1, 1)) if d != 3 else R
     Q = Rr[own][:, None] @ model.frame_rotations_[own]
-    rot, rot_cov = _fuse_rotations(Q, model.frame_rotation_covariances_[own],
-                                   model.frame_relevance_[:, own])
+    G = model.frame_rotation_covariances_[own]
+    rot, rot_cov = _fuse_rotations(Q, G, rotation_relevance(G))
     return mean, cov, rot, rot_cov
 
 

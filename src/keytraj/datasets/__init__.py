@@ -7,11 +7,16 @@ Three families, one module each:
 - :mod:`~keytraj.datasets.tasks`: task families with known waypoints for the quality
   benchmark (:data:`TASK_FAMILIES`);
 - :mod:`~keytraj.datasets.faults`: sets with known bad demonstrations for screening
-  (:func:`faulty_panel`).
+  (:func:`faulty_panel`);
+- :mod:`~keytraj.datasets.frames`: 6-D tasks in frames that move from one
+  demonstration to the next, for adaptation (:data:`FRAME_FAMILIES`:
+  :func:`seam_task`, :func:`pick_place_task`).
 
-Units are millimetres, radians and seconds; every set is a :class:`SyntheticSet`.
+Units are millimetres, radians and seconds; every set but the frame families'
+(:class:`FrameTask`) is a :class:`SyntheticSet`.
 """
 from ._common import COLUMNS, STANDOFF, SyntheticSet, save_csv_set
+from .frames import FRAME_FAMILIES, FrameTask, pick_place_task, scene_poses, seam_task
 from .faults import FAULT_FREE_KINDS, FAULT_KINDS, SEVERITIES, FaultySet, faulty_panel
 from .painting import nonplanar_panel, painting_panel
 from .tasks import (
@@ -31,4 +36,5 @@ __all__ = [
     "serpentine_fill", "zigzag", "tempo_task", "dwell_task", "late_start_task", "yaw_task",
     "TASK_FAMILIES", "COLUMNS_2D",
     "FaultySet", "faulty_panel", "FAULT_KINDS", "FAULT_FREE_KINDS", "SEVERITIES",
+    "FrameTask", "seam_task", "pick_place_task", "scene_poses", "FRAME_FAMILIES",
 ]

@@ -1,4 +1,4 @@
-"""Task families with known ground truth for adaptation (``benchmarks/adaptation.py``).
+"""Task families in moving frames, with known ground truth, for ``benchmarks/adaptation.py``.
 
 Two 6-D, human-like families where the task belongs to frames that move from one
 demonstration to the next:
@@ -15,8 +15,11 @@ them; the tool points down, so roll lies near +-pi and wraps). Demonstrations ar
 made by subjects at different speeds (their own pace, jittered per segment and
 per demonstration), with the subject's habits (a bias of the tool tilt and of the
 path on the part) and band-limited tremor on positions and orientation, as in
-:mod:`keytraj.datasets`. The ground truth of a scene is the same task made
-without noise or habits, at the subjects' mean speed.
+:mod:`keytraj.datasets`. Demonstration m is made by subject m (M subjects, their
+speeds cycling over ``speeds``): the habits are drawn around zero, so they are
+noise around the task, and the mean of the demonstrations approaches the task
+as M grows. The ground truth of a scene is the task itself: made without
+noise or habits, at the subjects' mean speed.
 """
 from __future__ import annotations
 
@@ -24,8 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..datasets import _common as _syn
-from . import frames as _fr
+from ..adaptation import frames as _fr
+from . import _common as _syn
 
 __all__ = ["Scene", "GroundTruth", "FrameTask", "seam_task", "pick_place_task",
            "scene_poses", "FRAME_FAMILIES"]
@@ -144,18 +147,24 @@ def _random_pose(rng, centre, half, yaw_half, tilt_half=0.0):
 def scene_poses(task: FrameTask, kind: str, n: int, random_state=0) -> list:
     """``n`` new scenes: ``kind="inside"`` the demonstrated range, ``"outside"`` beyond it.
 
+    ``kind="mean"``: the centre of the demonstrated range (every scene the same).
+
     Inside: every frame drawn from the distribution the demonstrations were drawn
     from. Outside: every frame moved 300-400 mm beyond the edge of its
     demonstrated range (in x and y, a random direction) and turned 45-60 degrees
     beyond its demonstrated yaw range. The start and goal are the home poses
     (inside) or the home poses moved by 100-200 mm (outside).
     """
+    if kind not in ("inside", "outside", "mean"):
+        raise ValueError(f"kind should be 'inside', 'outside' or 'mean', got {kind!r}.")
     rng = np.random.default_rng([int(random_state), 0 if kind == "inside" else 1])
     out = []
     for k in range(n):
         frames = {}
         for name, (centre, half, yaw_half, tilt_half) in task.frame_ranges.items():
-            if kind == "inside":
+            if kind == "mean":
+                frames[name] = _fr.pose_matrix(centre)
+            elif kind == "inside":
                 frames[name] = _random_pose(rng, centre, half, yaw_half, tilt_half)
             else:
                 ang = rng.uniform(0, 2 * np.pi)
@@ -238,8 +247,8 @@ def seam_task(n_demos=8, *, speeds=(60.0, 85.0, 120.0), rate=100.0,
     """A seam on a part whose pose changes per demonstration (frame ``"part"``).
 
     The part lies around (600, 0, 0) mm, shifted up to +-120 mm in x and y, +-15 mm
-    in z, turned up to +-25 deg about z and tilted up to +-5 deg. Subject k
-    (cycling over ``speeds``, mm/s on the loose segments) approaches 80 mm above
+    in z, turned up to +-25 deg about z and tilted up to +-5 deg. Subject m
+    (speed ``speeds[m % len(speeds)]``, mm/s on the loose segments) approaches 80 mm above
     the seam's start, descends, follows the 330 mm seam at half that speed with
     the tool at a 20 deg work and 10 deg travel angle to the part, lifts and
     returns home.
@@ -331,9 +340,9 @@ def _make(root, name, n_demos, speeds, rate, ranges, segments, truth, multi=Fals
     demos, times, subjects = [], [], []
     poses = {f: [] for f in ranges}
     for m in range(int(n_demos)):
-        subject = m % len(speeds)
+        subject = m
         srng = _syn._stream(root, 11, subject)
-        style = _style(srng, speeds[subject])
+        style = _style(srng, speeds[m % len(speeds)])
         rng = _syn._stream(root, 12, m)
         frames = {f: _random_pose(rng, *r) for f, r in ranges.items()}
         start = _fr.pose_matrix(_HOME_START + _syn._clip_norm(rng.normal(0, 25, 3), 60), _DOWN)
