@@ -66,7 +66,7 @@ _OPTIONAL_JSON = ("params_", "alignment_stride_", "refine_updates_")
 _ADAPTATION_ARRAYS = (
     "covariance_", "std_", "frame_poses_", "frame_means_", "frame_covariances_",
     "frame_rotations_", "frame_rotation_covariances_", "frame_relevance_", "frame_key_times_",
-    "frame_key_weights_",
+    "frame_key_weights_", "frame_key_lengths_",
 )
 _ADAPTATION_JSON = ("frame_names_", "position_floor_", "rotation_floor_", "frame_dense_",
                     "frame_speed_exponent_",
@@ -325,6 +325,8 @@ def _check_frame_model(model, path):
               "frame_key_weights_": (K,)}
     if hasattr(model, "frame_rotations_"):
         shapes.update(frame_rotations_=(F, K, 3, 3), frame_rotation_covariances_=(F, K, 3, 3))
+    if hasattr(model, "frame_key_lengths_"):
+        shapes.update(frame_key_lengths_=(max(K - 1, 0),))
     n = model.trajectory_.shape[0]
     if hasattr(model, "covariance_"):
         shapes.update(covariance_=(n, D, D), std_=(n, D))

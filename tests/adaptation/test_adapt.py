@@ -43,8 +43,6 @@ def _rigid_adapt(model, rigid_set, A):
     return model.adapt(frames={"part": A}, start=ends[0], goal=ends[1])
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: 2.6 mm off the closed form where the "
-                   "world DTW's cluster times bunch (docs/adaptation.md, What is weak)")
 def test_rotated_part_frame_gives_the_closed_form_result(rigid_set, rigid_model):
     """Every demonstration is one curve p(s) in the part frame; in a new part pose A the
     adapted path must be A p(s), the tool A_R R_tool(s) (away from the free ends)."""
@@ -54,16 +52,12 @@ def test_rotated_part_frame_gives_the_closed_form_result(rigid_set, rigid_model)
         out = _rigid_adapt(rigid_model, rigid_set, A)
     Ai = fr.invert_pose(A)
     P = out.trajectory_[:, :3] @ Ai[:3, :3].T + Ai[:3, 3]
-    truth = rigid_set["p"]
-    inner = slice(None)
-    d = np.linalg.norm(truth[inner][:, None] - P[None], axis=-1)
-    # the curve spans 130 mm; the smoothing spline may move it by its own small bias
+    d = np.linalg.norm(rigid_set["p"][:, None] - P[None], axis=-1)
+    # the curve spans 130 mm; keytraj's smoothing spline (p = smoothing_p_) moves the
+    # exact curve by up to 0.43 mm when fitted to it directly at the cluster times
     assert d.min(axis=1).max() < 0.5
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: the adapted tool orientation is off "
-                   "by up to 2 deg from the closed form though every member rotation is "
-                   "exact (see docs/adaptation.md, What is weak)")
 def test_rotated_part_frame_gives_the_closed_form_orientation(rigid_set, rigid_model):
     A = fr.as_pose([220.0, -140.0, 30.0, 0.0, 0.0, np.deg2rad(35.0)], "A")
     with warnings.catch_warnings():
@@ -71,11 +65,10 @@ def test_rotated_part_frame_gives_the_closed_form_orientation(rigid_set, rigid_m
         out = _rigid_adapt(rigid_model, rigid_set, A)
     Ai = fr.invert_pose(A)
     P = out.trajectory_[:, :3] @ Ai[:3, :3].T + Ai[:3, 3]
-    inner = slice(None)
     d = np.linalg.norm(rigid_set["p"][:, None] - P[None], axis=-1)
     R = Ai[:3, :3] @ fr.rpy_to_matrix(out.trajectory_[:, 3:])
     j = d.argmin(axis=1)
-    ang = np.linalg.norm(fr.log_so3(np.swapaxes(R[j], 1, 2) @ rigid_set["R"][inner]), axis=1)
+    ang = np.linalg.norm(fr.log_so3(np.swapaxes(R[j], 1, 2) @ rigid_set["R"]), axis=1)
     assert np.rad2deg(ang).max() < 0.5
 
 
@@ -141,11 +134,17 @@ def test_adapted_start_goal_and_via_are_exact(seam_model):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", KeytrajWarning)     # the start and goal are far
         out = m.adapt(start=start, goal=goal, via=[(float(t[k]), via_pose)])
-    X = out.trajectory_
-    for row, want in ((X[0], start), (X[-1], goal), (X[k], via_pose)):
+    X, T = out.trajectory_, out.time_
+    # the via is given in the learned time axis; the adapted axis is re-timed
+    tv = out.adaptation_["constraints"][2]["t"] + T[0]
+    assert out.adaptation_["constraints"][2]["t_learned"] == float(t[k] - t[0])
+    via_row = np.array([np.interp(tv, T, X[:, a]) for a in range(3)])
+    np.testing.assert_allclose(via_row, via_pose[:3], rtol=0, atol=1e-9)
+    for row, want in ((X[0], start), (X[-1], goal)):
         assert np.abs(row[:3] - want[:3]).max() < 1e-9
         Rg, Rw = fr.rpy_to_matrix(row[3:]), fr.rpy_to_matrix(want[3:])
         assert np.linalg.norm(fr.log_so3(Rg.T @ Rw)) < 1e-9
+    assert out.adaptation_["constraint_errors"][2]["orientation_deg"] < 1e-7
     assert all(e["position"] < 1e-9 for e in out.adaptation_["constraint_errors"])
 
 

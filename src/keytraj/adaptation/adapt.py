@@ -33,8 +33,8 @@ from .._validation import KeytrajWarning, check_float
 from . import frames as _fr
 from .deform import constraint_rows, default_stiffness, deform
 from .model import column_layout, fit_frame_model, frame_pose_distance, fuse_key_points, \
-    dense_weight_scale, mean_pose, precision_weights, rotations_of, \
-    scaled_times
+    dense_weight_scale, mean_pose, path_lengths, precision_weights, \
+    rotations_of, scaled_times
 from .tube import interpolate_covariance
 
 __all__ = ["adapt_model", "FAR_OUTSIDE", "ADAPTATION_ATTRIBUTES", "TIMINGS"]
@@ -181,6 +181,31 @@ def _check_via(via, duration):
     return out
 
 
+def smooth_rotations(model, times, R, cov, weights):
+    """The fused rotations (K, 3, 3) smoothed by keytraj's spline in their development.
+
+    Jupp and Kent (1987) smooth a path on a curved space by unrolling it onto a
+    tangent space, fitting the spline there and wrapping the fit back. Here the
+    body increments ``delta_k = log(R_k^T R_{k+1})`` are summed into the unrolled
+    path ``phi_k`` (3-D, continuous through any angle), the weighted smoothing
+    spline of the positions (same smoothing ``smoothing_p_``; the spline is linear
+    in the data, so radians need no other) gives ``phi_s`` at the cluster times,
+    and each rotation is moved by its residual, ``R_k exp(phi_s(t_k) - phi_k)``
+    (first order in the residual, which is the tremor left in M members).
+    ``weights`` (K,) are the position weights; a cluster whose orientation spread
+    ``tr(cov) / 3`` is above the rotation floor weighs less in proportion.
+    """
+    if R.shape[0] < 3:
+        return R
+    delta = _fr.log_so3(np.swapaxes(R[:-1], -1, -2) @ R[1:])
+    phi = np.concatenate([np.zeros((1, 3)), np.cumsum(delta, axis=0)])
+    var = np.trace(cov, axis1=-2, axis2=-1) / 3.0
+    floor = float(getattr(model, "rotation_floor_", 0.0)) or float(np.min(var))
+    w = weights * np.minimum(1.0, floor / np.maximum(var, np.finfo(float).tiny))
+    fit = _spline(model, times, phi, w, times)
+    return R @ _fr.exp_so3(fit - phi)
+
+
 def _rotation_at(R, t, tc):
     """The rotation of samples R (n, 3, 3) at times t, read at tc along the geodesic."""
     n = len(t)
@@ -271,13 +296,12 @@ def adapt_model(model, frames=None, start=None, goal=None, via=None, *, timing="
     dense = bool(getattr(model, "frame_dense_", False))
     if dense:   # inverse-variance weights in the new scene (model.precision_weights)
         wk = precision_weights(cov, model.position_floor_, dense_weight_scale(model))
+    learned_times = [c[0] - float(t[0]) for c in cons]
     Tk = tk
     if dense and timing == "scaled":
         # the lengths along the path the spline makes of the fused means (where the
         # task changes hands, the means jump and the spline bridges them)
-        first = _spline(model, tk + t[0] - tk[0], mean, wk, t)
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(first, axis=0), axis=1))])
-        Tk = scaled_times(model, np.diff(np.interp(tk + t[0] - tk[0], t, arc)))
+        Tk = scaled_times(model, path_lengths(model, tk, mean, wk))
     # the adapted time axis: the same rate, over the (re-timed) duration
     t0 = float(t[0])
     new_duration = float(Tk[-1] - Tk[0]) if Tk is not tk else duration
@@ -300,8 +324,10 @@ def adapt_model(model, frames=None, start=None, goal=None, via=None, *, timing="
     Cpos = interpolate_covariance(Tk + t_shift, cov, t)
     R_new = Crot = None
     if rot is not None and dense:
-        # dense clusters (task frames): the geodesic between consecutive fused rotations
+        # dense clusters (task frames): the fused rotations smoothed in their
+        # development, then the geodesic between consecutive ones
         tt = Tk + t_shift
+        rot = smooth_rotations(model, tt, rot, rot_cov, wk)
         i = np.clip(np.searchsorted(tt, t, side="right") - 1, 0, tt.size - 2)
         h = tt[i + 1] - tt[i]
         a = np.clip(np.where(h > 0, (t - tt[i]) / np.where(h > 0, h, 1.0), 0.0), 0.0, 1.0)
@@ -373,8 +399,9 @@ def adapt_model(model, frames=None, start=None, goal=None, via=None, *, timing="
         "timing": timing if dense else "learned",
         "speed_exponent": float(getattr(model, "frame_speed_exponent_", 0.0)) if dense else 0.0,
         "duration": float(t[-1] - t[0]), "learned_duration": duration,
-        "constraints": [{"t": c[0] - float(t[0]), "position": c[1].tolist(),
-                         "rotation": None if c[2] is None else c[2].tolist()} for c in cons],
+        "constraints": [{"t": c[0] - float(t[0]), "t_learned": tl, "position": c[1].tolist(),
+                         "rotation": None if c[2] is None else c[2].tolist()}
+                        for c, tl in zip(cons, learned_times)],
         "frame_distances": distances,
         "constraint_errors": errors,
         "warnings": messages,

@@ -21,9 +21,14 @@ so a direction in which the M members happen to agree would look infinitely
 precise. Each covariance is therefore shrunk towards ``tr(S)/d I`` by the
 Oracle Approximating Shrinkage of Chen et al. (2010) (scikit-learn's ``oas``, which
 the tests use as the oracle), then a floor ``s^2 I`` is added, where ``s^2`` is
-taken from the data: the median over clusters of the spread (``tr/d``) in the
-frame where the cluster varies least. That is the demonstrators' repeatability,
-tremor included; no frame is trusted beyond it.
+taken from the data: the :data:`FLOOR_QUANTILE` quantile over clusters of the
+spread (``tr/d``) in the frame where the cluster varies least. That is the
+demonstrators' repeatability where the task is tight, tremor included; no frame
+is trusted beyond it. (The spreads are bimodal: tight where a frame owns the
+task, wide in the transits between frames, whose share of the clusters changes
+with the task and the subjects' speeds; a median was measured at 8 mm instead of
+0.5 mm on a seam demonstrated by 8 subjects, when the transits made 60% of the
+clusters.)
 
 Relevance
 ---------
@@ -85,7 +90,8 @@ __all__ = ["ColumnLayout", "column_layout", "oas_shrink", "fit_frame_model",
 #: The fitted attributes :func:`fit_frame_model` sets (saved by ``model_io``).
 FRAME_ATTRIBUTES = ("frame_poses_", "frame_means_", "frame_covariances_",
                     "frame_rotations_", "frame_rotation_covariances_", "frame_relevance_",
-                    "frame_key_times_", "frame_key_weights_", "covariance_", "std_")
+                    "frame_key_times_", "frame_key_weights_", "frame_key_lengths_",
+                    "covariance_", "std_")
 
 
 @dataclass(frozen=True)
@@ -166,12 +172,16 @@ def _in_frames(P, poses):
     return np.einsum("fmji,fmkj->fmki", np.moveaxis(R, 1, 0), diff)
 
 
+#: The quantile over clusters of their smallest per-frame spread that is the floor.
+FLOOR_QUANTILE = 0.1
+
+
 def _floor(cov, valid_clusters, scale):
-    """The data floor s^2: median over clusters of the smallest per-frame spread tr/d."""
+    """The data floor s^2: a low quantile over clusters of the smallest per-frame spread."""
     d = cov.shape[-1]
     spread = np.trace(cov, axis1=-2, axis2=-1) / d          # (F, K)
     best = spread[:, valid_clusters].min(axis=0)
-    s2 = float(np.median(best)) if best.size else 0.0
+    s2 = float(np.quantile(best, FLOOR_QUANTILE)) if best.size else 0.0
     return max(s2, (1e-9 * scale) ** 2, np.finfo(float).tiny)
 
 
@@ -319,8 +329,9 @@ def scaled_times(model, lengths) -> np.ndarray:
     """Cluster times of a new scene: every interval timed by the demonstrations' law.
 
     Interval j between consecutive clusters took ``T_j`` in the learned time axis
-    over the length ``l_j`` (:func:`interval_lengths`, in the frames that own it).
-    In the new scene it is ``l'_j`` long (``lengths``: along the adapted path) and
+    over the length ``l_j`` (``frame_key_lengths_``: :func:`path_lengths` in the
+    demonstrated mean scene). In the new scene it is ``l'_j`` long (``lengths``:
+    :func:`path_lengths` there) and
     takes ``T_j ((l'_j + s) / (l_j + s))^beta`` with beta the model's
     ``frame_speed_exponent_`` (:func:`speed_exponent`) and s the repeatability
     (square root of ``position_floor_``), below which a length is tremor. A part
@@ -341,29 +352,28 @@ def scaled_times(model, lengths) -> np.ndarray:
     if beta == 0.0 or tk.size < 2:
         return tk
     s = float(np.sqrt(model.position_floor_))
-    l0 = interval_lengths(model.frame_means_, model.frame_relevance_)
+    l0 = np.asarray(model.frame_key_lengths_, dtype=float)
     ratio = ((np.asarray(lengths, dtype=float) + s) / (l0 + s)) ** beta
     return np.concatenate([[tk[0]], tk[0] + np.cumsum(np.diff(tk) * ratio)])
 
 
-def interval_lengths(means, relevance) -> np.ndarray:
-    """Length of every interval between consecutive clusters, in the frames that own it.
+def path_lengths(model, times, means, weights) -> np.ndarray:
+    """Length (K - 1,) of the path between consecutive cluster times.
 
-    ``l_j = sum_f r_{j,f} ||mu_{f,j+1} - mu_{f,j}||`` (a rigid frame keeps lengths,
-    so a part of the task that moves with its frame keeps its interval lengths).
-
-    Parameters
-    ----------
-    means : ndarray (F, K, d)
-    relevance : ndarray (K, F)
-
-    Returns
-    -------
-    ndarray (K - 1,)
+    Along the spline keytraj fits through ``means`` (K, d) at ``times`` (K,) with
+    ``weights`` (smoothing ``smoothing_p_``), sampled at the learner's rate: the
+    path the adaptation makes of fused means, so that lengths in two scenes are
+    measured alike (the spline's own smoothing cancels).
     """
-    step = np.linalg.norm(np.diff(means, axis=1), axis=-1)          # (F, K-1)
-    r = 0.5 * (relevance[1:] + relevance[:-1])                       # (K-1, F)
-    return np.einsum("kf,fk->k", r, step)
+    from ..spline import fit_evaluate
+
+    times = np.asarray(times, dtype=float)
+    step = 1.0 / float(getattr(model, "rate_", 100.0))
+    grid = np.union1d(np.arange(times[0], times[-1], step), times)
+    path = np.asarray(fit_evaluate(times, means, weights, grid, smooth=model.smoothing_p_),
+                      dtype=float)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    return np.diff(np.interp(times, grid, arc))
 
 
 def speed_exponent(X, member_frames, relevance, dt, noise) -> float:
@@ -547,6 +557,8 @@ def fit_frame_model(model, frames=None):
     model.frame_names_ = ("world", "start", "goal") + names
     model.frame_poses_ = poses
     model.frame_speed_exponent_ = 0.0
+    if hasattr(model, "frame_key_lengths_"):
+        del model.frame_key_lengths_
     snap = u is not None and getattr(model, "reference_warped_", None) is not None
     if snap:
         X, member_frames, progress = frame_aligned_members(model, u, poses, layout)
@@ -560,22 +572,9 @@ def fit_frame_model(model, frames=None):
     model.frame_means_ = mean[:, ok]
     model.frame_covariances_ = cov[:, ok]
     model.position_floor_ = s2
-    prec = np.linalg.det(cov[:, ok]) ** (-1.0 / d)               # (F, K)
-    model.frame_relevance_ = (prec / prec.sum(axis=0)).T
-    if snap:    # every dense cluster is valid: ok is all True
-        L = progress.shape[1]
-        tau = fused_progress(progress, u, model.frame_relevance_)
-        times = np.interp(u, np.arange(L, dtype=float), tau) * (L - 1) * float(model.dt_)
-        model.frame_key_times_ = times
-        scale = dense_weight_scale(model)
-        centre = np.stack([mean_pose(poses[:, f]) for f in range(poses.shape[1])])
-        _, fused = fuse_positions(centre, mean, cov, model.frame_relevance_)
-        weights = precision_weights(fused, s2, scale)
-        model.frame_speed_exponent_ = speed_exponent(   # motion: 5 times the repeatability
-            X, member_frames, model.frame_relevance_, float(model.dt_), 5.0 * float(np.sqrt(s2)))
-    model.frame_key_times_ = times[ok]
-    model.frame_dense_ = bool(snap)
-    model.frame_key_weights_ = weights[ok]
+    for name in ("frame_rotations_", "frame_rotation_covariances_", "rotation_floor_"):
+        if hasattr(model, name):    # a refit without orientation keeps none
+            delattr(model, name)
     if layout.orientation is not None:
         Rframe = np.eye(3) * np.ones(poses.shape[:2] + (1, 1))
         if d == 3:
@@ -596,17 +595,65 @@ def fit_frame_model(model, frames=None):
         model.frame_rotations_ = rmean[:, ok]
         model.frame_rotation_covariances_ = rcov[:, ok]
         model.rotation_floor_ = r2
+    model.frame_relevance_ = pose_relevance(
+        cov[:, ok], s2, getattr(model, "frame_rotation_covariances_", None),
+        getattr(model, "rotation_floor_", None))
+    if snap:    # every dense cluster is valid: ok is all True
+        L = progress.shape[1]
+        tau = fused_progress(progress, u, model.frame_relevance_)
+        times = np.interp(u, np.arange(L, dtype=float), tau) * (L - 1) * float(model.dt_)
+        model.frame_key_times_ = times
+        scale = dense_weight_scale(model)
+        centre = np.stack([mean_pose(poses[:, f]) for f in range(poses.shape[1])])
+        centre_means, fused = fuse_positions(centre, mean, cov, model.frame_relevance_)
+        weights = precision_weights(fused, s2, scale)
+        model.frame_key_lengths_ = path_lengths(model, times, centre_means, weights)
+        model.frame_speed_exponent_ = speed_exponent(   # motion: 5 times the repeatability
+            X, member_frames, model.frame_relevance_, float(model.dt_), 5.0 * float(np.sqrt(s2)))
+    model.frame_key_times_ = times[ok]
+    model.frame_dense_ = bool(snap)
+    model.frame_key_weights_ = weights[ok]
     return model
 
 
-# ----------------------------------------------------------------------------- fusion
-def rotation_relevance(G) -> np.ndarray:
-    """Relevance of each frame for orientation, (F, K, 3, 3) covariances -> (K, F).
+def pose_relevance(cov, position_floor, rot_cov=None, rotation_floor=None) -> np.ndarray:
+    """``frame_relevance_`` (K, F): how precise each frame is at each cluster.
 
-    ``det(G_{f,j})^{-1/3}`` normalised over f, as ``frame_relevance_`` for positions.
+    ``r_{j,f} = det(S_{f,j} / s^2)^{-1/d}`` normalised over f, or with orientation
+    ``(det(S_{f,j} / s^2) det(G_{f,j} / g^2))^{-1/(d+3)}``: the geometric mean of the
+    precisions of the whole pose, each block in units of its floor (s^2, g^2) so
+    that millimetres and radians weigh alike. A part of the task belongs to a frame
+    as a whole: the frame where the position varies least and the orientation too.
+
+    Parameters
+    ----------
+    cov : ndarray (F, K, d, d)
+    position_floor : float
+    rot_cov : ndarray (F, K, 3, 3), optional
+    rotation_floor : float, optional
     """
-    prec = np.linalg.det(G) ** (-1.0 / 3.0)
+    d = cov.shape[-1]
+    logdet = np.linalg.slogdet(cov / position_floor)[1]
+    n = d
+    if rot_cov is not None:
+        logdet = logdet + np.linalg.slogdet(rot_cov / rotation_floor)[1]
+        n += 3
+    logp = -logdet / n                                            # (F, K)
+    prec = np.exp(logp - logp.max(axis=0))
     return (prec / prec.sum(axis=0)).T
+
+
+# ----------------------------------------------------------------------------- fusion
+def _orientation_relevance(model) -> np.ndarray:
+    """The relevance for orientation over the frames that have their own (K, F'):
+    the start and goal frames carry the world's orientation, so theirs is the world's."""
+    names = list(model.frame_names_)
+    r = np.array(model.frame_relevance_, dtype=float, copy=True)
+    w = names.index("world")
+    for n in ("start", "goal"):
+        r[:, w] += r[:, names.index(n)]
+    own = [i for i, n in enumerate(names) if n not in ("start", "goal")]
+    return r[:, own]
 
 
 def _fuse_rotations(Q, G, relevance, n_iter=8):
@@ -693,7 +740,7 @@ def fuse_key_points(model, poses):
     Rr = np.eye(3) * np.ones((poses.shape[0], 1, 1)) if d != 3 else R
     Q = Rr[own][:, None] @ model.frame_rotations_[own]
     G = model.frame_rotation_covariances_[own]
-    rot, rot_cov = _fuse_rotations(Q, G, rotation_relevance(G))
+    rot, rot_cov = _fuse_rotations(Q, G, _orientation_relevance(model))
     return mean, cov, rot, rot_cov
 
 
