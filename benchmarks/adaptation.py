@@ -31,6 +31,9 @@ Methods
 keytraj
     ``TrajectoryLearner().fit(demos, frames=...)`` then
     ``adapt(frames=, start=, goal=)`` (via-points only in ``tasks``/``lasa``).
+floor
+    Not a method: the task done with the mean habit (path bias, tool tilt) of the
+    M subjects, the floor of any method that averages their demonstrations.
 none
     The learned trajectory, not adapted.
 dmp
@@ -82,7 +85,7 @@ from keytraj import KeytrajWarning, TrajectoryLearner
 from keytraj.adaptation import frames as fr
 from keytraj.datasets import FRAME_FAMILIES, TASK_FAMILIES, scene_poses
 
-METHODS = ("keytraj", "none", "dmp", "promp", "tpgmr", "laplace")
+METHODS = ("keytraj", "floor", "none", "dmp", "promp", "tpgmr", "laplace")
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -214,8 +217,16 @@ class TPGMR:
             cols.append(local.reshape(-1, 3))
         X = np.column_stack(cols)
         self.F = F
-        self.gmm = GMM(self.n_components, random_state=self.random_state).from_samples(
-            X, n_iter=200, init_params="kmeans++")
+        # pbdlib's init_tensorGMM_timeBased: one component per equal slice of time
+        K = self.n_components
+        edges = np.linspace(0.0, 1.0, K + 1)
+        slot = np.clip(np.searchsorted(edges, X[:, 0], side="right") - 1, 0, K - 1)
+        reg = 1e-6 * np.diag(np.var(X, axis=0))
+        means = np.stack([X[slot == k].mean(axis=0) for k in range(K)])
+        covs = np.stack([np.cov(X[slot == k].T) + reg for k in range(K)])
+        priors = np.bincount(slot, minlength=K) / len(X)
+        self.gmm = GMM(K, priors, means, covs, random_state=self.random_state).from_samples(
+            X, n_iter=200)
         return self
 
     def predict(self, poses, duration):
@@ -324,7 +335,18 @@ def _via_points(task, model, scene, gt):
     return out
 
 
-def run_frame_family(family, M, n_scenes, methods, seed=0):
+def run_frame_family(family, M, n_scenes, methods, seeds=(0,)):
+    """Every method on ``n_scenes`` inside and outside, for each family seed."""
+    results = {m: {"inside": [], "outside": []} for m in methods}
+    for seed in seeds:
+        part = _run_frame_family(family, M, n_scenes, methods, seed)
+        for m in methods:
+            for kind in ("inside", "outside"):
+                results[m][kind] += part[m][kind]
+    return results
+
+
+def _run_frame_family(family, M, n_scenes, methods, seed):
     task = FRAME_FAMILIES[family](max(M, 8), random_state=seed)
     demos, times = task.demonstrations[:M], task.times[:M]
     frames = {k: v[:M] for k, v in task.frames.items()}
@@ -353,6 +375,9 @@ def run_frame_family(family, M, n_scenes, methods, seed=0):
                 elif method == "none":
                     T, P = model.time_, model.trajectory_[:, :3]
                     R = fr.rpy_to_matrix(model.trajectory_[:, 3:])
+                elif method == "floor":
+                    floor = task.ground_truth(scene, habit_of=M)
+                    T, P, R = floor.time, floor.position, floor.rotation
                 elif method == "dmp":
                     T, P, R, sec = adapt_dmp(model, scene.start, scene.goal)
                     T = T + model.time_[0]
@@ -493,7 +518,8 @@ def _fmt(x, digits=1):
 
 
 def print_frame_table(family, M, results):
-    print(f"\n### {family}, M = {M} (medians over scenes)\n")
+    n = len(next(iter(results.values()))["inside"])
+    print(f"\n### {family}, M = {M} (medians over {n} scenes inside, {n} outside)\n")
     if family == "seam":
         head = ("method", "scenes", "seam mean / max (mm)", "tool axis mean / max (deg)",
                 "constraints (mm / deg)", "largest step / truth's", "adapt (ms)")
@@ -521,7 +547,7 @@ def print_frame_table(family, M, results):
                   f"{_fmt(m('ms'), 0)} |")
     n = [r["n"] for r in results.get("keytraj", {}).get("inside", [])]
     if n:
-        print(f"\nkeytraj's trajectory: {n[0]} samples.")
+        print(f"\nkeytraj's adapted trajectories: {min(n)}-{max(n)} samples.")
 
 
 def print_constraint_table(which, rows):
@@ -540,7 +566,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--families", default="seam,pick_place,tasks,lasa")
     ap.add_argument("--m", default="3,5,8")
-    ap.add_argument("--scenes", type=int, default=10)
+    ap.add_argument("--scenes", type=int, default=6, help="scenes per family seed and kind")
+    ap.add_argument("--seeds", default="0,1", help="family seeds (demonstration sets)")
     ap.add_argument("--methods", default=",".join(METHODS))
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args(argv)
@@ -548,7 +575,7 @@ def main(argv=None):
     Ms = [int(v) for v in args.m.split(",")]
     scenes = args.scenes
     if args.quick:
-        Ms, scenes = [5], 5
+        Ms, scenes, args.seeds = [5], 5, "0"
         families = [f for f in families if f != "lasa"]
     methods = [m for m in args.methods.split(",") if m]
     load = os.getloadavg()
@@ -558,7 +585,8 @@ def main(argv=None):
     for family in families:
         if family in FRAME_FAMILIES:
             for M in Ms:
-                print_frame_table(family, M, run_frame_family(family, M, scenes, methods))
+                print_frame_table(family, M, run_frame_family(
+                    family, M, scenes, methods, [int(v) for v in args.seeds.split(",")]))
         else:
             print_constraint_table(family, run_constraint_family(family, methods))
         sys.stdout.flush()

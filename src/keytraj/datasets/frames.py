@@ -76,12 +76,21 @@ class FrameTask:
     columns: tuple
     frames: dict                       # name -> (M, 4, 4)
     subjects: np.ndarray
-    truth: object                      # callable(Scene) -> GroundTruth
+    truth: object                      # callable(Scene, habit) -> GroundTruth
     frame_ranges: dict                 # name -> (centre (3,), half-range (3,), yaw half-range)
+    habits: np.ndarray = None          # (M, 2, 3): each subject's path bias (mm) and tilt (rad)
     home: tuple = (_HOME_START, _HOME_END)
 
-    def ground_truth(self, scene: Scene) -> GroundTruth:
-        return self.truth(scene)
+    def ground_truth(self, scene: Scene, habit_of: int | None = None) -> GroundTruth:
+        """The task done right in ``scene``.
+
+        ``habit_of=M``: done instead with the mean habit (path bias and tool tilt)
+        of the first M subjects, without their tremor or speed: what an exact
+        average of those M demonstrations gives, the floor of any method that
+        averages them.
+        """
+        habit = None if habit_of is None else self.habits[:int(habit_of)].mean(axis=0)
+        return self.truth(scene, habit)
 
 
 # ----------------------------------------------------------------------------- kernels
@@ -214,8 +223,7 @@ def _seam_tool(u, tilt=np.zeros(3)):
 
 def _seam_segments(part, start, goal, style, rng=None):
     """Segments and nominal durations (s) of the seam task in world coordinates."""
-    bias = style["bias"] if rng is not None else np.zeros(3)
-    tilt = style["tilt"] if rng is not None else np.zeros(3)
+    bias, tilt = style.get("bias", np.zeros(3)), style.get("tilt", np.zeros(3))
     Rp, tp = part[:3, :3], part[:3, 3]
 
     def seam_world(u):
@@ -259,9 +267,16 @@ def seam_task(n_demos=8, *, speeds=(60.0, 85.0, 120.0), rate=100.0,
     return _make(root, "seam", n_demos, speeds, rate, ranges, _seam_segments, _seam_truth)
 
 
-def _seam_truth(scene, speed):
+def _habit_style(speed, habit):
+    style = {"speed": speed}
+    if habit is not None:
+        style.update(bias=habit[0], tilt=habit[1])
+    return style
+
+
+def _seam_truth(scene, speed, habit=None):
     part = scene.frames["part"]
-    segs, dur = _seam_segments(part, scene.start, scene.goal, {"speed": speed})
+    segs, dur = _seam_segments(part, scene.start, scene.goal, _habit_style(speed, habit))
     t, pos, rot, seg = _render(segs, dur, 100.0)
     idx = np.flatnonzero(seg == 2)
     return GroundTruth(t, pos, rot, segments={"seam": ("part", int(idx[0]), int(idx[-1]))})
@@ -269,8 +284,7 @@ def _seam_truth(scene, speed):
 
 # ----------------------------------------------------------------------------- pick and place
 def _pick_segments(pick, place, start, goal, style, rng=None):
-    bias = style["bias"] if rng is not None else np.zeros(3)
-    tilt = style["tilt"] if rng is not None else np.zeros(3)
+    bias, tilt = style.get("bias", np.zeros(3)), style.get("tilt", np.zeros(3))
     Rtool = _DOWN @ _fr.exp_so3(tilt)
 
     def at(frame, z):
@@ -319,9 +333,9 @@ def pick_place_task(n_demos=8, *, speeds=(80.0, 110.0, 150.0), rate=100.0,
                  multi=True)
 
 
-def _pick_truth(scene, speed):
+def _pick_truth(scene, speed, habit=None):
     segs, dur = _pick_segments(scene.frames["pick"], scene.frames["place"], scene.start,
-                               scene.goal, {"speed": speed})
+                               scene.goal, _habit_style(speed, habit))
     t, pos, rot, seg = _render(segs, dur, 100.0)
 
     def span(s0, s1):
@@ -337,7 +351,7 @@ def _pick_truth(scene, speed):
 
 # ----------------------------------------------------------------------------- both
 def _make(root, name, n_demos, speeds, rate, ranges, segments, truth, multi=False):
-    demos, times, subjects = [], [], []
+    demos, times, subjects, habits = [], [], [], []
     poses = {f: [] for f in ranges}
     for m in range(int(n_demos)):
         subject = m
@@ -355,11 +369,13 @@ def _make(root, name, n_demos, speeds, rate, ranges, segments, truth, multi=Fals
         demos.append(_as_columns(pos, rot))
         times.append(t)
         subjects.append(subject + 1)
+        habits.append([style["bias"], style["tilt"]])
         for f in ranges:
             poses[f].append(frames[f])
     mean_speed = float(np.mean(speeds))
     return FrameTask(name, demos, times, COLUMNS, {f: np.stack(p) for f, p in poses.items()},
-                     np.array(subjects), lambda scene: truth(scene, mean_speed), ranges)
+                     np.array(subjects), lambda scene, habit=None: truth(scene, mean_speed, habit),
+                     ranges, np.array(habits))
 
 
 #: The frame families by name.
