@@ -66,7 +66,8 @@ Metrics (medians over scenes)
 - largest step / truth's: the largest distance between consecutive samples when
   both are resampled to the truth's sampling rate over their own duration,
   divided by the truth's (a jump at a handover shows here);
-- adapt (ms): the wall time of the adaptation alone (not the learning).
+- adapt (ms): the wall and the CPU time of the adaptation alone (not the learning);
+  on a loaded machine the wall time is inflated, the CPU time much less.
 """
 from __future__ import annotations
 
@@ -364,6 +365,9 @@ def _run_frame_family(family, M, n_scenes, methods, seed):
             vias = None
             for method in methods:
                 T, P, R, sec, mcons = None, None, None, 0.0, []
+                if method in ("tpgmr", "promp", "laplace") and vias is None:
+                    vias = _via_points(task, model, scene, gt)
+                cpu = time.process_time()
                 if method == "keytraj":
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore", KeytrajWarning)
@@ -408,6 +412,7 @@ def _run_frame_family(family, M, n_scenes, methods, seed):
                         mcons = [(c[0], c[1], None) for c in cons] + [
                             (tv, p, None) for tv, p in vias]
                     R = None
+                cpu = time.process_time() - cpu
                 row = _segment_metrics(gt, scene, P, R)
                 # the start and the goal are at the method's own first and last time
                 mcons = [((T[0] if k == 0 else T[-1]),) + c[1:] if k < 2 else c
@@ -417,6 +422,7 @@ def _run_frame_family(family, M, n_scenes, methods, seed):
                         T, P, R, [(tc, p, Rt) for tc, p, Rt in mcons])
                 row["step"] = largest_step_ratio(T, P, gt.time, gt.position)
                 row["ms"] = 1000.0 * sec
+                row["cpu_ms"] = 1000.0 * cpu if method != "none" else 0.0
                 row["n"] = len(T)
                 results[method][kind].append(row)
     return results
@@ -526,7 +532,7 @@ def print_frame_table(family, M, results):
     else:
         head = ("method", "scenes", "pick / place mean / max (mm)",
                 "grasp / release (mm; deg)", "constraints (mm / deg)",
-                "largest step / truth's", "adapt (ms)")
+                "largest step / truth's", "adapt wall / CPU (ms)")
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for method, by_kind in results.items():
@@ -544,7 +550,7 @@ def print_frame_table(family, M, results):
                     and m("cons_deg") > 0 or method in ("keytraj", "dmp")
                     else (f"{m('cons_mm'):.1e} / -" if np.isfinite(m("cons_mm")) else "-"))
             print(f"| {method} | {kind} | {shape} | {axis} | {cons} | {_fmt(m('step'), 2)} | "
-                  f"{_fmt(m('ms'), 0)} |")
+                  f"{_fmt(m('ms'), 0)} / {_fmt(m('cpu_ms'), 0)} |")
     n = [r["n"] for r in results.get("keytraj", {}).get("inside", [])]
     if n:
         print(f"\nkeytraj's adapted trajectories: {min(n)}-{max(n)} samples.")

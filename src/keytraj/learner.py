@@ -507,9 +507,9 @@ class TrajectoryLearner(TrajectoryEstimator):
         with self._timed("weighting_interpolation"):
             self._weight()
             self._interpolate()
-        from .adaptation import fit_frame_model
+        from .adaptation import fit_tube_and_frames
 
-        fit_frame_model(self, frames)   # the tube and the frame model, for adapt()
+        fit_tube_and_frames(self, frames)   # the tube; with frames, the frame model for adapt()
         return self
 
     def adapt(self, frames=None, start=None, goal=None, via=None, *, timing="scaled"):

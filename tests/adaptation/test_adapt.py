@@ -204,7 +204,12 @@ def test_fit_without_frames_gives_the_same_trajectory_and_the_frame_model_change
 
     plain = _fit(seam.demonstrations, seam.times, seam.columns)
     assert np.array_equal(plain.trajectory_, seam_model.trajectory_)
-    assert plain.frame_names_ == ("world", "start", "goal")
+    assert np.array_equal(plain.std_, seam_model.std_)
+    # without frames, fit computes the tube only; adapt makes the default frames' model
+    assert not hasattr(plain, "frame_names_")
+    moved = plain.adapt(start=plain.trajectory_[0, :3] + [5.0, 0.0, 0.0])
+    assert moved.frame_names_ == ("world", "start", "goal")
+    assert not hasattr(plain, "frame_names_")
     from keytraj.adaptation import fit_frame_model
 
     copy_ = copy.copy(plain)

@@ -34,7 +34,7 @@ The task families with ground truth are in :mod:`keytraj.datasets.frames`.
 """
 from .adapt import FAR_OUTSIDE, adapt_model
 from .frames import parse_pose, read_task_frames
-from .model import FRAME_ATTRIBUTES, fit_frame_model
+from .model import FRAME_ATTRIBUTES, fit_frame_model, fit_tube_and_frames
 
-__all__ = ["fit_frame_model", "adapt_model", "read_task_frames", "parse_pose",
-           "FAR_OUTSIDE", "FRAME_ATTRIBUTES"]
+__all__ = ["fit_frame_model", "fit_tube_and_frames", "adapt_model", "read_task_frames",
+           "parse_pose", "FAR_OUTSIDE", "FRAME_ATTRIBUTES"]

@@ -1,5 +1,11 @@
 """Learning in each task frame, and fusing the frames in a new scene (TP-GMM style).
 
+``fit(frames=)`` computes it at the end of the fit (the task frames: dense
+clusters re-aligned in every frame). A ``fit`` without frames computes only the
+tube (:func:`fit_tube_and_frames`), and :meth:`adapt` the default frames' model
+(world, start, goal, from the learner's own clusters) when it needs it, on a
+copy: 23 ms of CPU at the paper's size, which every fit would otherwise pay.
+
 Notation
 --------
 M demonstrations, K key-point clusters (``key_points_`` (M, K, D)), F frames.
@@ -33,9 +39,24 @@ clusters.)
 Relevance
 ---------
 ``frame_relevance_[j, f]`` is the precision of frame f at cluster j relative to
-the other frames: ``det(S_{f,j})^{-1/d}``, normalised over f. A part of the task
-whose members agree in the part's frame and scatter in the others belongs to the
-part: the user does not segment the task.
+the other frames, for the whole pose: ``(det(S_{f,j}/s^2) det(G_{f,j}/g^2))^{-1/(d+3)}``
+(each block in units of its floor; positions alone without orientation),
+normalised over f (:func:`pose_relevance`). A part of the task whose members
+agree in the part's frame and scatter in the others belongs to the part: the
+user does not segment the task.
+
+Dense clusters, timing and weights (with task frames)
+-----------------------------------------------------
+keytraj's key points are sparse where the motion is slow, and its correspondences
+come from DTW in the world, where demonstrations on a moved part differ by more
+than their shape. With task frames the model takes a cluster every
+:data:`DENSE_SPACING` seconds of the reference and, in every frame, re-aligns
+every demonstration to the reference by keytraj's DTW in that frame
+(:func:`frame_aligned_members`): the members and their times. Each cluster's time
+is the frames' central timings fused by relevance (:func:`fused_progress`), its
+spline weight the inverse of its fused variance (:func:`precision_weights`), and
+the demonstrations' law of time against length (:func:`speed_exponent`) times a
+stretch of the task whose length changes in a new scene (:func:`scaled_times`).
 
 Fusion
 ------
@@ -59,11 +80,10 @@ a weighted geometric mean of the frames' densities: a frame that does not own a
 part of the task (relevance near 0) no longer pulls it, and the fused covariance
 is not over-confident for counting the same demonstrations F times. Orientation
 is fused the same way on SO(3): the weighted Karcher mean of the predictions
-``Q_f = R'_f Rbar_f`` with the body precisions ``r^R_{j,f} G_{f,j}^{-1}``
-transported to the current estimate, where ``r^R`` is the relevance computed
-from the orientation spreads (``det(G_{f,j})^{-1/3}``, normalised). The start and
-goal frames carry the world's orientation, so for orientation they are not
-counted beside the world. The relevance is a smooth function of time and both
+``Q_f = R'_f Rbar_f`` with the body precisions ``r_{j,f} G_{f,j}^{-1}``
+transported to the current estimate. The start and goal frames carry the
+world's orientation, so for orientation their relevance is added to the
+world's instead of counting them beside it. The relevance is a smooth function of time and both
 fusions are smooth functions of the frame poses: a handover between frames
 never makes a jump.
 
@@ -85,6 +105,7 @@ from . import frames as _fr
 from .tube import cluster_statistics, cluster_times, world_tube
 
 __all__ = ["ColumnLayout", "column_layout", "oas_shrink", "fit_frame_model",
+           "fit_tube_and_frames",
            "fuse_key_points", "frame_pose_distance", "FRAME_ATTRIBUTES"]
 
 #: The fitted attributes :func:`fit_frame_model` sets (saved by ``model_io``).
@@ -509,6 +530,25 @@ def check_task_frames(frames, n_demos, layout):
     return tuple(names), np.stack(poses, axis=1)
 
 
+def fit_tube_and_frames(model, frames=None):
+    """What ``fit`` adds at its end: the tube, and the frame model when frames are given.
+
+    Without ``frames`` only ``covariance_`` and ``std_`` are set (the world tube,
+    :func:`keytraj.adaptation.tube.world_tube`); :func:`fit_frame_model` runs
+    otherwise. Nothing the pipeline computed changes.
+    """
+    if frames is None:
+        for name in FRAME_ATTRIBUTES + ("frame_names_", "position_floor_", "rotation_floor_",
+                                        "frame_dense_", "frame_speed_exponent_"):
+            if hasattr(model, name):        # a refit drops the previous frame model
+                delattr(model, name)
+        model.covariance_, model.std_ = world_tube(
+            np.asarray(model.key_points_, dtype=float),
+            ~np.asarray(model.null_mask_, dtype=bool), model.aligned_key_times_, model.time_)
+        return model
+    return fit_frame_model(model, frames)
+
+
 def fit_frame_model(model, frames=None):
     """Compute the frame model and the tube of a fitted learner; set them on ``model``.
 
@@ -585,10 +625,18 @@ def fit_frame_model(model, frames=None):
             Rm = rotations_of(rows, layout)                           # (F, M, K, 3, 3)
             Rf = np.einsum("mfji,fmkjl->fmkil", Rframe, Rm)
         else:
+            # the same members in every frame: frames of equal rotations (the world,
+            # start and goal frames) have equal statistics, computed once
+            first = [next(g for g in range(f + 1) if np.array_equal(Rframe[:, g], Rframe[:, f]))
+                     for f in range(Rframe.shape[1])]
+            uniq = sorted(set(first))
             Rm = rotations_of(kp, layout)                             # (M, K, 3, 3)
-            Rf = np.einsum("mfji,mkjl->fmkil", Rframe,
+            Rf = np.einsum("mfji,mkjl->fmkil", Rframe[:, uniq],
                            np.where(valid[..., None, None], Rm, np.eye(3)))
         rmean, res = _karcher_members(Rf, valid)
+        if not snap:
+            back = [uniq.index(g) for g in first]
+            rmean, res = rmean[back], res[back]
         _, rcov_ml, _ = cluster_statistics(res, valid, ddof=0)
         # the residuals are centred on the Karcher mean already: recentre is a no-op
         rcov, r2 = _regularised(rcov_ml, count, ok, np.pi)
