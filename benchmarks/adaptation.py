@@ -157,7 +157,8 @@ def adapt_dmp(model, start, goal):
     dt = float(t[1] - t[0])
     if X.shape[1] == 6:
         Y = np.column_stack([X[:, :3], _rpy_to_quat_continuous(X[:, 3:])])
-        dmp = CartesianDMP(execution_time=float(t[-1]), dt=dt, n_weights_per_dim=50)
+        # int_dt = dt: the default 1 ms Euler step costs 3 s per run in Python here
+        dmp = CartesianDMP(execution_time=float(t[-1]), dt=dt, n_weights_per_dim=50, int_dt=dt)
         dmp.imitate(t, Y)
         sq = fr.matrix_to_quat(start[:3, :3])
         gq = fr.matrix_to_quat(goal[:3, :3])
@@ -572,7 +573,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--families", default="seam,pick_place,tasks,lasa")
     ap.add_argument("--m", default="3,5,8")
-    ap.add_argument("--scenes", type=int, default=6, help="scenes per family seed and kind")
+    ap.add_argument("--scenes", type=int, default=5, help="scenes per family seed and kind")
     ap.add_argument("--seeds", default="0,1", help="family seeds (demonstration sets)")
     ap.add_argument("--methods", default=",".join(METHODS))
     ap.add_argument("--quick", action="store_true")

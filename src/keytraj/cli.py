@@ -829,6 +829,11 @@ def _adapt_arguments(set_frames, start, goal, vias):
 @click.option("--via", "vias", multiple=True,
               help="T:x,y,z[,roll,pitch,yaw]: a pose met exactly at T seconds of the learned "
                    "trajectory; repeatable.")
+@click.option("--timing", default="scaled", show_default=True,
+              type=click.Choice(["scaled", "learned"]),
+              help="With task frames: 'scaled' times every stretch whose length changed "
+                   "by the demonstrations' own law of time against length; 'learned' keeps "
+                   "the learned time axis.")
 @click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
               help="The adapted trajectory: .csv, .json, .npz (the columns of learn's).")
 @click.option("--output-format", default=None,
@@ -845,8 +850,8 @@ def _adapt_arguments(set_frames, start, goal, vias):
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors and warnings.")
 @handle_errors
 @with_progress
-def adapt(model_path, set_frames, start, goal, vias, output, output_format, adapted_model,
-          as_json, report_path, max_speed, max_acc, retime, quiet):
+def adapt(model_path, set_frames, start, goal, vias, timing, output, output_format,
+          adapted_model, as_json, report_path, max_speed, max_acc, retime, quiet):
     """Adapt a learned model to a new scene: frame poses, start, goal and via poses.
 
     The shape is kept in the frame each part of the task belongs to; start, goal
@@ -872,7 +877,7 @@ def adapt(model_path, set_frames, start, goal, vias, output, output_format, adap
     _check_retime(retime, max_speed, max_acc)
     frames, start_pose, goal_pose, via = _adapt_arguments(set_frames, start, goal, vias)
     model = TrajectoryLearner.load(model_path)
-    new = model.adapt(frames=frames, start=start_pose, goal=goal_pose, via=via)
+    new = model.adapt(frames=frames, start=start_pose, goal=goal_pose, via=via, timing=timing)
     limits = apply_limits(new.time_, new.trajectory_, new.columns_, max_speed=max_speed,
                           max_acc=max_acc, retime=retime)
     if not as_json:

@@ -8,16 +8,22 @@ The steps, each a function of this package:
 2. how far each given pose lies from the demonstrated ones
    (:func:`~keytraj.adaptation.model.frame_pose_distance`), with one
    :class:`~keytraj.KeytrajWarning` when any lies beyond :data:`FAR_OUTSIDE`;
-3. the product of the per-frame Gaussians at every key-point cluster
+3. the generalized product of the per-frame Gaussians at every key-point cluster
    (:func:`~keytraj.adaptation.model.fuse_key_points`);
-4. the same weighted smoothing spline keytraj fits (Section IV-C, same weights
-   and smoothing ``smoothing_p_``) through the fused positions. The fused
-   orientations: with task frames (dense clusters, every 50 ms) the geodesic
-   between consecutive ones; otherwise (keytraj's sparser clusters) a smooth left
-   correction ``Q(t)`` of the learned orientation, splined on sign-continuous
-   rotation vectors. Either way the result is continuous through +-pi;
-5. the tube of the new scene (the fused covariances, interpolated in time);
-6. the start, goal and via poses met exactly by the deformation of
+4. with task frames and ``timing="scaled"``, the cluster times of the new scene
+   (:func:`~keytraj.adaptation.model.scaled_times`): a stretch whose length
+   changed takes the time the demonstrations took for such a length;
+5. the same weighted smoothing spline keytraj fits (Section IV-C, smoothing
+   ``smoothing_p_``) through the fused positions: with task frames (dense
+   clusters, every 50 ms) each weighted by its inverse fused variance
+   (:func:`~keytraj.adaptation.model.precision_weights`), otherwise by the
+   learner's weights. The fused orientations: with task frames the same spline in
+   their development (:func:`smooth_rotations`), then the geodesic between
+   consecutive ones; otherwise a smooth left correction ``Q(t)`` of the learned
+   orientation, splined on sign-continuous rotation vectors. Either way the
+   result is continuous through +-pi;
+6. the tube of the new scene (the fused covariances, interpolated in time);
+7. the start, goal and via poses met exactly by the deformation of
    :mod:`keytraj.adaptation.deform`, positions and orientation (in the tangent
    space of SO(3)) each weighted by the inverse of their tube.
 """
@@ -249,10 +255,14 @@ def adapt_model(model, frames=None, start=None, goal=None, via=None, *, timing="
     -------
     TrajectoryLearner
         A shallow copy of ``model`` (its pipeline arrays shared, not copied) with a
-        new ``trajectory_``, ``covariance_``, ``std_`` and ``adaptation_``: a dict
-        with the frame poses used, the constraints, ``"frame_distances"`` (per given
-        frame: Mahalanobis distance, offset and angle from the demonstrated poses),
-        ``"constraint_errors"`` and ``"warnings"``. ``model`` is left unchanged.
+        new ``time_`` (at the learned rate, over the re-timed duration with task
+        frames and ``timing="scaled"``), ``trajectory_``, ``covariance_``, ``std_``
+        and ``adaptation_``: a dict with the frame poses used, ``"timing"``,
+        ``"speed_exponent"``, ``"duration"`` and ``"learned_duration"`` (s), the
+        constraints (``"t"`` on the adapted time axis, ``"t_learned"`` as given),
+        ``"frame_distances"`` (per given frame: Mahalanobis distance, offset and
+        angle from the demonstrated poses), ``"constraint_errors"``, ``"warnings"``
+        and ``"seconds"`` (wall time). ``model`` is left unchanged.
     """
     model._check_fitted()
     tic = _time.perf_counter()

@@ -54,7 +54,8 @@ def render_adaptation_report(model, adapted, *, command="", result=None) -> str:
                                  line=dict(color="black"), name="adapted",
                                  legendgroup="adapted", showlegend=first), row=d + 1, col=1)
         fig.update_yaxes(title_text=name, row=d + 1, col=1)
-    fig.update_xaxes(title_text="t (s) of the learned trajectory", row=len(cols), col=1)
+    fig.update_xaxes(title_text="t (s); the adapted trajectory on its own time axis "
+                                f"({info.get('timing', 'learned')} timing)", row=len(cols), col=1)
     fig.update_layout(title="Each dimension, learned and adapted, with the tube of the new "
                             "scene", height=max(420, 170 * len(cols)))
     dist = [[k, f"{v['mahalanobis']:.2f}", f"{v['offset']:.1f}", f"{v['angle_deg']:.1f}",
