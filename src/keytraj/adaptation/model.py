@@ -370,7 +370,7 @@ def scaled_times(model, lengths) -> np.ndarray:
     """
     tk = np.asarray(model.frame_key_times_, dtype=float)
     beta = float(getattr(model, "frame_speed_exponent_", 0.0))
-    if beta == 0.0 or tk.size < 2:
+    if beta == 0.0 or tk.size < 2 or not hasattr(model, "frame_key_lengths_"):
         return tk
     s = float(np.sqrt(model.position_floor_))
     l0 = np.asarray(model.frame_key_lengths_, dtype=float)
