@@ -41,8 +41,10 @@ dmp
     2-D) imitating keytraj's learned trajectory, ``configure(start_y, goal_y)``.
 promp
     ``movement_primitives.promp.ProMP`` on the positions of the M demonstrations
-    (normalised time, 20 weights per dimension), conditioned on the start and
-    the goal, then on 2 via-points (``condition_position``, exact conditions).
+    (normalised time, 20 weights per dimension; the weight distribution of
+    Paraschos et al. 2013: every demonstration's weights by ridge regression,
+    their mean and covariance), conditioned on the start and the goal, then on 2
+    via-points (``condition_position``, exact conditions).
 tpgmr
     TP-GMR (a port of pbdlib's task-parameterized GMM): one ``gmr.GMM`` of 10
     components on ``[t, x^(1), ..., x^(F)]`` (every demonstration in every frame:
@@ -182,9 +184,12 @@ def fit_promp(demos, times, dims, n=200, n_weights=20):
     from movement_primitives.promp import ProMP
 
     Y = resample(demos, times, n)[:, :, dims]
-    T = np.tile(np.linspace(0.0, 1.0, n), (len(demos), 1))
+    T = np.linspace(0.0, 1.0, n)
     promp = ProMP(n_dims=len(dims), n_weights_per_dim=n_weights)
-    promp.imitate(T, Y)
+    # Paraschos et al. (2013): each demonstration's weights by ridge regression, then
+    # their mean and covariance (``imitate``'s EM variant took minutes a fit here)
+    W = np.stack([promp.weights(T, y, lmbda=1e-6) for y in Y])
+    promp.from_weight_distribution(W.mean(axis=0), np.cov(W.T) + 1e-9 * np.eye(W.shape[1]))
     return promp
 
 
