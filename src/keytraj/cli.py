@@ -888,7 +888,10 @@ def adapt(model_path, set_frames, start, goal, vias, timing, output, output_form
     info = new.adaptation_
     meta = output_metadata(method="keytraj adapt", params=new.get_params(),
                            sources=[str(model_path)], model=str(model_path), adaptation=info,
-                           std={"columns": list(new.columns_), "values": new.std_.tolist()})
+                           std={"columns": list(new.columns_), "time": new.time_.tolist(),
+                                "values": new.std_.tolist(),
+                                "note": "the tube on the adapted model's time axis (before "
+                                        "--retime), std per column, angles in radians"})
     with staged_outputs():
         write_trajectory(output, limits.time, limits.trajectory, new.columns_,
                          format=output_format, metadata=meta)

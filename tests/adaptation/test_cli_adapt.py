@@ -94,6 +94,7 @@ def test_adapt_cli_writes_what_the_api_returns(seam_files, learned, tmp_path, ca
         np.testing.assert_array_equal(npz["data"], api.trajectory_)
         meta = json.loads(str(npz["metadata"]))
     np.testing.assert_array_equal(np.array(meta["std"]["values"]), api.std_)
+    np.testing.assert_array_equal(np.array(meta["std"]["time"]), api.time_)
     assert meta["std"]["columns"] == list(api.columns_)
     assert info["constraint_errors"] == api.adaptation_["constraint_errors"]
     assert all(e["position"] < 1e-9 for e in info["constraint_errors"])
