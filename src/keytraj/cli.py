@@ -880,7 +880,7 @@ def adapt(model_path, set_frames, start, goal, vias, timing, output, output_form
     new = model.adapt(frames=frames, start=start_pose, goal=goal_pose, via=via, timing=timing)
     limits = apply_limits(new.time_, new.trajectory_, new.columns_, max_speed=max_speed,
                           max_acc=max_acc, retime=retime)
-    if not as_json:
+    if limits.violations and not as_json:
         from .limits import format_violations
 
         for line in format_violations(limits.violations).splitlines():

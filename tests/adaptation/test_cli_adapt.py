@@ -123,3 +123,19 @@ def test_bad_frames_csv_exits_2_with_one_line_naming_file_and_line(seam_files, t
 
     assert re.search(match, lines[0]), lines[0]
     assert not out.exists()
+
+
+def test_adapt_report_draws_the_tube_and_says_the_warning(seam_files, learned, tmp_path,
+                                                          capsys):
+    task, _, _ = seam_files
+    centre = task.frames["part"][:, :3, 3].mean(axis=0)
+    far = ",".join(repr(float(v)) for v in (*(centre + [700.0, 0.0, 0.0]), 0.0, 0.0, 1.4))
+    report = tmp_path / "r.html"
+    code, _, err = _cli(["adapt", str(learned / "m.npz"), "--set-frame", f"part={far}",
+                         "-o", str(tmp_path / "new.csv"), "--report", str(report), "-q"],
+                        capsys)
+    assert code == 0
+    warnings_ = [line for line in err.splitlines() if line.startswith("keytraj: warning:")]
+    assert len(warnings_) == 1 and "frame 'part'" in warnings_[0], err
+    text = report.read_text()
+    assert "tube, +-2 SD" in text and "standard deviations (Mahalanobis)" in text
