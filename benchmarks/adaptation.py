@@ -459,7 +459,9 @@ def run_constraint_family(which, methods):
     for name, demos, times, columns, syn in sets:
         model = _fit(demos, times, columns)
         X = model.trajectory_
-        pos = model.frame_means_.shape[-1]
+        from keytraj.adaptation.model import column_layout
+
+        pos = column_layout(model.columns_).position.size     # the first columns
         P0 = X[:, :pos]
         size = float(np.linalg.norm(np.ptp(P0, axis=0)))
         rng = np.random.default_rng(abs(hash(name)) % 2 ** 32)
