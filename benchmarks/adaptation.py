@@ -189,7 +189,11 @@ def fit_promp(demos, times, dims, n=200, n_weights=20):
     # Paraschos et al. (2013): each demonstration's weights by ridge regression, then
     # their mean and covariance (``imitate``'s EM variant took minutes a fit here)
     W = np.stack([promp.weights(T, y, lmbda=1e-6) for y in Y])
-    promp.from_weight_distribution(W.mean(axis=0), np.cov(W.T) + 1e-9 * np.eye(W.shape[1]))
+    C = np.cov(W.T)
+    # a ridge of 1e-4 of the mean weight variance: with the rank M - 1 covariance alone,
+    # exact conditioning on 4 points made steps of 40-300 times the truth's
+    promp.from_weight_distribution(W.mean(axis=0),
+                                   C + 1e-4 * np.mean(np.diag(C)) * np.eye(C.shape[0]))
     return promp
 
 
@@ -314,10 +318,12 @@ def _segment_metrics(gt, scene, P, R):
 
 
 def _constraint_errors(t, P, R, cons):
+    """Largest position error (linear interpolation at the time) and orientation error."""
     pos, ang = 0.0, 0.0
     for tc, pt, Rt in cons:
         i = int(np.argmin(np.abs(t - tc)))
-        pos = max(pos, float(np.linalg.norm(P[i] - pt)))
+        at = np.array([np.interp(tc, t, P[:, c]) for c in range(P.shape[1])])
+        pos = max(pos, float(np.linalg.norm(at - pt)))
         if R is not None and Rt is not None:
             ang = max(ang, float(np.rad2deg(np.linalg.norm(fr.log_so3(R[i].T @ Rt)))))
     return pos, ang
@@ -485,7 +491,9 @@ def run_constraint_family(which, methods):
             truth_pts = P0[third]
         start, goal = P0[0] + shift_s, P0[-1] + shift_g
         iv = int(np.argmin(np.abs(model.time_ - tv)))
+        promp = fit_promp(demos, times, list(range(pos))) if "promp" in rows else None
         for method in rows:
+            cpu = time.process_time()
             if method == "keytraj":
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", KeytrajWarning)
@@ -505,19 +513,19 @@ def run_constraint_family(which, methods):
                 T, P = dmp.open_loop()
                 sec = time.perf_counter() - tic
             elif method == "promp":
-                promp = fit_promp(demos, times, list(range(pos)))
                 dur = float(model.time_[-1])
                 T, P, sec = adapt_promp(promp, dur, len(model.time_),
                                         [(0.0, start), (1.0, goal), (tv / dur, moved)])
             elif method == "laplace":
                 P, sec = laplace_edit(P0, [(0, start), (len(P0) - 1, goal), (iv, moved)])
                 T = model.time_
+            cpu = time.process_time() - cpu
             cons, _ = _constraint_errors(T, P, None, [(T[0], start, None), (T[-1], goal, None),
                                                       (tv, moved, None)])
             d, _ = closest(truth_pts, P)
             rows[method].append({"cons_mm": cons, "shape_mean": d.mean(), "shape_max": d.max(),
                                  "step": largest_step_ratio(T, P, model.time_, P0),
-                                 "ms": 1000 * sec, "case": name})
+                                 "ms": 1000 * sec, "cpu_ms": 1000 * cpu, "case": name})
     return rows
 
 
@@ -568,12 +576,12 @@ def print_constraint_table(which, rows):
     print(f"\n### {which}: start, goal and a via-point (medians over "
           f"{len(next(iter(rows.values())))} sets)\n")
     print("| method | constraint error | shape mean / max | largest step / learned's | "
-          "adapt (ms) |")
+          "adapt wall / CPU (ms) |")
     print("|---|---|---|---|---|")
     for method, rs in rows.items():
         print(f"| {method} | {_median(rs, 'cons_mm'):.1e} | {_fmt(_median(rs, 'shape_mean'), 2)}"
               f" / {_fmt(_median(rs, 'shape_max'), 2)} | {_fmt(_median(rs, 'step'), 2)} | "
-              f"{_fmt(_median(rs, 'ms'), 1)} |")
+              f"{_fmt(_median(rs, 'ms'), 1)} / {_fmt(_median(rs, 'cpu_ms'), 1)} |")
 
 
 def main(argv=None):
