@@ -200,7 +200,7 @@ def test_unknown_frame_and_bad_constraints_are_named(seam_model):
 
 def test_fit_without_frames_gives_the_same_trajectory_and_the_frame_model_changes_nothing(
         seam, seam_model):
-    from tests.adaptation.conftest import _fit
+    from .conftest import _fit
 
     plain = _fit(seam.demonstrations, seam.times, seam.columns)
     assert np.array_equal(plain.trajectory_, seam_model.trajectory_)
