@@ -4,7 +4,7 @@
 clusters re-aligned in every frame). A ``fit`` without frames computes only the
 tube (:func:`fit_tube_and_frames`), and :meth:`adapt` the default frames' model
 (world, start, goal, from the learner's own clusters) when it needs it, on a
-copy: 23 ms of CPU at the paper's size, which every fit would otherwise pay.
+copy, so that a fit without frames does not pay for it.
 
 Notation
 --------
@@ -32,9 +32,8 @@ spread (``tr/d``) in the frame where the cluster varies least. That is the
 demonstrators' repeatability where the task is tight, tremor included; no frame
 is trusted beyond it. (The spreads are bimodal: tight where a frame owns the
 task, wide in the transits between frames, whose share of the clusters changes
-with the task and the subjects' speeds; a median was measured at 8 mm instead of
-0.5 mm on a seam demonstrated by 8 subjects, when the transits made 60% of the
-clusters.)
+with the task and the subjects' speeds, so a median is no estimate of the tight
+mode; docs/adaptation.md has the measurement.)
 
 Relevance
 ---------
@@ -67,9 +66,7 @@ In a new scene with frame poses ``A'_f`` the prediction of frame f is
 Gaussian is computed from the same M demonstrations: a seam on a moving part
 scatters in the world only because the part moved, and the world's Gaussian,
 though wide, still pulls the seam towards where the part was on average. The
-pull grows with how far the new scene is from the demonstrated ones (measured:
-1 to 3 deg of tool axis where the part was turned 75 deg beyond its mean, the
-world 1/6 as precise as the part about the tool's x and y axes). The frames are
+pull grows with how far the new scene is from the demonstrated ones. The frames are
 therefore fused by the generalized product of experts (Cao and Fleet 2014),
 each frame's Gaussian raised to the power of its relevance ``r_{j,f}``
 (``sum_f r_{j,f} = 1``):
@@ -228,8 +225,7 @@ def frame_aligned_members(model, u, poses, layout, *, band=0.25):
     keytraj's correspondences come from DTW in the world. When a part moves and
     turns from one demonstration to the next, the demonstrations differ in the
     world by more than their shape, and the world alignment can be off by a second
-    or more (measured: 1.45 s on four noise-free copies of one curve on a part
-    turned by +-15 deg). In each frame f, every demonstration expressed in f is
+    or more (docs/adaptation.md). In each frame f, every demonstration expressed in f is
     aligned (:func:`keytraj.dtw.dtw`, eq. 4 on the positions) to the re-timed
     reference X_y,warped expressed in f, so that the members of cluster j in frame
     f are the frames matched to reference frame ``u_j``, and the timing of frame f
