@@ -647,8 +647,8 @@ def test_help_lists_every_command_and_each_help_works():
     proc = run_keytraj(["--help"])
     assert proc.returncode == 0
     listed = re.findall(r"^  (\w+)\s", proc.stdout.split("Commands:")[1], flags=re.M)
-    assert sorted(listed) == sorted(cli.commands) == ["batch", "compare", "demo", "learn",
-                                                      "plot", "report", "screen"]
+    assert sorted(listed) == sorted(cli.commands) == ["adapt", "batch", "compare", "demo",
+                                                      "learn", "plot", "report", "screen"]
     for name in cli.commands:
         res = ok(invoke([name, "--help"]))
         assert res.stdout.startswith("Usage: ") and f" {name} " in res.stdout.splitlines()[0]
