@@ -423,6 +423,10 @@ def cli():
 @click.option("--repair-spikes", is_flag=True,
               help="Interpolate over tracking glitches (a few frames off the path and back) "
                    "before learning, with a warning naming the files.")
+@click.option("--task-frames", "task_frames_path", default=None,
+              type=click.Path(dir_okay=False, path_type=Path),
+              help="CSV of task-frame poses per demonstration (demo,frame,x,y,z,roll,pitch,"
+                   "yaw), for 'keytraj adapt'; see docs/adaptation.md.")
 @group_option
 @limit_options
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
@@ -436,8 +440,8 @@ def cli():
 @handle_errors
 @with_progress
 def learn(files, output, output_format, method, gmr_components, model_path, drop_outliers,
-          repair_spikes, group_regex, max_speed, max_acc, retime, plot_dir, timings,
-          report_path, quiet, inputs, params):
+          repair_spikes, task_frames_path, group_regex, max_speed, max_acc, retime, plot_dir,
+          timings, report_path, quiet, inputs, params):
     """Learn a generalized trajectory from demonstration FILES (one per demonstration).
 
     \b
@@ -457,8 +461,14 @@ def learn(files, output, output_format, method, gmr_components, model_path, drop
         raise click.UsageError("--group is used by --drop-outliers; add --drop-outliers "
                                "(or run 'keytraj screen --group')")
     _check_retime(retime, max_speed, max_acc)
+    frames = None
+    if task_frames_path is not None:    # read before fitting: a bad file is said at once
+        from .adaptation import read_task_frames
+
+        frames = read_task_frames(task_frames_path, [str(f) for f in files])
     if method not in LEARNER_METHODS:
-        for given, flag in ((model_path, "--model"), (plot_dir, "--plot")):
+        for given, flag in ((model_path, "--model"), (plot_dir, "--plot"),
+                            (task_frames_path, "--task-frames")):
             if given is not None:
                 raise click.UsageError(f"{flag} needs the keytraj learner, which --method "
                                        f"{method} does not fit")
@@ -467,7 +477,7 @@ def learn(files, output, output_format, method, gmr_components, model_path, drop
     run = learn_run_for(files, inputs, group_regex=group_regex, screen=report_path is not None,
                         method=method, params=params, gmr_components=gmr_components,
                         repair_spikes=repair_spikes, drop_outliers=drop_outliers,
-                        max_speed=max_speed, max_acc=max_acc, retime=retime)
+                        max_speed=max_speed, max_acc=max_acc, retime=retime, frames=frames)
     _echo_run(run, quiet)
     est = run.estimator
     meta = output_metadata(method=method, params=(run.model or est).get_params(),
@@ -855,6 +865,132 @@ def robot(input_path, robot, urdf, tool_frame, base, tcp, units, tool_orientatio
         click.echo(line)
     if run.error:
         raise DataError(run.error)
+
+
+def _adapt_arguments(set_frames, start, goal, vias):
+    """``--set-frame``, ``--start``, ``--goal`` and ``--via`` as ``adapt``'s arguments."""
+    from .adaptation import parse_pose
+
+    sizes = tuple(range(1, 8))
+    frames = {}
+    for item in set_frames:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise click.BadParameter(f"should be NAME=x,y,z,roll,pitch,yaw, got {item!r}",
+                                     param_hint="'--set-frame'")
+        frames[name.strip()] = parse_pose(value, f"--set-frame {name.strip()}", sizes=(3, 6, 7))
+    via = []
+    for item in vias:
+        t, sep, value = item.partition(":")
+        try:
+            t = float(t)
+        except ValueError:
+            t = None
+        if not sep or t is None:
+            raise click.BadParameter(f"should be T:x,y,z[,roll,pitch,yaw] with T in seconds, "
+                                     f"got {item!r}", param_hint="'--via'")
+        via.append((t, parse_pose(value, f"--via {item}", sizes=sizes)))
+    return (frames, None if start is None else parse_pose(start, "--start", sizes=sizes),
+            None if goal is None else parse_pose(goal, "--goal", sizes=sizes), via)
+
+
+@cli.command(short_help="Adapt a learned model to a new scene: frames, start, goal, via.")
+@click.argument("model_path", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--set-frame", "set_frames", multiple=True,
+              help="The pose of a task frame in the new scene, NAME=x,y,z,roll,pitch,yaw "
+                   "(or x,y,z,qw,qx,qy,qz); repeatable. Frames not given keep their "
+                   "demonstrated mean pose.")
+@click.option("--start", default=None, help="Start pose x,y,z[,roll,pitch,yaw], met exactly.")
+@click.option("--goal", default=None, help="Goal pose x,y,z[,roll,pitch,yaw], met exactly.")
+@click.option("--via", "vias", multiple=True,
+              help="T:x,y,z[,roll,pitch,yaw]: a pose met exactly at T seconds of the learned "
+                   "trajectory; repeatable.")
+@click.option("--timing", default="scaled", show_default=True,
+              type=click.Choice(["scaled", "learned"]),
+              help="With task frames: 'scaled' times every stretch whose length changed "
+                   "by the demonstrations' own law of time against length; 'learned' keeps "
+                   "the learned time axis.")
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="The adapted trajectory: .csv, .json, .npz (the columns of learn's).")
+@click.option("--output-format", default=None,
+              type=click.Choice(["csv", "json", "npz", "rosbag2"]),
+              help="Output format (default: from the extension).")
+@click.option("--model", "adapted_model", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Also save the adapted model (keytraj-model .npz).")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print the frame distances, constraint errors and warnings as JSON.")
+@click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Also write an HTML report of the adaptation (the tube as "
+                                 "a band).")
+@limit_options
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors and warnings.")
+@handle_errors
+@with_progress
+def adapt(model_path, set_frames, start, goal, vias, timing, output, output_format,
+          adapted_model, as_json, report_path, max_speed, max_acc, retime, quiet):
+    """Adapt a learned model to a new scene: frame poses, start, goal and via poses.
+
+    The shape is kept in the frame each part of the task belongs to; start, goal
+    and via poses are met exactly (docs/adaptation.md).
+
+    \b
+    Example:
+      keytraj adapt m.npz --set-frame part=650,40,0,0,0,0.5 --start 150,-450,450 \\
+          --via 12.5:640,20,30 -o new.csv --json
+    """
+    import json
+
+    from ._runtime.files import staged_outputs
+    from .io import write_trajectory
+    from .learner import TrajectoryLearner
+    from .limits import apply_limits
+    from .run import output_metadata
+
+    output_format = check_output(output, output_format, inputs=[model_path],
+                                 extra=[(adapted_model, "model", "file"),
+                                        (report_path, "report", "file")])
+    _check_report_path(report_path)
+    _check_retime(retime, max_speed, max_acc)
+    frames, start_pose, goal_pose, via = _adapt_arguments(set_frames, start, goal, vias)
+    model = TrajectoryLearner.load(model_path)
+    new = model.adapt(frames=frames, start=start_pose, goal=goal_pose, via=via, timing=timing)
+    limits = apply_limits(new.time_, new.trajectory_, new.columns_, max_speed=max_speed,
+                          max_acc=max_acc, retime=retime)
+    if limits.violations and not as_json:
+        from .limits import format_violations
+
+        for line in format_violations(limits.violations).splitlines():
+            warn(line)
+    info = new.adaptation_
+    meta = output_metadata(method="keytraj adapt", params=new.get_params(),
+                           sources=[str(model_path)], model=str(model_path), adaptation=info,
+                           std={"columns": list(new.columns_), "time": new.time_.tolist(),
+                                "values": new.std_.tolist(),
+                                "note": "the tube on the adapted model's time axis (before "
+                                        "--retime), std per column, angles in radians"})
+    with staged_outputs():
+        write_trajectory(output, limits.time, limits.trajectory, new.columns_,
+                         format=output_format, metadata=meta)
+        if adapted_model is not None:
+            new.save(adapted_model)
+        if report_path is not None:
+            from .adaptation.report import write_adaptation_report
+
+            write_adaptation_report(report_path, model, new, command=command_line(),
+                                    result=(limits.time, limits.trajectory))
+    if as_json:
+        click.echo(json.dumps({"output": str(output), "samples": int(limits.time.size),
+                               "duration": float(limits.time[-1] - limits.time[0]),
+                               "retimed": limits.retimed,
+                               "frame_distances": info["frame_distances"],
+                               "constraint_errors": info["constraint_errors"],
+                               "warnings": info["warnings"]}, indent=2))
+    elif not quiet:
+        for err in info["constraint_errors"]:
+            click.echo(f"constraint at {err['t']:.3f} s: position error {err['position']:.2e}"
+                       + (f", orientation {err['orientation_deg']:.2e} deg"
+                          if "orientation_deg" in err else ""))
+        click.echo(f"wrote {output}")
 
 
 def main(argv=None):

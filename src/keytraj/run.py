@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 __all__ = ["Run", "learn_run", "output_metadata"]
 
 
@@ -75,7 +77,7 @@ def learn_run(demonstrations, *, method: str = "keytraj", params: dict | None = 
               repair_spikes: bool = False, drop_outliers: bool = False, groups=None,
               screen: bool = False, max_speed: float | None = None,
               max_acc: float | None = None, retime: bool = False,
-              compare=None, references=None) -> Run:
+              compare=None, references=None, frames=None) -> Run:
     """Screen, learn and check one task: what ``keytraj learn`` and ``report`` do.
 
     Parameters
@@ -107,6 +109,11 @@ def learn_run(demonstrations, *, method: str = "keytraj", params: dict | None = 
         (:func:`keytraj.baselines.methods.run_comparison`).
     references : list of int, optional
         The demonstrations to DTW-scale against in the comparison.
+    frames : dict, optional
+        Task frames, ``{name: one pose per demonstration}`` in the order of
+        ``demonstrations`` (:func:`keytraj.adaptation.read_task_frames`): the model's
+        frame model is fitted on those of the demonstrations learned from, for
+        :meth:`~keytraj.learner.TrajectoryLearner.adapt`.
 
     Returns
     -------
@@ -142,6 +149,10 @@ def learn_run(demonstrations, *, method: str = "keytraj", params: dict | None = 
 
         model, estimator = fit_method(method, learn_from, rate=rate,
                                       gmr_components=gmr_components, **params)
+    if frames is not None and model is not None:
+        from .adaptation import fit_frame_model
+
+        fit_frame_model(model, {name: np.asarray(poses)[kept] for name, poses in frames.items()})
     units = getattr(demos[0], "units", None)
     limits = apply_limits(estimator.time_, estimator.trajectory_, estimator.columns_,
                           max_speed=max_speed, max_acc=max_acc, retime=retime,
