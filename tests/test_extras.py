@@ -145,13 +145,13 @@ def test_pyproject_extras():
                                                     "from Python 3.11")
     extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][
         "optional-dependencies"]
-    from keytraj._runtime.extras import EXTRAS
+    from keytraj._runtime.extras import DISTRIBUTIONS, EXTRAS
 
     def names(reqs):
         return {r.split(">")[0].split("=")[0].split("<")[0].strip() for r in reqs}
 
     for extra, modules in EXTRAS.items():
-        assert names(extras[extra]) == set(modules), extra
+        assert names(extras[extra]) == set(DISTRIBUTIONS.get(extra, modules)), extra
     assert names(extras["all"]) == set().union(*(names(extras[e]) for e in EXTRAS))
     # the tests need every extra
     assert names(extras["all"]) <= names(extras["test"])
@@ -160,5 +160,5 @@ def test_pyproject_extras():
 def test_install_hint():
     from keytraj._runtime.extras import install_hint
 
-    with pytest.raises(ValueError, match="extra should be one of c3d, ros, batch, got 'gpu'"):
+    with pytest.raises(ValueError, match="extra should be one of c3d, ros, batch, robot, got 'gpu'"):
         install_hint("gpu")

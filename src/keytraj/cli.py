@@ -451,7 +451,7 @@ def learn(files, output, output_format, method, gmr_components, model_path, drop
     from ._runtime import warmup
     from ._runtime.files import staged_outputs
     from .io import write_trajectory
-    from .run import output_metadata
+    from .run import output_metadata, tube_metadata
 
     output_format = check_output(output, output_format, inputs=files,
                                  extra=[(model_path, "model", "file"),
@@ -481,7 +481,8 @@ def learn(files, output, output_format, method, gmr_components, model_path, drop
     _echo_run(run, quiet)
     est = run.estimator
     meta = output_metadata(method=method, params=(run.model or est).get_params(),
-                           sources=[run.sources[i] for i in run.kept], units=run.units)
+                           sources=[run.sources[i] for i in run.kept], units=run.units,
+                           **tube_metadata(run.model))
     with staged_outputs(new_folders=[plot_dir]):  # every output, or none
         write_trajectory(output, run.time, run.trajectory, est.columns_, format=output_format,
                          metadata=meta)
@@ -943,8 +944,8 @@ def adapt(model_path, set_frames, start, goal, vias, timing, output, output_form
     from ._runtime.files import staged_outputs
     from .io import write_trajectory
     from .learner import TrajectoryLearner
-    from .limits import apply_limits
-    from .run import output_metadata
+    from .limits import apply_limits, warn_violations
+    from .run import output_metadata, tube_metadata
 
     output_format = check_output(output, output_format, inputs=[model_path],
                                  extra=[(adapted_model, "model", "file"),
@@ -956,18 +957,11 @@ def adapt(model_path, set_frames, start, goal, vias, timing, output, output_form
     new = model.adapt(frames=frames, start=start_pose, goal=goal_pose, via=via, timing=timing)
     limits = apply_limits(new.time_, new.trajectory_, new.columns_, max_speed=max_speed,
                           max_acc=max_acc, retime=retime)
-    if limits.violations and not as_json:
-        from .limits import format_violations
-
-        for line in format_violations(limits.violations).splitlines():
-            warn(line)
+    warn_violations(limits.violations)
     info = new.adaptation_
     meta = output_metadata(method="keytraj adapt", params=new.get_params(),
                            sources=[str(model_path)], model=str(model_path), adaptation=info,
-                           std={"columns": list(new.columns_), "time": new.time_.tolist(),
-                                "values": new.std_.tolist(),
-                                "note": "the tube on the adapted model's time axis (before "
-                                        "--retime), std per column, angles in radians"})
+                           **tube_metadata(new))
     with staged_outputs():
         write_trajectory(output, limits.time, limits.trajectory, new.columns_,
                          format=output_format, metadata=meta)

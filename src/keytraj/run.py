@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Run", "learn_run", "output_metadata"]
+__all__ = ["Run", "learn_run", "output_metadata", "tube_metadata"]
 
 
 @dataclass
@@ -177,3 +177,17 @@ def output_metadata(*, method: str, params: dict, sources, units=None, **extra) 
 
     return {"keytraj_version": __version__, "method": method, "params": params,
             "sources": [str(s) for s in sources], "units": units, **extra}
+
+
+def tube_metadata(model) -> dict:
+    """``{"std": ...}``: the variability tube of ``model`` for the output metadata.
+
+    ``{"std": {"columns", "time", "values"}}`` with ``model.std_`` (n, D) on the learned
+    time axis (before any retiming), angles in radians; ``{}`` for a model without a
+    tube (a baseline, or a model file saved before the tube).
+    """
+    std = getattr(model, "std_", None)
+    if std is None:
+        return {}
+    return {"std": {"columns": list(model.columns_), "time": np.asarray(model.time_).tolist(),
+                    "values": np.asarray(std).tolist()}}

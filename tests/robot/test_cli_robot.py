@@ -143,7 +143,8 @@ def test_missing_extra_is_one_line_naming_it(panel_csv, tmp_path):
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith(f"keytraj: error: {panel_csv}: keytraj robot needs Pinocchio")
+    assert lines[0].startswith(f"keytraj: error: {panel_csv}: keytraj robot needs the robot extra "
+                              "(pinocchio is not installed)")
     assert "pip install 'keytraj[robot]'" in lines[0]
     assert not (tmp_path / "j.csv").exists()
 

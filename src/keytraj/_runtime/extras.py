@@ -21,10 +21,13 @@ import importlib
 
 from .._validation import InputError
 
-__all__ = ["EXTRAS", "MissingExtraError", "install_hint", "require"]
+__all__ = ["EXTRAS", "DISTRIBUTIONS", "MissingExtraError", "install_hint", "require"]
 
 #: The top-level modules of each extra.
-EXTRAS = {"c3d": ("ezc3d",), "ros": ("rosbags",), "batch": ("dask", "distributed")}
+EXTRAS = {"c3d": ("ezc3d",), "ros": ("rosbags",), "batch": ("dask", "distributed"),
+          "robot": ("pinocchio", "example_robot_data")}
+#: The distributions (PyPI names) of an extra, where they are not its modules' names.
+DISTRIBUTIONS = {"robot": ("pin", "example-robot-data", "example-robot-data-loaders")}
 
 
 class MissingExtraError(InputError):
@@ -55,7 +58,7 @@ def require(module: str, extra: str, what: str, *, path=None, alternative: str =
     ----------
     module : str
         The module to import, e.g. ``"rosbags.rosbag2"``.
-    extra : {"c3d", "ros", "batch"}
+    extra : {"c3d", "ros", "batch", "robot"}
         The extra that installs it.
     what : str
         What needs it, as the message's subject: ``"reading .c3d files"``.

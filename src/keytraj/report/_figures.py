@@ -120,7 +120,9 @@ def dimensions(model):
     """Each dimension against X_gen's time: X_gen and the band of the aligned demonstrations.
 
     The band is :func:`~._common.aligned_band`: the demonstrations warped by their
-    DTW paths onto the reference, whose frames are put on X_gen's time axis.
+    DTW paths onto the reference, whose frames are put on X_gen's time axis.  The
+    variability tube of :mod:`keytraj.adaptation` (``std_``, from the key-point clusters'
+    spread) is drawn around X_gen as +- 2 standard deviations, when the model has it.
     """
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
@@ -133,6 +135,10 @@ def dimensions(model):
     idx = thin(t.size)
     tt = f32(t[idx])
     tb = np.concatenate([tt, tt[::-1]])
+    std = getattr(model, "std_", None)
+    if std is not None and np.shape(std) != np.shape(model.trajectory_):
+        std = None
+    gi = thin(model.time_.size)
     for d, name in enumerate(cols):
         r = d + 1
         first = d == 0
@@ -150,6 +156,15 @@ def dimensions(model):
         fig.add_trace(go.Scatter(x=tt, y=f32(mean[idx, d]), line=dict(color="#1f77b4",
                                  width=1, dash="dot"), name="mean of aligned demos",
                                  legendgroup="mean", showlegend=first), row=r, col=1)
+        if std is not None:
+            tg = f32(model.time_[gi])
+            mid, half = model.trajectory_[gi, d], 2 * std[gi, d]
+            fig.add_trace(go.Scatter(
+                x=np.concatenate([tg, tg[::-1]]),
+                y=f32(np.concatenate([mid + half, (mid - half)[::-1]])), fill="toself",
+                fillcolor="rgba(214,39,40,0.18)", line=dict(width=0),
+                name="tube of X_gen, +- 2 SD", legendgroup="tube", showlegend=first,
+                hoverinfo="skip"), row=r, col=1)
         fig.add_trace(go.Scatter(x=f32(model.time_), y=f32(model.trajectory_[:, d]),
                                  line=dict(color="black", width=2), name="X_gen",
                                  legendgroup="gen", showlegend=first), row=r, col=1)

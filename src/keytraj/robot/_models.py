@@ -52,21 +52,16 @@ ACCELERATION_LIMITS = {
     "panda": (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
 }
 
-_EXTRA = "pip install 'keytraj[robot]'"
-
 
 def import_pinocchio():
-    """Import and return ``pinocchio``, or raise ``ImportError`` naming the extra.
+    """Import and return ``pinocchio``, or raise ``MissingExtraError`` naming the extra.
 
     Pinocchio takes about 0.2-0.7 s to import, so it is imported here, on first
     use, never at ``import keytraj``.
     """
-    try:
-        import pinocchio
-    except ImportError as exc:
-        raise ImportError(f"keytraj robot needs Pinocchio and example-robot-data: {_EXTRA} "
-                          f"({exc})") from None
-    return pinocchio
+    from .._runtime.extras import require
+
+    return require("pinocchio", "robot", "keytraj robot")
 
 
 @dataclass
@@ -180,12 +175,12 @@ def _joint_layout(model, path):
 
 def _builtin_paths(loader_name):
     """(urdf, srdf or None, package folder) of an example-robot-data robot."""
-    try:
-        from example_robot_data.robots_loader import ROBOTS
-        from example_robot_data.utils import getModelPath
-    except ImportError as exc:
-        raise ImportError(f"keytraj robot needs example-robot-data-loaders: {_EXTRA} "
-                          f"({exc})") from None
+    from .._runtime.extras import require
+
+    require("example_robot_data.robots_loader", "robot",
+            "the robot descriptions (example-robot-data-loaders)")
+    from example_robot_data.robots_loader import ROBOTS
+    from example_robot_data.utils import getModelPath
     loader = ROBOTS[loader_name]
     sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
     root = getModelPath(sub)
@@ -284,7 +279,7 @@ def load_robot(robot="ur5", *, urdf=None, tool_frame=None, max_joint_acc=None) -
         Unknown ``robot``, ``tool_frame`` or limits of the wrong length.
     InputError
         An unreadable URDF or an unsupported joint.
-    ImportError
+    MissingExtraError
         Without the ``robot`` extra.
     """
     pin = import_pinocchio()

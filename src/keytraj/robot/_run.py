@@ -12,9 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .._runtime.files import check_output_targets, staged_outputs
-from .._validation import InputError
 from ._io import read_cartesian_path, summary_dict, write_joint_trajectory, write_summary
-from ._models import import_pinocchio, load_robot
+from ._models import load_robot
 from ._poses import parse_numbers, parse_pose, parse_region, pose_text
 
 __all__ = ["RobotRun", "run_robot", "solve_file"]
@@ -100,10 +99,10 @@ def run_robot(input_path, output, *, robot="ur5", urdf=None, tool_frame=None, ba
                            else "file"), (json_file, "JSON summary", "file"),
                           (None if report_path is None else Path(report_path), "report",
                            "file")], inputs=[Path(input_path)])
-    try:
-        import_pinocchio()
-    except ImportError as exc:
-        raise InputError(str(exc), path=str(input_path)) from None
+    from .._runtime.extras import require
+
+    require("pinocchio", "robot", "keytraj robot",
+            path=str(input_path))
     joints, feas, placement = solve_file(
         input_path, output, robot=robot, urdf=urdf, tool_frame=tool_frame, base=base, tcp=tcp,
         units=units, tool_orientation=orient, free_tool_axis=free_tool_axis,
