@@ -22,8 +22,8 @@ import time
 import numpy as np
 
 from keytraj.baselines import GMR_TIMING_STEPS, GMRBaseline
-from keytraj.learner import TIMING_STEPS, TrajectoryLearner
 from keytraj.datasets import painting_panel
+from keytraj.learner import TIMING_STEPS, TrajectoryLearner
 
 
 def _fit_timed(make, data):

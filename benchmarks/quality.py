@@ -3,9 +3,9 @@
 Every candidate method learns one trajectory from each case's demonstrations; the
 trajectory is then measured against those demonstrations:
 
-* eq. (8) cumulative sums (:func:`keytraj.compare.compare_all`) under linear scaling
+* eq. (8) cumulative sums (:func:`keytraj.baselines.compare.compare_all`) under linear scaling
   and under DTW scaling onto three reference demonstrations
-  (:func:`keytraj.compare.default_references`), and their ratio to the best
+  (:func:`keytraj.baselines.compare.default_references`), and their ratio to the best
   demonstration's sum (below 1: the trajectory beats every demonstration);
 * the waypoint error (mm), where the truth is known: the distance from each true
   waypoint to the trajectory, searched in order along the trajectory and within
@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from keytraj.baselines import AsfourBaseline, CalinonBaseline, DBABaseline, GMRBaseline
-from keytraj.compare import compare_all, default_references, scale_linear
+from keytraj.baselines.compare import compare_all, default_references, scale_linear
 from keytraj.learner import TrajectoryLearner
 from keytraj.preprocessing import (as_demonstration_arrays, gaussian_smooth, median_rate,
                                    preprocess_demonstrations)
@@ -454,7 +454,7 @@ def evaluate(candidate_name, fit_fn, case) -> dict:
 def evaluate_all(fit_fns, case) -> list[dict]:
     """:func:`evaluate` for several candidates (``name -> fit_fn``) on one case.
 
-    The same rows as :func:`evaluate`, with one :func:`keytraj.compare.compare_all`
+    The same rows as :func:`evaluate`, with one :func:`keytraj.baselines.compare.compare_all`
     over all the candidates' trajectories (the demonstrations' DTW scalings are
     then computed once, not once per candidate).  The fitted ``(trajectory,
     time)`` pairs are kept in ``case.cache["fitted"]``.

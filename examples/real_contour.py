@@ -22,7 +22,7 @@ import numpy as np
 
 import keytraj
 from keytraj import KeytrajWarning, TrajectoryLearner
-from keytraj.compare import compare_all, scale_dtw
+from keytraj.baselines.compare import compare_all, scale_dtw
 
 NAMES = [f"data_demo_{g}_{i}.dat" for g in "cdef" for i in (1, 2)]
 DEFAULT_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "tool-demos" / "contour"

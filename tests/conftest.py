@@ -45,7 +45,7 @@ def small_model(small_set):
 def eq8_sums(trajectory, demonstrations, columns=slice(0, 3)):
     """Sum over demonstrations of eq. (8) after linear scaling to the mean length.
 
-    Written here independently of keytraj.compare: np.interp on a common [0, 1] grid.
+    Written here independently of keytraj.baselines.compare: np.interp on a common [0, 1] grid.
     Returns the sum for ``trajectory`` and, for each demonstration, its own sum over
     the other demonstrations.
     """

@@ -103,11 +103,6 @@ def test_refine_reference_stops_and_keeps_the_better_reference():
     align, calls = _fake_align([10.0, 5.0, 4.9999, 1.0])
     out, res, n = refine_reference(ref, series, align, n_iter=5, tol=1e-3)
     assert n == 2 and len(calls) == 3 and res[0][0] == 4.9999
-    # a given initial alignment is used instead of a first call
-    align, calls = _fake_align([3.0])
-    init = [(4.0, np.column_stack([np.arange(3), np.arange(3)]))] * 2
-    out, res, n = refine_reference(ref, series, align, n_iter=1, initial=init)
-    assert len(calls) == 1 and n == 1
 
 
 def test_refine_reference_with_real_dtw_lowers_the_cost():

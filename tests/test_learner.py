@@ -22,7 +22,7 @@ def test_eq8_sum_below_every_demonstration_after_dtw_scaling(panel_model):
     """Fig. 15: after DTW scaling against reference demonstrations (the paper's X4,
     X5, X12 reading: three demonstrations, never a generalized trajectory), the
     generalized trajectory's cumulative eq. (8) difference beats every demonstration."""
-    from keytraj.compare import compare_all
+    from keytraj.baselines.compare import compare_all
 
     results = compare_all({"keytraj": panel_model}, panel_model)
     dtw_cases = [r for r in results if r.scaling == "dtw"]
@@ -155,7 +155,7 @@ def test_handwriting_like_2d_demos():
     assert m.trajectory_.shape[1] == 2
     truth_end = np.array([50.0, 30.0])
     assert np.linalg.norm(m.trajectory_[-1] - truth_end) < 3.0
-    from keytraj.compare import scale_dtw
+    from keytraj.baselines.compare import scale_dtw
 
     # the spatial path is the truth here (the demos differ only in tempo and 0.2 mm
     # noise): after DTW onto each demonstration, the generalized trajectory stays

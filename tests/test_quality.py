@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from keytraj import TrajectoryLearner
-from keytraj.compare import compare_all
+from keytraj.baselines.compare import compare_all
 from keytraj.datasets import serpentine_fill
 
 SPACING = 40.0

@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 
 import keytraj
 from keytraj import KeytrajWarning, TrajectoryLearner
-from keytraj.compare import compare_all, scale_dtw
+from keytraj.baselines.compare import compare_all, scale_dtw
 
 DATA = Path(os.environ.get(
     "KEYTRAJ_CONTOUR_DATA",

@@ -35,6 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import dtw as _dtw
+from .dtw import dba_update
 
 __all__ = ["coarse_indices", "upsample_map", "map_to_path", "dba_update", "refine_reference", "matched_frames", "average_progress",
            "median_progress", "snap_to_turns", "geometric_median",
@@ -129,37 +130,13 @@ def map_to_path(v_of_u, n_test: int) -> np.ndarray:
                            np.column_stack([u_col, v_col]).astype(np.int64)])
 
 
-def dba_update(paths, series, n_reference: int) -> np.ndarray:
-    """One DBA barycenter update: each reference frame becomes the mean of its matches.
+def refine_reference(reference, series, align, *, n_iter: int = 3, tol: float = 1e-3):
+    """DTW barycenter averaging started from ``reference`` (step 1 above).
 
-    Parameters
-    ----------
-    paths : list of ndarray (P_m, 2)
-        Warping paths (u, v) of every series against the current reference.
-    series : list of ndarray (N_m, D)
-    n_reference : int
-        R.
-
-    Returns
-    -------
-    ndarray (R, D)
-        Frame u is the mean of ``series[m][v]`` over all (m, (u, v) in paths[m]).
-    """
-    D = series[0].shape[1]
-    sums = np.zeros((n_reference, D))
-    counts = np.zeros(n_reference)
-    for path, x in zip(paths, series):
-        u, v = path[:, 0], path[:, 1]
-        counts += np.bincount(u, minlength=n_reference)
-        matched = x[v]
-        for d in range(D):
-            sums[:, d] += np.bincount(u, weights=matched[:, d], minlength=n_reference)
-    return sums / counts[:, None]
-
-
-def refine_reference(reference, series, align, *, n_iter: int = 3, tol: float = 1e-3,
-                     initial=None):
-    """DTW barycenter averaging started from ``reference``.
+    :func:`keytraj.dtw.dtw_barycenter` from ``reference`` with the caller's aligner;
+    an update that raises the summed DTW cost is discarded and ends the updates
+    (DBA's update is not guaranteed to descend under a band), one that leaves it
+    unchanged is kept.
 
     Parameters
     ----------
@@ -173,9 +150,7 @@ def refine_reference(reference, series, align, *, n_iter: int = 3, tol: float = 
     n_iter : int, default 3
         Maximum barycenter updates; 0 keeps ``reference`` and only aligns.
     tol : float, default 1e-3
-        Stop when the summed DTW cost falls by less than this fraction.
-    initial : list of (cost, path), optional
-        ``align(reference, series)`` when the caller has it already.
+        Stop when the summed DTW cost falls by this fraction or less.
 
     Returns
     -------
@@ -183,25 +158,11 @@ def refine_reference(reference, series, align, *, n_iter: int = 3, tol: float = 
     results : list of (cost, path)
         The alignment of every series against ``barycenter``.
     n_updates : int
-        Barycenter updates made.
+        Barycenter updates kept.
     """
-    ref = np.ascontiguousarray(reference, dtype=float)
-    results = align(ref, series) if initial is None else initial
-    total = sum(c for c, _ in results)
-    n_updates = 0
-    for _ in range(int(n_iter)):
-        new_ref = np.ascontiguousarray(dba_update([p for _, p in results], series,
-                                                  ref.shape[0]))
-        new_results = align(new_ref, series)
-        new_total = sum(c for c, _ in new_results)
-        if new_total > total:        # DBA's update is not guaranteed to descend here
-            break                    # (banded DTW); keep the better reference
-        ref, results, n_updates = new_ref, new_results, n_updates + 1
-        done = total - new_total <= tol * total
-        total = new_total
-        if done:
-            break
-    return ref, results, n_updates
+    barycenter, info = _dtw.dtw_barycenter(list(series), np.asarray(reference, dtype=float),
+                                           n_iter, tol, align=align, accept_equal=True)
+    return barycenter, info["alignments"], info["n_updates"]
 
 
 def average_progress(v_of_u, lengths) -> np.ndarray:

@@ -44,7 +44,8 @@ from numpy.typing import ArrayLike
 
 from ._validation import InputError, KeytrajWarning, check_array, check_float, check_int
 
-__all__ = ["dtw", "dtw_path_to_map", "band_width", "MULTISCALE_RADIUS"]
+__all__ = ["dtw", "dtw_path_to_map", "band_width", "dtw_barycenter", "dba_update",
+           "MULTISCALE_RADIUS"]
 
 # Direction codes stored (as int8) for the backtracking.
 _START, _DIAG, _UP, _LEFT = 0, 1, 2, 3
@@ -613,6 +614,215 @@ def dtw_path_to_map(path: ArrayLike, n_test: int) -> np.ndarray:
     u_of_v[-1] = float(u[-1])
     u_of_v[0] = 0.0
     return u_of_v
+
+
+# ---------------------------------------------------------------------------
+# DTW barycenter averaging (Petitjean, Ketterlin and Gancarski 2011)
+# ---------------------------------------------------------------------------
+def dba_update(paths, series, n_reference: int) -> np.ndarray:
+    """One DBA averaging step: each average frame becomes the mean of its matches.
+
+    Parameters
+    ----------
+    paths : list of ndarray (P_m, 2) int
+        Warping paths ``(u, v)`` of every series against the current average (u: a
+        frame of the average, v: a frame of series m), each visiting every u.
+    series : list of ndarray (N_m, D)
+    n_reference : int
+        R, the length of the average.
+
+    Returns
+    -------
+    ndarray (R, D)
+        Frame u is the mean of ``series[m][v]`` over every m and every ``(u, v)`` of
+        ``paths[m]``.  Prior validation is assumed.
+
+    Examples
+    --------
+    >>> x, y = np.array([[0.0], [10.0], [20.0]]), np.array([[2.0], [4.0]])
+    >>> dba_update([[[0, 0], [0, 1], [1, 2]], [[0, 0], [1, 1]]], [x, y], 2).tolist()
+    [[4.0], [12.0]]
+    """
+    D = series[0].shape[1]
+    sums = np.zeros((n_reference, D))
+    counts = np.zeros(n_reference)
+    for path, x in zip(paths, series):
+        path = np.asarray(path)
+        u, v = path[:, 0], path[:, 1]
+        counts += np.bincount(u, minlength=n_reference)
+        matched = x[v]
+        for d in range(D):
+            sums[:, d] += np.bincount(u, weights=matched[:, d], minlength=n_reference)
+    return sums / counts[:, None]
+
+
+def _medoid(series, band):
+    """Index of the series with the least summed DTW cost to the others.
+
+    ``M (M - 1) / 2`` alignments (the upper triangle, mirrored); ties go to the lower
+    index.  Prior validation is assumed.
+    """
+    M = len(series)
+    cost = np.zeros((M, M))
+    for i in range(M):
+        for k in range(i + 1, M):
+            cost[i, k] = cost[k, i] = dtw(series[i], series[k], band=band,
+                                          return_path=False)
+    return int(np.argmin(cost.sum(axis=1)))
+
+
+def dtw_barycenter(series, init="medoid", n_iter: int = 10, tol: float = 1e-4, *,
+                   align=None, band: float | None = None, align_columns=None,
+                   accept_equal: bool = False, max_iter: int | None = None):
+    """DTW barycenter averaging (DBA) of several multidimensional series.
+
+    Petitjean, Ketterlin and Gancarski (2011): align every series to the current
+    average ``B`` (R frames, ``B`` the reference of the alignment), then replace each
+    frame ``B[u]`` by the mean of the samples matched to it (:func:`dba_update`), and
+    repeat.  The alignment and the averaging are kept apart: ``align`` is any
+    aligner, the banded DTW of eqs. (3)-(4) (:func:`dtw`) by default.
+
+    The cost of an average is the sum over the series of their DTW costs to it.
+    An update that raises the cost (or leaves it unchanged, unless
+    ``accept_equal``) is discarded and ends the iterations; an update that lowers it
+    is kept, and ends them when the decrease is at most ``tol`` times the previous
+    cost.  At most ``n_iter`` updates are computed.  The average returned is thus
+    the one of lowest cost seen (the later one on a tie if ``accept_equal``).
+
+    Parameters
+    ----------
+    series : list of array_like (N_m, D) or (N_m,)
+        At least one series, all with the same D, finite.  Scale the columns
+        beforehand if their units differ (the eq. (4) cost adds them up).
+    init : "medoid", int or array_like (R, D), default "medoid"
+        The starting average: the medoid (the series with the least summed DTW
+        cost to the others, ``M (M - 1) / 2`` alignments; default aligner only), the
+        series of that index, or an explicit array.  R, the average's length, is
+        the initial one's.
+    n_iter : int, default 10
+        Maximum number of updates (>= 0; 0 returns the initial average and its
+        alignments).
+    tol : float, default 1e-4
+        Relative decrease of the cost at or below which the iterations stop.
+    align : callable, optional
+        ``align(reference, series) -> list of (cost, path)``: the alignment of every
+        series against ``reference`` (R, D), paths of ``(u, v)`` rows as returned by
+        :func:`dtw`.  Default: :func:`dtw` with ``band`` on ``align_columns``.
+    band : float or None, default None
+        Band of the default aligner (:func:`dtw`); ``None``: unconstrained.
+    align_columns : sequence of int, optional
+        The columns in the default aligner's cost (default: all); every column is
+        averaged.
+    accept_equal : bool, default False
+        Whether an update that leaves the cost unchanged replaces the average
+        (the iterations stop either way).
+    max_iter : int, optional
+        Deprecated alias of ``n_iter``.
+
+    Returns
+    -------
+    barycenter : ndarray (R, D)
+    info : dict
+        ``init`` (the medoid's or given index, None for an array), ``costs`` (list of
+        float: the cost of the initial average and of every update computed),
+        ``n_iter`` (updates computed), ``n_updates`` (updates kept in
+        ``barycenter``), ``converged`` (bool: stopped by the rule above, not by
+        ``n_iter``) and ``alignments`` (``align(barycenter, series)``).
+
+    Raises
+    ------
+    InputError
+        If a series is not 1-D or 2-D, is empty or holds NaN or inf.
+    ValueError
+        If the series or ``init`` disagree in D, or a parameter is out of range.
+
+    Examples
+    --------
+    The average of a series and a slower copy of it is the series:
+
+    >>> b, info = dtw_barycenter([[0., 1., 2., 1.], [0., 0., 1., 2., 2., 1.]], init=0)
+    >>> b.ravel().tolist(), info["costs"][-1]
+    ([0.0, 1.0, 2.0, 1.0], 0.0)
+    """
+    if max_iter is not None:
+        warnings.warn("dtw_barycenter's max_iter is deprecated; use n_iter",
+                      DeprecationWarning, stacklevel=2)
+        n_iter = max_iter
+    if not isinstance(series, (list, tuple)) or not series:
+        raise ValueError("series should be a non-empty list of (N_m, D) arrays, got "
+                         f"{type(series).__name__} of length "
+                         f"{len(series) if hasattr(series, '__len__') else '?'}.")
+    arrays = [_as_series(x, f"series[{m}]") for m, x in enumerate(series)]
+    D = arrays[0].shape[1]
+    for m, x in enumerate(arrays):
+        if x.shape[1] != D:
+            raise ValueError(f"series[{m}] should have D={D} columns like series[0], got "
+                             f"{x.shape[1]}.")
+    n_iter = check_int(n_iter, "n_iter", min_value=0)
+    tol = check_float(tol, "tol", min_value=0.0)
+    if align is None:
+        cols = (np.arange(D) if align_columns is None
+                else np.array([check_int(c, "align_columns[...]", min_value=0,
+                                         max_value=D - 1) for c in align_columns], dtype=int))
+        if cols.size == 0:
+            raise ValueError("align_columns should name at least one column, got [].")
+        if band is not None:
+            band = check_float(band, "band", min_value=0.0)
+        aligned = [np.ascontiguousarray(x[:, cols]) for x in arrays]
+
+        def align_all(b):
+            ref = np.ascontiguousarray(b[:, cols])
+            return [dtw(ref, x, band=band) for x in aligned]
+    else:
+        if not callable(align):
+            raise TypeError(f"align should be a callable or None, got {type(align).__name__}.")
+        if band is not None or align_columns is not None:
+            raise ValueError("band and align_columns configure the default aligner; with "
+                             f"align= they should be None, got band={band!r} and "
+                             f"align_columns={align_columns!r}.")
+
+        def align_all(b):
+            return align(b, arrays)
+    start = None
+    if isinstance(init, str):
+        if init != "medoid":
+            raise ValueError(f"init should be 'medoid', an index or an (R, D) array, got "
+                             f"{init!r}.")
+        if align is not None:
+            raise ValueError("init='medoid' uses the default aligner; with align= pass an "
+                             "index or an (R, D) array as init.")
+        start = _medoid(aligned, band)
+        bary = arrays[start].copy()
+    elif isinstance(init, (int, np.integer)):
+        start = check_int(init, "init", min_value=0, max_value=len(arrays) - 1)
+        bary = arrays[start].copy()
+    else:
+        bary = _as_series(init, "init").copy()
+        if bary.shape[1] != D:
+            raise ValueError(f"init should have D={D} columns, got {bary.shape[1]}.")
+    return _dba_iterations(bary, arrays, align_all, n_iter, tol, accept_equal, start)
+
+
+def _dba_iterations(bary, series, align_all, n_iter, tol, accept_equal, start):
+    """The DBA loop of :func:`dtw_barycenter` over validated inputs."""
+    alignments = align_all(bary)
+    cost = float(sum(c for c, _ in alignments))
+    costs, n_kept, converged, n_done = [cost], 0, False, 0
+    for n_done in range(1, n_iter + 1):
+        new = np.ascontiguousarray(dba_update([p for _, p in alignments], series,
+                                              bary.shape[0]))
+        new_alignments = align_all(new)
+        new_cost = float(sum(c for c, _ in new_alignments))
+        costs.append(new_cost)
+        gain = cost - new_cost
+        previous = cost
+        if gain > 0 or (accept_equal and gain == 0):
+            bary, alignments, cost, n_kept = new, new_alignments, new_cost, n_kept + 1
+        if gain <= tol * previous:
+            converged = True
+            break
+    return bary, {"init": start, "costs": costs, "n_iter": n_done, "n_updates": n_kept,
+                  "converged": converged, "alignments": alignments}
 
 
 # ---------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Tests of keytraj.compare: eq. (8), the two scalings and the Fig. 14-15 comparison."""
+"""Tests of keytraj.baselines.compare: eq. (8), the two scalings and the Fig. 14-15 comparison."""
 from __future__ import annotations
 
 import json
@@ -12,7 +12,7 @@ from hypothesis.extra.numpy import arrays
 from scipy.interpolate import interp1d
 
 from keytraj import InputError
-from keytraj.compare import (
+from keytraj.baselines.compare import (
     ComparisonResult,
     compare,
     compare_all,
@@ -58,7 +58,7 @@ def test_rms_difference_hand_example():
 def test_rms_difference_names_both_shapes():
     with pytest.raises(ValueError, match=r"a.shape=\(3, 2\) and b.shape=\(4, 2\)"):
         rms_difference(np.zeros((3, 2)), np.zeros((4, 2)))
-    with pytest.raises(ValueError, match="b should hold finite values"):
+    with pytest.raises(ValueError, match=r"b should not contain NaN or inf values \(1 found\)"):
         rms_difference(np.zeros((2, 2)), [[0.0, np.nan], [0.0, 0.0]])
 
 
