@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import PurePath
 from types import SimpleNamespace
 
 import numpy as np
@@ -22,6 +23,7 @@ from keytraj.baselines.compare import (
     scale_dtw,
     scale_linear,
     scale_set,
+    short_names,
     warp_onto_reference,
 )
 
@@ -299,3 +301,73 @@ def test_to_dict_is_json_and_format_table(demos):
     assert "dtw (X3)" in lines[0] and "cumulative" in lines[1]
     assert len(lines) == 2 + 1 + 1 + len(demos)      # title, header, rows, separator
     assert isinstance(res, ComparisonResult)
+
+
+# ---------------------------------------------------------------------------
+# names: the demonstrations' short file names
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("paths, expected", [
+    (["a/c_1.csv", "a/c_2.csv"], ["c_1.csv", "c_2.csv"]),
+    (["d/a/c_1.csv", "d/b/c_1.csv", "d/a/c_2.csv"], ["a/c_1.csv", "b/c_1.csv", "c_2.csv"]),
+    # each name only as long as it must be: x/y/c.csv differs from z/y/c.csv only at x
+    (["x/y/c.csv", "z/y/c.csv", "y/d.csv"], ["x/y/c.csv", "z/y/c.csv", "d.csv"]),
+    # a path that is the tail of another keeps all of itself; the other one more
+    (["c.csv", "a/c.csv"], ["c.csv", "a/c.csv"]),
+    (["/data/run1/c.csv", "/data/run2/c.csv"], ["run1/c.csv", "run2/c.csv"]),
+    (["same.csv", "same.csv"], ["same.csv", "same.csv"]),    # cannot be told apart
+    (["only.csv"], ["only.csv"]),
+])
+def test_short_names_by_hand(paths, expected):
+    assert short_names(paths) == [str(PurePath(e)) for e in expected]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.lists(st.sampled_from(["a", "b", "c.csv"]), min_size=1, max_size=4),
+                min_size=1, max_size=6, unique_by=tuple))
+def test_short_names_are_the_shortest_distinct_tails(parts):
+    paths = [str(PurePath(*p)) for p in parts]
+    names = short_names(paths)
+    assert len(set(names)) == len(names)                  # distinct paths, distinct names
+    for p, name in zip(parts, names):
+        k = len(PurePath(name).parts)
+        assert tuple(p[-k:]) == PurePath(name).parts      # a tail of its path
+        shorter = tuple(p[-(k - 1):]) if k > 1 else None  # and one part less is not enough
+        assert shorter is None or any(tuple(q[-(k - 1):]) == shorter
+                                      for q in parts if q != p)
+
+
+def _with_sources(demos, sources):
+    from keytraj.io import Demonstration
+
+    return [Demonstration(time=np.arange(len(d)) * 0.01, data=d, columns=COLUMNS, source=s)
+            for d, s in zip(demos, sources)]
+
+
+def test_demonstrations_are_named_by_their_files(demos):
+    files = [f"rec/{'ab'[m % 2]}/demo_{m // 2}.csv" for m in range(6)]
+    res = compare({"g": demos[0]}, _with_sources(demos, files))
+    assert res.names == ["g", "a/demo_0.csv", "b/demo_0.csv", "a/demo_1.csv",
+                         "b/demo_1.csv", "a/demo_2.csv", "b/demo_2.csv"]
+    np.testing.assert_array_equal(res.matrix, compare({"g": demos[0]}, demos,
+                                                      column_names=COLUMNS).matrix)
+    # a fitted learner's sources_, the DTW labels and the JSON say the same
+    learner = SimpleNamespace(demonstrations_=demos, columns_=COLUMNS, sources_=files)
+    results = compare_all({"g": demos[0]}, learner, references=[3])
+    assert results[1].label == "dtw (b/demo_1.csv)"
+    assert results[1].to_dict()["reference_names"] == ["b/demo_1.csv"]
+    # demo_names= still wins
+    named = compare({"g": demos[0]}, learner, demo_names=list("uvwxyz"))
+    assert named.names[1:] == list("uvwxyz")
+
+
+def test_names_fall_back_to_x1_xm(demos):
+    x_names = [f"X{m + 1}" for m in range(6)]
+    files = [f"d{m}.csv" for m in range(6)]
+    # plain arrays, a source missing, a learner without sources_, the same file twice, and
+    # a file named like a generalized trajectory
+    assert compare({}, demos).names == x_names
+    assert compare({}, _with_sources(demos, files[:5] + [None])).names == x_names
+    assert compare({}, SimpleNamespace(demonstrations_=demos)).names == x_names
+    assert compare({}, _with_sources(demos, files[:5] + ["d0.csv"])).names == x_names
+    assert compare({"d3.csv": demos[0]}, _with_sources(demos, files)).names[1:] == x_names
+    assert compare({"g": demos[0]}, _with_sources(demos, files)).names[1:] == files

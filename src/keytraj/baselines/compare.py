@@ -34,6 +34,15 @@ depend on the order the files were loaded in (which groups subjects), and keeps 
 single outlier from being the whole story.  Fewer than four demonstrations: all of
 them.  Pass ``references=`` to choose.
 
+Names
+-----
+A demonstration is named by its source file, shortened to as much of the path as
+tells it from the others (:func:`short_names`: ``a/c_1.csv`` and ``b/c_1.csv`` give
+``a/c_1.csv`` and ``b/c_1.csv``, ``a/c_1.csv`` and ``a/c_2.csv`` give ``c_1.csv`` and
+``c_2.csv``), when every demonstration has one (a fitted learner's ``sources_``, a
+:class:`~keytraj.io.Demonstration`'s ``source``) and the names differ; otherwise
+``X1 .. XM`` in their order.  ``demo_names=`` overrides both.
+
 Columns
 -------
 By default only the position columns ``x``, ``y``, ``z`` (case-insensitive) enter
@@ -47,8 +56,9 @@ JSON schema of :meth:`ComparisonResult.to_dict`
 
     {
       "scaling": "linear" | "dtw",
-      "label": str,                 # "linear" or "dtw (X4)" / "dtw (X4, X5, X12)"
-      "names": [str, ...],          # n names: generalized trajectories first, then X1..XM
+      "label": str,                 # "linear" or "dtw (c_4.csv)" / "dtw (X4, X5, X12)"
+      "names": [str, ...],          # n names: generalized trajectories first, then the
+                                    # demonstrations' (see "Names" above)
       "n_generalized": int,         # how many of names are generalized trajectories
       "references": [int, ...],     # 0-based demonstration indices ([] for linear)
       "reference_names": [str, ...],
@@ -61,6 +71,7 @@ JSON schema of :meth:`ComparisonResult.to_dict`
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import PurePath
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -80,6 +91,7 @@ __all__ = [
     "compare_all",
     "ComparisonResult",
     "format_summary",
+    "short_names",
     "POSITION_COLUMNS",
 ]
 
@@ -262,17 +274,20 @@ def _trajectory_array(value, name):
 
 
 def _demonstration_arrays(demonstrations):
-    """(arrays, column names or None) from a learner, Demonstrations or plain arrays."""
+    """(arrays, column names or None, sources) from a learner, Demonstrations or arrays."""
+    sources = None
     if hasattr(demonstrations, "demonstrations_"):
         cols = getattr(demonstrations, "columns_", None)
+        sources = list(getattr(demonstrations, "sources_", None) or [])
         demonstrations = demonstrations.demonstrations_
     else:
         cols = None
     if isinstance(demonstrations, np.ndarray) and demonstrations.ndim == 2:
         raise ValueError("demonstrations should be a list of (N_m, D) arrays, got a single "
                          f"array with shape {demonstrations.shape}.")
-    arrays = []
+    arrays, found = [], []
     for m, d in enumerate(demonstrations):
+        found.append(getattr(d, "source", None))
         if hasattr(d, "data"):
             if cols is None and hasattr(d, "columns"):
                 cols = tuple(d.columns)
@@ -285,7 +300,52 @@ def _demonstration_arrays(demonstrations):
         arrays.append(_as_series(arr, f"demonstrations[{m}]"))
     if len(arrays) < 1:
         raise ValueError("demonstrations should hold at least 1 demonstration, got 0.")
-    return arrays, (None if cols is None else tuple(cols))
+    if sources is None:
+        sources = found
+    return arrays, (None if cols is None else tuple(cols)), sources
+
+
+def short_names(paths) -> list:
+    """The last part of each path, with as many folders as tell it from the others.
+
+    Each name is the trailing part of its path with the fewest components that no
+    other path ends with at the same depth: a file name alone where it is unique,
+    ``folder/name`` where two folders hold the same name, and so on.  Paths that are
+    the same throughout keep all of it.
+
+    Parameters
+    ----------
+    paths : sequence of str or os.PathLike
+        File paths, as given (relative or absolute).
+
+    Returns
+    -------
+    list of str
+        One per path, in order, with the platform's separator.
+
+    Examples
+    --------
+    >>> short_names(["data/a/c_1.csv", "data/b/c_1.csv", "data/a/c_2.csv"])
+    ['a/c_1.csv', 'b/c_1.csv', 'c_2.csv']
+    """
+    parts = [PurePath(p).parts for p in paths]
+    out = []
+    for i, own in enumerate(parts):
+        others = [q for j, q in enumerate(parts) if j != i]
+        k = 1
+        while k < len(own) and any(q[-k:] == own[-k:] for q in others):
+            k += 1
+        out.append(str(PurePath(*own[-k:])))
+    return out
+
+
+def _default_names(sources, n, taken=()):
+    """Short file names of ``n`` demonstrations when all known and distinct, else X1..Xn."""
+    if len(sources) == n and all(s is not None for s in sources):
+        names = short_names([str(s) for s in sources])
+        if len(set(names)) == n and not set(names) & {str(t) for t in taken}:
+            return names
+    return [f"X{m + 1}" for m in range(n)]
 
 
 def _column_indices(columns, column_names, D):
@@ -326,7 +386,7 @@ def _prepare(trajectories, demonstrations, columns, column_names, demo_names):
     if not isinstance(trajectories, dict):
         raise TypeError(f"trajectories should be a dict name -> (L, D) array or fitted "
                         f"estimator, got {type(trajectories).__name__}.")
-    demos, demo_cols = _demonstration_arrays(demonstrations)
+    demos, demo_cols, sources = _demonstration_arrays(demonstrations)
     D = demos[0].shape[1]
     for m, d in enumerate(demos):
         if d.shape[1] != D:
@@ -344,7 +404,7 @@ def _prepare(trajectories, demonstrations, columns, column_names, demo_names):
     names_in = column_names if column_names is not None else demo_cols
     idx, labels = _column_indices(columns, names_in, D)
     if demo_names is None:
-        demo_names = [f"X{m + 1}" for m in range(len(demos))]
+        demo_names = _default_names(sources, len(demos), taken=gens)
     demo_names = [str(n) for n in demo_names]
     if len(demo_names) != len(demos):
         raise ValueError(f"demo_names should have one name per demonstration ({len(demos)}), "
@@ -408,7 +468,8 @@ class ComparisonResult:
     Attributes
     ----------
     names : list of str
-        The n trajectories: the generalized ones first, then X1..XM.
+        The n trajectories: the generalized ones first, then the M demonstrations'
+        (their short file names, or X1..XM; see the module docstring).
     matrix : ndarray (n, n)
         e_{m1,m2} of eq. (8): symmetric, zero diagonal.
     cumulative : ndarray (n,)
@@ -441,7 +502,7 @@ class ComparisonResult:
 
     @property
     def label(self) -> str:
-        """``"linear"`` or ``"dtw (X4)"``."""
+        """``"linear"`` or ``"dtw (<reference names>)"``, e.g. ``"dtw (X4)"``."""
         if self.scaling == "linear":
             return "linear"
         return f"dtw ({', '.join(self.reference_names)})"
@@ -507,7 +568,7 @@ def _resolve_references(references, M):
 def compare(trajectories: dict, demonstrations, *, scaling: str = "linear",
             references=None, columns=None, column_names=None, band: float | None = None,
             demo_names=None) -> ComparisonResult:
-    """Eq. (8) differences between every pair of [generalized..., X1..XM] (Fig. 14).
+    """Eq. (8) differences between every pair of [generalized..., X_1..X_M] (Fig. 14).
 
     Parameters
     ----------
@@ -531,7 +592,8 @@ def compare(trajectories: dict, demonstrations, *, scaling: str = "linear",
     band : float or None, default None
         DTW band (:func:`keytraj.dtw.dtw`); ``None``: unconstrained.
     demo_names : sequence of str, optional
-        Default ``X1 .. XM``.
+        One per demonstration; default their short file names when known, else
+        ``X1 .. XM`` (see the module docstring).
 
     Returns
     -------
