@@ -6,12 +6,17 @@ import pytest
 
 from keytraj.baselines import (
     BASELINES,
+    METHODS,
     AsfourBaseline,
     CalinonBaseline,
     GMRBaseline,
     fit_baselines,
+    fit_method,
+    fit_methods,
     make_method,
+    run_comparison,
 )
+from keytraj.baselines.methods import method_class, needs_learner
 from keytraj.learner import TrajectoryLearner
 
 from .cases import LEARNER_PARAMS
@@ -66,3 +71,117 @@ def test_the_method_names_import_without_numpy():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
     assert out == ["[]", "5"]
+
+
+# ------------------------------------------------- each method fits only what it needs
+@pytest.fixture(scope="module")
+def panel_files(panel):
+    """The short panel as Demonstration objects with file-like sources (two folders)."""
+    from keytraj.io import Demonstration
+
+    return [Demonstration(time=t, data=x, columns=panel.columns,
+                          source=f"rec/s{m // 2 + 1}/demo_{m % 2 + 1}.csv")
+            for m, (t, x) in enumerate(zip(panel.times, panel.demonstrations))]
+
+
+@pytest.fixture
+def count_learner_fits(monkeypatch):
+    """Count the TrajectoryLearner fits (they still run)."""
+    calls = []
+    fit = TrajectoryLearner.fit
+
+    def counted(self, *args, **kwargs):
+        calls.append(self)
+        return fit(self, *args, **kwargs)
+
+    monkeypatch.setattr(TrajectoryLearner, "fit", counted)
+    return calls
+
+
+def test_the_method_table_agrees_with_the_classes():
+    from keytraj.baselines._base import FromLearner, FromPreprocessed
+
+    assert [needs_learner(m) for m in METHODS] == [True, True, True, False, False]
+    assert needs_learner(" GMR ") is False
+    for m in METHODS[1:]:
+        cls = method_class(m)
+        assert issubclass(cls, FromLearner) is needs_learner(m)
+        assert issubclass(cls, FromPreprocessed) is not needs_learner(m)
+    with pytest.raises(ValueError, match=r"name should be one of \["):
+        needs_learner("dmp")
+
+
+@pytest.mark.parametrize("method, params", [
+    ("gmr", {}),
+    ("dba", {}),
+    # the learner's preprocessing settings and output rate reach the baseline
+    ("gmr", {"rate": 80.0, "learning_rate": 50.0, "smoothing_window": 4}),
+    ("dba", {"rate": 80.0, "learning_rate": 50.0, "smoothing_window": 4}),
+    ("dba", {"rate": 80.0, "learning_rate": None}),
+])
+def test_gmr_and_dba_fit_without_the_learner_as_they_would_from_it(
+        method, params, panel_files, count_learner_fits):
+    kw = dict(params, gmr_components=3, **LEARNER_PARAMS)
+    learner, alone = fit_method(method, panel_files, **kw)
+    assert learner is None and count_learner_fits == []
+    via, derived = fit_method(method, panel_files, with_learner=True, **kw)
+    assert isinstance(via, TrajectoryLearner) and len(count_learner_fits) == 1
+    assert derived.learner_ is via and not hasattr(alone, "learner_")
+    assert derived.timings_["preprocessing"] == via.timings_["preprocessing"]
+    assert "preprocessing" in alone.timings_           # timed by itself
+    # the same rates, demonstrations and trajectory, bit for bit
+    learning_rate = params.get("learning_rate", 100.0)  # the learner's default
+    assert alone.dt_ == via.dt_ == 1.0 / (learning_rate or params["rate"])
+    np.testing.assert_array_equal(alone.time_, derived.time_)
+    np.testing.assert_array_equal(alone.trajectory_, derived.trajectory_)
+    assert alone.sources_ == derived.sources_ == [d.source for d in panel_files]
+
+
+@pytest.mark.parametrize("method", ["calinon", "asfour", "keytraj"])
+def test_methods_on_the_key_points_fit_the_learner_once(method, panel_files,
+                                                        count_learner_fits):
+    learner, est = fit_method(method, panel_files, **LEARNER_PARAMS)
+    assert isinstance(learner, TrajectoryLearner) and len(count_learner_fits) == 1
+    assert (est is learner) if method == "keytraj" else (est.learner_ is learner)
+
+
+def test_fit_methods_fits_the_learner_once_and_derives_the_rest(panel_files,
+                                                               count_learner_fits):
+    learner, fitted = fit_methods(panel_files, ["dba", "keytraj", "gmr", "calinon"],
+                                  gmr_components=3, params=LEARNER_PARAMS)
+    assert len(count_learner_fits) == 1 and list(fitted) == ["dba", "keytraj", "gmr",
+                                                             "calinon"]
+    assert fitted["keytraj"] is learner
+    assert all(fitted[m].learner_ is learner for m in ("dba", "gmr", "calinon"))
+    _, alone = fit_methods(panel_files, ["dba", "gmr"], gmr_components=3,
+                           params=LEARNER_PARAMS)
+    assert len(count_learner_fits) == 1
+    for m in ("dba", "gmr"):
+        np.testing.assert_array_equal(alone[m].trajectory_, fitted[m].trajectory_)
+
+
+def test_a_comparison_without_keytraj_names_the_demonstrations_by_file(panel_files,
+                                                                       count_learner_fits):
+    report = run_comparison(panel_files, ["gmr", "dba"], gmr_components=3,
+                            params=LEARNER_PARAMS)
+    assert report["model"] is None and count_learner_fits == []
+    assert set(report["estimators"]) == {"gmr", "dba"}
+    linear = report["results"][0]
+    assert linear.names == ["gmr (GMM/GMR)", "dba (DBA)", "s1/demo_1.csv", "s1/demo_2.csv",
+                            "s2/demo_1.csv", "s2/demo_2.csv"]
+    # the demonstrations compared are the preprocessed ones, as with the learner
+    with_learner = run_comparison(panel_files, ["keytraj", "gmr", "dba"], gmr_components=3,
+                                  params=LEARNER_PARAMS)
+    assert len(count_learner_fits) == 1
+    other = with_learner["results"][0]
+    assert other.names[1:] == linear.names
+    np.testing.assert_array_equal(other.matrix[1:, 1:], linear.matrix)
+    assert [r.label for r in with_learner["results"]] == [r.label for r in report["results"]]
+
+
+def test_the_old_import_path_keeps_fitting_the_learner(panel_files, count_learner_fits):
+    from keytraj.methods import fit_method as old_fit_method
+
+    learner, est = old_fit_method("dba", panel_files, **LEARNER_PARAMS)
+    assert isinstance(learner, TrajectoryLearner) and est.learner_ is learner
+    assert len(count_learner_fits) == 1

@@ -16,7 +16,7 @@ Gen3, :class:`AsfourBaseline` (paper ref. [21])
 GMM/GMR, :class:`GMRBaseline` (paper ref. [4], Table III, Fig. 16)
     DTW alignment against one demonstration, a Gaussian mixture on the (t, x)
     samples, Gaussian mixture regression :func:`gmr` over t.  Needs only the
-    preprocessing.
+    preprocessing (fitted on its own, or on a learner's preprocessed demonstrations).
 DBA, :class:`DBABaseline` (Petitjean et al. 2011; not in the paper)
     The DTW barycenter (:func:`dtw_barycenter`) of the demonstrations from their
     medoid, re-timed to their mean duration.  Needs only the preprocessing.
@@ -46,6 +46,7 @@ _LAZY = {
     "dtw_barycenter": "..dtw",
     "METHODS": ".methods",
     "PAPER_LABELS": ".methods",
+    "needs_learner": ".methods",
     "make_method": ".methods",
     "fit_baselines": ".methods",
     "fit_methods": ".methods",

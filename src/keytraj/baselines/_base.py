@@ -7,6 +7,8 @@ demonstrations (:class:`FromPreprocessed`).  Both kinds have ``fit(demonstration
 """
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 
 from .._estimator import TrajectoryEstimator
@@ -52,11 +54,8 @@ class Baseline(TrajectoryEstimator):
     """A generalized trajectory other than keytraj's, fitted or built from a learner.
 
     Subclasses define ``_fit(demonstrations, *, times, columns)`` (what :meth:`fit`
-    does) and ``fit_from(learner)``; ``needs_learner`` says whether ``fit`` fits a
-    whole :class:`~keytraj.learner.TrajectoryLearner` (True) or only preprocesses.
+    does) and ``fit_from(learner)``.
     """
-
-    needs_learner: bool = True
 
     def fit(self, demonstrations, *, times=None, columns=None):
         """Fit the baseline on demonstrations (fitting or preprocessing as it needs).
@@ -79,6 +78,28 @@ class Baseline(TrajectoryEstimator):
         """``cls(**params).fit_from(learner)``."""
         return cls(**params).fit_from(learner)
 
+    def get_params(self) -> dict:
+        """The constructor parameters and their values, as scikit-learn's ``get_params``.
+
+        Returns
+        -------
+        dict
+            ``name -> value`` for every parameter of ``__init__``, in its order.
+        """
+        signature = inspect.signature(type(self).__init__)
+        return {name: getattr(self, name) for name in list(signature.parameters)[1:]}
+
+    def summary(self) -> str:
+        """One line on the fitted trajectory: method, samples, duration, columns.
+
+        Returns
+        -------
+        str
+        """
+        self._check_fitted()
+        return (f"generalized trajectory ({type(self).__name__}): {len(self.time_)} samples "
+                f"over {float(self.time_[-1]):.2f} s, columns {', '.join(self.columns_)}")
+
 
 class FromLearner(Baseline):
     """A baseline built on a fitted learner: ``fit`` fits one, ``fit_from`` reuses one.
@@ -86,8 +107,6 @@ class FromLearner(Baseline):
     Subclasses store ``learner_params`` (a dict of TrajectoryLearner parameters, or
     None) and define ``fit_from``.
     """
-
-    needs_learner = True
 
     def _make_learner(self):
         from ..learner import TrajectoryLearner
@@ -109,12 +128,14 @@ class FromPreprocessed(Baseline):
     ``fit`` preprocesses as :class:`TrajectoryLearner` does
     (:func:`keytraj.preprocessing.preprocess_demonstrations`, timed as
     ``"preprocessing"``); ``fit_from`` reuses a fitted learner's ``demonstrations_``
-    and its preprocessing time.  Subclasses store ``rate`` and ``smoothing_window``
-    and define ``_validate_params()``, ``_rates(raw) -> (learning_rate, rate)`` and
-    ``_fit_preprocessed(demonstrations, dt, rate) -> self``.
+    and its preprocessing time.  Both set ``sources_`` (the demonstrations' files,
+    None where unknown) and ``columns_``.  Subclasses store ``rate`` and
+    ``smoothing_window`` and define ``_validate_params()``,
+    ``_rates(raw) -> (learning_rate, rate)`` and
+    ``_fit_preprocessed(demonstrations, dt, rate) -> self``, which sets
+    ``demonstrations_``, ``dt_``, ``time_`` and ``trajectory_``.
     """
 
-    needs_learner = False
     #: The fitted learner attributes ``fit_from`` reads.
     _learner_attributes = ("demonstrations_", "dt_", "columns_")
 
@@ -129,6 +150,7 @@ class FromPreprocessed(Baseline):
             demos, learning_rate = preprocess_demonstrations(
                 raw, rate=learning_rate, smoothing_window=self.smoothing_window)
         self.columns_ = tuple(raw[0].columns)
+        self.sources_ = [r.source for r in raw]
         return self._fit_preprocessed(demos, 1.0 / learning_rate, rate)
 
     def fit_from(self, learner):
@@ -148,6 +170,8 @@ class FromPreprocessed(Baseline):
         self._validate_params()
         self.timings_ = reused_timings(learner, ("preprocessing",))
         self.columns_ = tuple(learner.columns_)
+        self.sources_ = list(getattr(learner, "sources_", None) or [None] * len(
+            learner.demonstrations_))
         demos = [check_array(d, f"learner.demonstrations_[{m}]", ndim=2)
                  for m, d in enumerate(learner.demonstrations_)]
         self.learner_ = learner

@@ -49,6 +49,8 @@ class DBABaseline(FromPreprocessed):
     ----------
     demonstrations_ : list of ndarray (N_m, D)
         The preprocessed demonstrations.
+    sources_ : list of str or None
+        Their files (``Demonstration.source``), None where unknown.
     medoid_ : int
         The initial average's demonstration.
     barycenter_ : ndarray (R, D)

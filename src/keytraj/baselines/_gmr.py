@@ -223,6 +223,8 @@ class GMRBaseline(FromPreprocessed):
         The DTW reference demonstration.
     demonstrations_ : list of ndarray (N_m, D)
         The preprocessed demonstrations.
+    sources_ : list of str or None
+        Their files (``Demonstration.source``), None where unknown.
     aligned_ : ndarray (M, R, D)
         Every demonstration warped onto the reference's R frames: for each reference
         frame u, the mean of the samples matched to it by DTW

@@ -2,9 +2,10 @@
 
 The command line (``learn --method``, ``compare``), ``keytraj demo`` and the HTML
 report name the methods by :data:`METHODS`, build them with :func:`make_method`, fit
-them with :func:`fit_methods` (the learner once, every baseline from it), and compare
-the generalized trajectories with the demonstrations by eq. (8)
-(:func:`run_comparison`, :mod:`keytraj.baselines.compare`).
+them with :func:`fit_methods` (each with only what it needs: the learner once, when a
+method reads its key points, and every other baseline from it), and compare the
+generalized trajectories with the demonstrations by eq. (8) (:func:`run_comparison`,
+:mod:`keytraj.baselines.compare`).
 
 This module imports no NumPy at import time, so that the command line can offer
 ``click.Choice(METHODS)`` without slowing down ``keytraj --help``.
@@ -16,26 +17,28 @@ import importlib
 from .._runtime.progress import bar
 from .._runtime.timings import format_timings, timings_to_dict
 
-__all__ = ["METHODS", "PAPER_LABELS", "method_class", "make_method", "fit_baselines",
-           "fit_methods", "fit_method", "run_comparison", "comparison_to_dict",
-           "format_comparison"]
+__all__ = ["METHODS", "PAPER_LABELS", "method_class", "needs_learner", "make_method",
+           "fit_baselines", "fit_methods", "fit_method", "run_comparison",
+           "comparison_to_dict", "format_comparison"]
 
-#: One row per method: command-line name -> (the paper's label, module, class).
-#: Gen1 is keytraj (the paper's method), Gen2 and Gen3 the baselines of Section VI
-#: (Figs. 13-15), GMM/GMR the one of Table III; DBA is not in the paper.
+#: One row per method: command-line name -> (the paper's label, module, class, whether
+#: it builds on a fitted TrajectoryLearner).  Gen1 is keytraj (the paper's method),
+#: Gen2 and Gen3 the baselines of Section VI (Figs. 13-15), which read the learner's
+#: HMM key points; GMM/GMR (Table III) and DBA (not in the paper) need only its
+#: preprocessing.
 _TABLE = {
-    "keytraj": ("Gen1", "..learner", "TrajectoryLearner"),
-    "calinon": ("Gen2", "._calinon", "CalinonBaseline"),
-    "asfour": ("Gen3", "._asfour", "AsfourBaseline"),
-    "gmr": ("GMM/GMR", "._gmr", "GMRBaseline"),
-    "dba": ("DBA", "._dba", "DBABaseline"),
+    "keytraj": ("Gen1", "..learner", "TrajectoryLearner", True),
+    "calinon": ("Gen2", "._calinon", "CalinonBaseline", True),
+    "asfour": ("Gen3", "._asfour", "AsfourBaseline", True),
+    "gmr": ("GMM/GMR", "._gmr", "GMRBaseline", False),
+    "dba": ("DBA", "._dba", "DBABaseline", False),
 }
 
 #: The generalized trajectories keytraj can compute, by command-line name.
 METHODS = tuple(_TABLE)
 
 #: The paper's labels (Figs. 14-15) for each method name.
-PAPER_LABELS = {name: label for name, (label, _, _) in _TABLE.items()}
+PAPER_LABELS = {name: row[0] for name, row in _TABLE.items()}
 
 
 def _key(name):
@@ -59,8 +62,26 @@ def method_class(name: str) -> type:
     -------
     type
     """
-    _, module, cls = _TABLE[_key(name)]
+    _, module, cls, _ = _TABLE[_key(name)]
     return getattr(importlib.import_module(module, __package__), cls)
+
+
+def needs_learner(name: str) -> bool:
+    """Whether a method needs a fitted TrajectoryLearner (its HMM key points).
+
+    True for ``"keytraj"``, ``"calinon"`` and ``"asfour"``; ``"gmr"`` and ``"dba"``
+    need only the preprocessing.  Imports nothing.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`METHODS`, case-insensitive.
+
+    Returns
+    -------
+    bool
+    """
+    return _TABLE[_key(name)][3]
 
 
 def make_method(name: str, **params):
@@ -110,9 +131,32 @@ def fit_baselines(learner, methods=("calinon", "asfour", "gmr"), params=None) ->
     return out
 
 
+def _baseline_params(name, *, rate, gmr_components, random_state, settings):
+    """Constructor parameters of a baseline fitted on its own, preprocessing as ``settings``.
+
+    ``settings`` is the (unfitted) TrajectoryLearner the baseline would otherwise be
+    derived from: the baseline then resamples and smooths exactly as it would have
+    (``learning_rate``, ``smoothing_window``), and outputs at ``rate``.
+    """
+    learning_rate = settings.learning_rate if settings.learning_rate is not None else rate
+    if name == "gmr":
+        return {"n_components": gmr_components, "random_state": random_state,
+                "rate": learning_rate, "smoothing_window": settings.smoothing_window}
+    return {"rate": rate, "learning_rate": settings.learning_rate,
+            "smoothing_window": settings.smoothing_window}
+
+
 def fit_methods(demonstrations, names, *, rate=None, gmr_components=None, random_state=0,
-                params=None):
-    """Fit the learner once, then every baseline in ``names`` from it (``fit_from``).
+                params=None, with_learner=False):
+    """Fit the named methods, each with only what it needs.
+
+    The :class:`~keytraj.learner.TrajectoryLearner` is fitted once, when a named
+    method needs it (:func:`needs_learner`: ``"keytraj"``, ``"calinon"``,
+    ``"asfour"``) or ``with_learner``; every baseline is then derived from it
+    (``fit_from``: the preprocessing, and the key points, are shared).  Otherwise
+    ``"gmr"`` and ``"dba"`` are fitted on their own, preprocessing as that learner
+    would (its ``learning_rate`` and ``smoothing_window``), so their trajectories
+    are the same either way.
 
     Parameters
     ----------
@@ -127,35 +171,63 @@ def fit_methods(demonstrations, names, *, rate=None, gmr_components=None, random
         Seed of the GMM.
     params : dict, optional
         Further :class:`~keytraj.learner.TrajectoryLearner` arguments.
+    with_learner : bool, default False
+        Fit the learner even when no named method needs it (for its figures).
 
     Returns
     -------
-    (TrajectoryLearner, dict)
-        The fitted learner and ``{name: estimator}``; ``"keytraj"`` maps to the learner.
+    (TrajectoryLearner or None, dict)
+        The fitted learner (None when it was not needed) and ``{name: estimator}``;
+        ``"keytraj"`` maps to the learner.
     """
-    base = [n for n in names if n != "keytraj"]
-    bparams = {"gmr": {"n_components": gmr_components, "random_state": random_state}}
+    keys = [_key(n) for n in names]
+    settings = make_method("keytraj", rate=rate, **(params or {}))
+    learner = None
     fitted = {}
-    with bar(total=1 + len(base), desc="learning keytraj") as progress:
-        model = make_method("keytraj", rate=rate, **(params or {})).fit(demonstrations)
+    bparams = {"gmr": {"n_components": gmr_components, "random_state": random_state}}
+    with bar(total=len(keys) + 1, desc="fitting") as progress:
+        if with_learner or any(needs_learner(k) for k in keys):
+            progress.set_description("learning keytraj")
+            learner = settings.fit(demonstrations)
         progress.update()
-        for name in base:
-            progress.set_description(f"fitting {name}")
-            fitted.update(fit_baselines(model, methods=[name], params=bparams))
+        for key in keys:
+            if key == "keytraj":
+                fitted[key] = learner
+            elif learner is not None:
+                progress.set_description(f"fitting {key}")
+                fitted.update(fit_baselines(learner, methods=[key], params=bparams))
+            else:
+                progress.set_description(f"fitting {key}")
+                fitted[key] = make_method(key, **_baseline_params(
+                    key, rate=rate, gmr_components=gmr_components, random_state=random_state,
+                    settings=settings)).fit(demonstrations)
             progress.update()
-    return model, {n: model if n == "keytraj" else fitted[n] for n in names}
+    return learner, {n: fitted[k] for n, k in zip(names, keys)}
 
 
-def fit_method(method, demonstrations, *, rate=None, gmr_components=None, **params):
-    """Fit the learner, then the baseline ``method`` from it; return (learner, estimator)."""
-    model, fitted = fit_methods(demonstrations, [method], rate=rate,
-                                gmr_components=gmr_components, params=params)
-    return model, fitted[method]
+def fit_method(method, demonstrations, *, rate=None, gmr_components=None, with_learner=False,
+               **params):
+    """Fit one method with only what it needs; see :func:`fit_methods`.
+
+    Returns
+    -------
+    (TrajectoryLearner or None, estimator)
+        The learner when it was fitted (``method`` needs it, or ``with_learner``),
+        else None; and the method's fitted estimator (the learner itself for
+        ``"keytraj"``).
+    """
+    learner, fitted = fit_methods(demonstrations, [method], rate=rate,
+                                  gmr_components=gmr_components, params=params,
+                                  with_learner=with_learner)
+    return learner, fitted[method]
 
 
 def run_comparison(demonstrations, names, *, references=None, rate=None, gmr_components=None,
                    params=None, random_state=0) -> dict:
-    """Fit keytraj and the named baselines, then compare them (eq. 8) with the demonstrations.
+    """Fit the named methods, then compare them (eq. 8) with the demonstrations.
+
+    The demonstrations are compared as preprocessed (resampled, smoothed) and named
+    by their short file names (:func:`keytraj.baselines.compare.short_names`).
 
     Parameters
     ----------
@@ -171,7 +243,7 @@ def run_comparison(demonstrations, names, *, references=None, rate=None, gmr_com
     Returns
     -------
     dict
-        ``{"model": learner, "estimators": {name: baseline}, "results": [linear,
+        ``{"model": learner or None, "estimators": {name: baseline}, "results": [linear,
         dtw(ref), ...] (ComparisonResult, see keytraj.baselines.compare.compare_all),
         "timings": {label: timings_}}`` with the timings of keytraj (Table II) and
         GMM/GMR (Table III) when it was fitted.
@@ -182,8 +254,11 @@ def run_comparison(demonstrations, names, *, references=None, rate=None, gmr_com
                                 gmr_components=gmr_components, random_state=random_state,
                                 params=params)
     trajectories = {f"{n} ({PAPER_LABELS[n]})": fitted[n] for n in names}
+    # the preprocessed demonstrations (and their sources): the learner's, or else those
+    # of the first baseline (gmr and dba preprocess as the learner does)
+    preprocessed = model if model is not None else fitted[names[0]]
     with bar(total=None, desc="comparing by eq. (8)"):
-        results = compare_all(trajectories, model, references=references)
+        results = compare_all(trajectories, preprocessed, references=references)
     timing = {f"{n} ({PAPER_LABELS[n]})": fitted[n].timings_
               for n in names if n in ("keytraj", "gmr")}
     estimators = {n: e for n, e in fitted.items() if n != "keytraj"}
