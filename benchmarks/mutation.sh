@@ -6,7 +6,8 @@
 #         benchmarks/mutation.sh -n 120 -b 1800 learner
 #
 # MODULE is a file name under src/keytraj without ".py" (learner, weighting, spline,
-# lbg, preprocessing, correspondence, or any new module). Each module is mutated in a throw-away
+# lbg, preprocessing, correspondence, baselines/_gmr, or any new module; in variable
+# names below, "/" and "." become "_"). Each module is mutated in a throw-away
 # copy of the repository (the worktree is never touched) and every mutant runs a fast,
 # targeted subset of the tests (TESTS_<module> below, or the environment variable
 # MUTATION_TESTS_<module> to override: pytest arguments, shell-quoted). -n samples that many mutants at random
@@ -45,6 +46,14 @@ TESTS_preprocessing="tests/test_preprocessing.py"
 # panel fit and its DTW-scaled eq. (8) take minutes on a loaded machine)
 TESTS_correspondence="tests/test_correspondence.py tests/test_learner_units.py"
 TESTS_learner="tests/test_learner_units.py tests/test_learner.py -k 'not (corners or eq8 or length_is or yaw_is or starts_and_ends or intermediate or scattered)'"
+# the baselines: each method's tests and the guard pins
+TESTS_baselines__calinon="tests/baselines/test_calinon.py tests/baselines/test_guards.py"
+TESTS_baselines__asfour="tests/baselines/test_asfour.py tests/baselines/test_guards.py"
+TESTS_baselines__gmr="tests/baselines/test_gmr.py tests/baselines/test_guards.py"
+TESTS_baselines__dba="tests/baselines/test_dba.py tests/baselines/test_guards.py"
+TESTS_baselines__base="tests/baselines/test_guards.py tests/baselines/test_methods.py"
+TESTS_baselines_methods="tests/baselines/test_methods.py"
+TESTS_baselines_compare="tests/baselines/test_compare.py tests/baselines/test_guards.py"
 
 # Operators left out: replacements by bit or identity operators and %, which make
 # mostly type errors on floats; random variable insertion (not deterministic); and the
@@ -54,14 +63,15 @@ exclude='[".*_(RShift|LShift|BitOr|BitAnd|BitXor|Mod|Is|IsNot)$", "core/Variable
 for module in "$@"; do
     src="$here/src/keytraj/$module.py"
     [ -f "$src" ] || { echo "mutation.sh: error: $src: no such module" >&2; exit 2; }
-    var="MUTATION_TESTS_$module"
+    key="${module//[\/.]/_}"
+    var="MUTATION_TESTS_$key"
     tests="${!var:-}"
     if [ -z "$tests" ]; then
-        var="TESTS_$module"
+        var="TESTS_$key"
         tests="${!var:-}"
     fi
     [ -n "$tests" ] || tests="tests/test_$module.py"
-    work="$(mktemp -d "${TMPDIR:-/tmp}/keytraj-mutation-$module.XXXXXX")"
+    work="$(mktemp -d "${TMPDIR:-/tmp}/keytraj-mutation-$key.XXXXXX")"
     trap 'rm -rf "$work"' EXIT
     cp -r "$here/src" "$here/tests" "$here/pyproject.toml" "$work/"
     cd "$work"
@@ -95,9 +105,9 @@ EOF
     else
         cosmic-ray exec "$work/cr.toml" "$work/session.sqlite"
     fi
-    python "$here/benchmarks/mutation_tools.py" report "$work/session.sqlite" "$module" \
+    python "$here/benchmarks/mutation_tools.py" report "$work/session.sqlite" "$key" \
         "$src" "$out"
-    cp "$work/session.sqlite" "$out/$module-session.sqlite"
+    cp "$work/session.sqlite" "$out/$key-session.sqlite"
     cd "$here"
     rm -rf "$work"
     trap - EXIT
