@@ -166,7 +166,8 @@ def test_eq8_ranks_first_against_the_demonstrations(model):
     gen_sum, demo_sums = eq8_sums(model.trajectory_, model.demonstrations_)
     assert gen_sum < min(demo_sums)  # measured 210.5 against 222.1-279.5
     results = compare_all({"keytraj": model}, model)
-    assert [r.label for r in results] == ["linear", "dtw (X2)", "dtw (X5)", "dtw (X6)"]
+    # the demonstrations are named by their files: X2, X5 and X6 are the references
+    assert [r.label for r in results] == ["linear"] + [f"dtw ({NAMES[m]})" for m in (1, 4, 5)]
     np.testing.assert_allclose(results[0].cumulative[0], gen_sum, rtol=1e-9)
     for r in results:
         assert r.cumulative[0] < r.cumulative[1:].min(), r.label
