@@ -259,6 +259,13 @@ def test_asfour_shapes_must_agree(toy_learner):
     with pytest.raises(ValueError, match=r"should agree, got shapes \(3, 5\), \(3, 4\) and "
                                          r"\(3, 5, 2\)"):
         AsfourBaseline().fit_from(toy_learner)
+    # one demonstration's arrays, 1-D, agree with each other but are not (M, J)
+    one = SimpleNamespace(**{**vars(toy_learner), "state_null_mask_": np.zeros(5, bool),
+                             "state_key_times_": np.arange(5.0),
+                             "state_key_points_": np.arange(5.0)})
+    with pytest.raises(ValueError, match=r"should agree, got shapes \(5,\), \(5,\) and "
+                                         r"\(5,\)"):
+        AsfourBaseline().fit_from(one)
 
 
 def test_calinon_prefers_the_learner_effective_smoothing(toy_learner):
@@ -373,3 +380,26 @@ def test_best_is_among_the_generalized_only_and_separators():
     text = format_summary([none])
     assert "best generalized" not in text and not any(
         line.startswith("-") for line in text.splitlines())
+
+
+def test_the_documented_defaults():
+    assert GMRBaseline().get_params() == {
+        "n_components": None, "reference": "median", "band": 0.1, "init": "time",
+        "reg_covar": 1e-6, "max_iter": 200, "tol": 1e-3,
+        "candidate_components": (5, 10, 20, 30, 40), "selection_samples": 3000,
+        "rate": None, "smoothing_window": 10, "random_state": 0}
+    assert DBABaseline().get_params() == {"band": 0.1, "max_iter": 10, "tol": 1e-3,
+                                          "rate": None, "learning_rate": 100.0,
+                                          "smoothing_window": 10}
+    assert CalinonBaseline().get_params() == {"smooth": None, "learner_params": None}
+    assert AsfourBaseline().get_params() == {"learner_params": None}
+
+
+def test_dba_of_one_frame_demonstrations_is_one_sample():
+    # zero duration: one output sample, the one-frame barycenter itself; under eq. (4)'s
+    # city-block cost the mean of two points ties with either (kept: the medoid, X_1)
+    demos = [np.array([[1.0, 2.0]]), np.array([[3.0, 6.0]])]
+    est = DBABaseline().fit_from(_learner(demos))
+    np.testing.assert_array_equal(est.time_, [0.0])
+    assert est.medoid_ == 0 and est.costs_[1] == est.costs_[0]
+    np.testing.assert_allclose(est.trajectory_, [[1.0, 2.0]], rtol=1e-15)

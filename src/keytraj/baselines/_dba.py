@@ -117,7 +117,7 @@ class DBABaseline(FromPreprocessed):
         with self._timed("retiming"):
             duration = float(np.mean([(x.shape[0] - 1) * dt for x in demos]))
             R = self.barycenter_.shape[0]
-            source = np.linspace(0.0, duration, R) if R > 1 else np.zeros(1)
+            source = np.linspace(0.0, duration, R)          # [0] for one frame
             n_out = int(round(duration * rate)) + 1
             self.time_ = np.arange(n_out) / rate
             self.trajectory_ = np.column_stack(
