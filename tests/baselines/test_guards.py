@@ -393,6 +393,10 @@ def test_the_documented_defaults():
                                           "smoothing_window": 10}
     assert CalinonBaseline().get_params() == {"smooth": None, "learner_params": None}
     assert AsfourBaseline().get_params() == {"learner_params": None}
+    # keyword-only, as scikit-learn's estimators
+    for cls in (GMRBaseline, DBABaseline, CalinonBaseline, AsfourBaseline):
+        with pytest.raises(TypeError, match="positional argument"):
+            cls(0.5)
 
 
 def test_dba_of_one_frame_demonstrations_is_one_sample():
@@ -403,3 +407,29 @@ def test_dba_of_one_frame_demonstrations_is_one_sample():
     np.testing.assert_array_equal(est.time_, [0.0])
     assert est.medoid_ == 0 and est.costs_[1] == est.costs_[0]
     np.testing.assert_allclose(est.trajectory_, [[1.0, 2.0]], rtol=1e-15)
+
+
+def test_every_demonstration_has_the_first_one_s_columns():
+    demos = [np.zeros((5, 3)), np.zeros((6, 3)), np.zeros((5, 2))]
+    with pytest.raises(ValueError, match=r"demonstrations\[2\] has 2 columns, expected D=3"):
+        compare({}, demos)
+
+
+def test_separators_span_the_header():
+    res = ComparisonResult(names=["generalized", "X1", "X2"], matrix=np.zeros((3, 3)),
+                           cumulative=np.array([1.0, 2.0, 3.0]), scaling="linear",
+                           n_generalized=1, lengths=[10], columns=["x"])
+    for text, header in ((res.format_table(), 1), (format_summary([res, res]), 1)):
+        lines = text.splitlines()
+        rule = next(line for line in lines if line.startswith("-"))
+        assert rule == "-" * len(lines[header]) and len(lines[header]) != len(lines[0])
+
+
+def test_plain_arrays_without_times_are_taken_at_100_hz():
+    demos = [curve(np.linspace(0, 1, n)) for n in (40, 50)]
+    dba = DBABaseline(band=None, learning_rate=None).fit(demos)
+    assert dba.rate_ == 100.0 and dba.dt_ == 0.01
+    gmm = GMRBaseline(n_components=2, smoothing_window=0).fit(demos)
+    assert gmm.dt_ == 0.01
+    # with a rate, the arrays are taken at that rate
+    assert DBABaseline(band=None, rate=50.0, learning_rate=None).fit(demos).dt_ == 0.02

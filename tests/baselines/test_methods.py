@@ -135,6 +135,8 @@ def test_gmr_and_dba_fit_without_the_learner_as_they_would_from_it(
     np.testing.assert_array_equal(alone.time_, derived.time_)
     np.testing.assert_array_equal(alone.trajectory_, derived.trajectory_)
     assert alone.sources_ == derived.sources_ == [d.source for d in panel_files]
+    if method == "gmr":                                 # the default seed, both routes
+        assert alone.random_state == derived.random_state == 0
 
 
 @pytest.mark.parametrize("method", ["calinon", "asfour", "keytraj"])
@@ -177,6 +179,18 @@ def test_a_comparison_without_keytraj_names_the_demonstrations_by_file(panel_fil
     assert other.names[1:] == linear.names
     np.testing.assert_array_equal(other.matrix[1:, 1:], linear.matrix)
     assert [r.label for r in with_learner["results"]] == [r.label for r in report["results"]]
+    # one baseline alone, and the printed and JSON forms with and without the timings
+    single = run_comparison(panel_files, ["dba"], params=LEARNER_PARAMS)
+    assert single["results"][0].names[0] == "dba (DBA)" and single["model"] is None
+    from keytraj.baselines import comparison_to_dict, format_comparison
+
+    text = format_comparison(report, timings=True)
+    assert "cumulative eq. (8)" in text and "CPU times, gmr (GMM/GMR) (Table III):" in text
+    assert "CPU times" not in format_comparison(report)
+    assert set(comparison_to_dict(report, timings=True)["timings"]) == {"gmr (GMM/GMR)"}
+    assert "timings" not in comparison_to_dict(report)
+    assert "CPU times, keytraj (Gen1) (Table II):" in format_comparison(with_learner,
+                                                                        timings=True)
 
 
 def test_the_old_import_path_keeps_fitting_the_learner(panel_files, count_learner_fits):

@@ -53,7 +53,7 @@ def pooled_standardization(demonstrations):
 class Baseline(TrajectoryEstimator):
     """A generalized trajectory other than keytraj's, fitted or built from a learner.
 
-    Subclasses define ``_fit(demonstrations, *, times, columns)`` (what :meth:`fit`
+    Subclasses define ``_fit(demonstrations, times, columns)`` (what :meth:`fit`
     does) and ``fit_from(learner)``.
     """
 
@@ -71,7 +71,7 @@ class Baseline(TrajectoryEstimator):
         -------
         self
         """
-        return self._fit(demonstrations, times=times, columns=columns)
+        return self._fit(demonstrations, times, columns)
 
     @classmethod
     def from_learner(cls, learner, **params):
@@ -116,7 +116,7 @@ class FromLearner(Baseline):
                             f"parameters or None, got {type(self.learner_params).__name__}.")
         return TrajectoryLearner(**(self.learner_params or {}))
 
-    def _fit(self, demonstrations, *, times, columns):
+    def _fit(self, demonstrations, times, columns):
         """Fit a :class:`TrajectoryLearner` (``learner_params``) then :meth:`fit_from` it."""
         learner = self._make_learner().fit(demonstrations, times=times, columns=columns)
         return self.fit_from(learner)
@@ -139,7 +139,7 @@ class FromPreprocessed(Baseline):
     #: The fitted learner attributes ``fit_from`` reads.
     _learner_attributes = ("demonstrations_", "dt_", "columns_")
 
-    def _fit(self, demonstrations, *, times, columns):
+    def _fit(self, demonstrations, times, columns):
         """Preprocess the demonstrations, then fit the baseline on them."""
         self._validate_params()
         self.timings_ = {}

@@ -101,10 +101,10 @@ class CalinonBaseline(FromLearner):
             self.knot_values_ = np.asarray(learner.state_key_points_[y][ok], dtype=float)
             n_y = int(np.asarray(learner.demonstrations_[y]).shape[0])
             self.time_ = np.arange(n_y) * dt
-            self.trajectory_ = np.asarray(_spline.fit_evaluate(
+            self.trajectory_ = np.asarray(_spline.fit_evaluate(          # (N_y, D)
                 self.knot_times_, self.knot_values_,
                 np.full(self.knot_times_.size, knot_weight), self.time_, smooth=smooth),
-                dtype=float).reshape(n_y, -1)
+                dtype=float)
         self.smooth_ = smooth
         self.dt_ = dt
         self.columns_ = tuple(learner.columns_)
