@@ -75,11 +75,12 @@ def needs_learner(name: str) -> bool:
     Parameters
     ----------
     name : str
-        One of :data:`METHODS`, case-insensitive.
+        As in :func:`method_class`.
 
     Returns
     -------
     bool
+        Whether :func:`fit_methods` fits the learner for it.
     """
     return _TABLE[_key(name)][3]
 
