@@ -61,6 +61,14 @@ TESTS_io__columns="tests/io/test_demonstration.py tests/io/test_tables.py tests/
 TESTS_io__demonstration="tests/io/test_demonstration.py tests/io/test_tables.py"
 TESTS_io__load="tests/io/test_demonstration.py tests/io/test_tables.py tests/io/test_npz.py"
 TESTS_io__table="tests/io/test_tables.py tests/io/test_table_fuzz.py"
+# the baselines: each method's tests and the guard pins
+TESTS_baselines__calinon="tests/baselines/test_calinon.py tests/baselines/test_guards.py"
+TESTS_baselines__asfour="tests/baselines/test_asfour.py tests/baselines/test_guards.py"
+TESTS_baselines__gmr="tests/baselines/test_gmr.py tests/baselines/test_guards.py"
+TESTS_baselines__dba="tests/baselines/test_dba.py tests/baselines/test_guards.py"
+TESTS_baselines__base="tests/baselines/test_guards.py tests/baselines/test_methods.py"
+TESTS_baselines_methods="tests/baselines/test_methods.py"
+TESTS_baselines_compare="tests/baselines/test_compare.py tests/baselines/test_guards.py"
 
 # Operators left out: replacements by bit or identity operators and %, which make
 # mostly type errors on floats; random variable insertion (not deterministic); and the
