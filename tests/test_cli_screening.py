@@ -107,12 +107,12 @@ def test_screen_plot_whiskers_reach_p1_and_p99(stopped, tmp_path, monkeypatch):
 def test_learn_warns_in_one_line_before_fitting_on_the_peg_set(monkeypatch, tmp_path):
     if not PEG.is_dir():
         pytest.skip(f"real peg recordings not found at {PEG}")
-    import keytraj.methods
+    import keytraj.baselines.methods
 
     def no_fit(*args, **kwargs):  # the warning must come before the (slow) fit
         raise click.ClickException("stopped before fitting")
 
-    monkeypatch.setattr(keytraj.methods, "fit_method", no_fit)
+    monkeypatch.setattr(keytraj.baselines.methods, "fit_method", no_fit)
     files = sorted(str(p) for p in PEG.glob("data_demo_*.dat"))
     res = invoke(["learn", *files, "-o", tmp_path / "peg.csv", "--columns", "x,y,z"])
     assert "stopped before fitting" in res.stderr

@@ -16,10 +16,9 @@ from pathlib import Path
 import click
 
 from ._version import __version__
-from .methods import METHODS
+from .baselines.methods import METHODS, needs_learner
 
 #: The methods that fit the keytraj learner (Calinon's and Asfour's reuse its key points).
-LEARNER_METHODS = ("keytraj", "calinon", "asfour")
 
 # NumPy (via keytraj._validation) and every other heavy module are imported inside
 # the commands, so that `keytraj --help` starts in a fraction of a second.
@@ -466,13 +465,13 @@ def learn(files, output, output_format, method, gmr_components, model_path, drop
         from .adaptation import read_task_frames
 
         frames = read_task_frames(task_frames_path, [str(f) for f in files])
-    if method not in LEARNER_METHODS:
+    if not needs_learner(method):
         for given, flag in ((model_path, "--model"), (plot_dir, "--plot"),
                             (task_frames_path, "--task-frames")):
             if given is not None:
                 raise click.UsageError(f"{flag} needs the keytraj learner, which --method "
                                        f"{method} does not fit")
-    if method in LEARNER_METHODS:
+    if needs_learner(method) or report_path is not None:
         warmup.start()      # first run only: the HMM kernels compile in a second process
     run = learn_run_for(files, inputs, group_regex=group_regex, screen=report_path is not None,
                         method=method, params=params, gmr_components=gmr_components,
@@ -493,8 +492,7 @@ def learn(files, output, output_format, method, gmr_components, model_path, drop
 
             plot_all(run.model, plot_dir, screening=run.screening if drop_outliers else None)
     if not quiet:
-        if run.model is not None:
-            click.echo(run.model.summary())
+        click.echo((run.model or est).summary())
         click.echo(f"wrote {output}")
     if timings:
         _echo_timings(run)
@@ -569,7 +567,7 @@ def compare(files, methods, refs, gmr_components, as_json, plot_dir, timings, in
     import json
 
     from ._runtime.files import staged_outputs
-    from .methods import comparison_to_dict, format_comparison, run_comparison
+    from .baselines.methods import comparison_to_dict, format_comparison, run_comparison
 
     names = _method_names(methods)
     references = None

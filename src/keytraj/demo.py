@@ -67,7 +67,7 @@ def run_demo(out, *, seed=0, duration_scale=1.0, echo=print, with_gmr=True, plot
     from ._runtime.timings import format_timings
     from .run import output_metadata
     from .io import load_demonstrations, write_trajectory
-    from .methods import format_comparison, run_comparison
+    from .baselines.methods import format_comparison, run_comparison
     from .datasets import nonplanar_panel, painting_panel, save_csv_set
 
     out = Path(out)

@@ -853,8 +853,8 @@ def preprocess_demonstrations(raw, *, rate=None, smoothing_window=10):
         Output of :func:`as_demonstration_arrays` (objects with ``time``, ``data``,
         ``columns`` and ``source``).
     rate : float, optional
-        Target rate (Hz); ``None``: the median rate of all recordings together,
-        rounded to an integer when within 0.01 % of one.
+        Target rate (Hz); ``None``: the recordings' own rate, :func:`recording_rate`
+        (what :class:`~keytraj.learner.TrajectoryLearner` uses).
     smoothing_window : int
         Gaussian window in samples (:func:`keytraj.preprocessing.gaussian_smooth`).
 
@@ -879,7 +879,7 @@ def preprocess_demonstrations(raw, *, rate=None, smoothing_window=10):
     -3.13 is pi. Dropouts (NaN rows) are interpolated linearly; one longer than
     :data:`LONG_DROPOUT` seconds is reported with a :class:`KeytrajWarning`.
     """
-    rate = median_rate(raw) if rate is None else float(rate)
+    rate = recording_rate(raw)[0] if rate is None else float(rate)
     columns = raw[0].columns
     angle_idx = [i for i, c in enumerate(columns) if c.lower() in ANGLE_COLUMNS]
     demos, reference = [], None

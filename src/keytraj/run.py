@@ -137,7 +137,7 @@ def learn_run(demonstrations, *, method: str = "keytraj", params: dict | None = 
     learn_from = [demos[i] for i in kept]
     comparison = None
     if compare:
-        from .methods import run_comparison
+        from .baselines.methods import run_comparison
 
         wanted = list(dict.fromkeys(["keytraj", *compare, method]))
         comparison = run_comparison(learn_from, wanted, references=references, rate=rate,
@@ -145,10 +145,13 @@ def learn_run(demonstrations, *, method: str = "keytraj", params: dict | None = 
         model = comparison["model"]
         estimator = model if method == "keytraj" else comparison["estimators"][method]
     else:
-        from .methods import fit_method
+        from .baselines.methods import fit_method
 
+        # gmr and dba need no learner; it is fitted for them only when the report
+        # (screen) or task frames want its model
         model, estimator = fit_method(method, learn_from, rate=rate,
-                                      gmr_components=gmr_components, **params)
+                                      gmr_components=gmr_components,
+                                      with_learner=screen or frames is not None, **params)
     if frames is not None and model is not None:
         from .adaptation import fit_frame_model
 

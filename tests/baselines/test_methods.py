@@ -194,7 +194,11 @@ def test_a_comparison_without_keytraj_names_the_demonstrations_by_file(panel_fil
 
 
 def test_the_old_import_path_keeps_fitting_the_learner(panel_files, count_learner_fits):
-    from keytraj.methods import fit_method as old_fit_method
+    import sys
+
+    sys.modules.pop("keytraj.methods", None)
+    with pytest.deprecated_call(match="use keytraj.baselines.methods"):
+        from keytraj.methods import fit_method as old_fit_method
 
     learner, est = old_fit_method("dba", panel_files, **LEARNER_PARAMS)
     assert isinstance(learner, TrajectoryLearner) and est.learner_ is learner

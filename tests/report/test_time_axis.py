@@ -11,7 +11,8 @@ import pytest
 
 from keytraj import KeytrajWarning, TrajectoryLearner
 from keytraj.report import aligned_band
-from keytraj.report._common import demonstration_times, generalized_times, short_names
+from keytraj.baselines.compare import short_names
+from keytraj.report._common import demonstration_times, generalized_times
 
 
 def _fit(small_set, **params):

@@ -5,6 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..baselines.compare import short_names  # noqa: F401  (the report's labels)
+
 #: Demonstrations are thinned to at most this many samples each in the plots.
 MAX_DISPLAY_POINTS = 1500
 
@@ -89,7 +91,7 @@ def aligned_band(model):
     aligned : ndarray (M, L, D)
         Row u of demonstration m: the mean of its samples the path matches to u.
     """
-    from ..compare import warp_onto_reference
+    from ..baselines.compare import warp_onto_reference
 
     L = int(model.reference_length_)
     aligned = np.stack([warp_onto_reference(X, p, L)
@@ -115,41 +117,6 @@ def demonstration_times(model, m: int) -> np.ndarray:
     u = dtw_path_to_map(np.asarray(model.dtw_paths_[m]), n)
     t = generalized_times(model)
     return np.interp(u, np.arange(t.size, dtype=float), t)
-
-
-def short_names(paths) -> list[str]:
-    """Each path shortened to its last components, as few as keep the names distinct.
-
-    A name is its file name, unless another path has the same one: then the
-    parent folders are added, one at a time, until it is unique (or whole).
-
-    Parameters
-    ----------
-    paths : sequence of str or path-like
-
-    Returns
-    -------
-    list of str
-        With ``/`` between the components kept.
-
-    Examples
-    --------
-    >>> short_names(["/data/a/x.csv", "/data/b/x.csv", "/data/b/y.csv"])
-    ['a/x.csv', 'b/x.csv', 'y.csv']
-    """
-    parts = [Path(str(p)).parts or (str(p),) for p in paths]
-    depth = [1] * len(parts)
-    while True:
-        names = ["/".join(q[-k:]) for q, k in zip(parts, depth)]
-        seen = {}
-        for i, n in enumerate(names):
-            seen.setdefault(n, []).append(i)
-        grow = [i for same in seen.values() if len(same) > 1 for i in same
-                if depth[i] < len(parts[i])]
-        if not grow:
-            return [n[1:] if n.startswith("//") else n for n in names]
-        for i in grow:
-            depth[i] += 1
 
 
 def demo_labels(model, names=None) -> list[str]:

@@ -33,7 +33,7 @@ class RunRecord:
         ``{"max_speed", "max_acc", "unit", "violations": [Violation],
         "retimed": bool}``.
     comparison : dict, optional
-        :func:`keytraj.methods.run_comparison`'s result.
+        :func:`keytraj.baselines.methods.run_comparison`'s result.
     warnings : list of str
         Every warning of the run, in order.
     options : dict

@@ -437,7 +437,7 @@ def plot_screening(result, path, *, extra=None, block: str = "position",
         Boxes span the quartiles; whiskers reach the 1st and 99th percentiles, so
         intermittent jerks or glitches show as long upper whiskers; flagged units
         (``result.flagged``) are red.  Units are labelled by their short names
-        (:func:`keytraj.report._common.short_names`).
+        (:func:`keytraj.baselines.compare.short_names`).
 
     Returns
     -------
@@ -586,8 +586,8 @@ def plot_comparison(results, folder) -> dict:
 
     Parameters
     ----------
-    results : list of keytraj.compare.ComparisonResult
-        e.g. :func:`keytraj.compare.compare_all`'s ``[linear, dtw(ref), ...]``.
+    results : list of keytraj.baselines.compare.ComparisonResult
+        e.g. :func:`keytraj.baselines.compare.compare_all`'s ``[linear, dtw(ref), ...]``.
     folder : str or path-like
         Created if missing.
 
