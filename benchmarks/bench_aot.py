@@ -4,8 +4,8 @@ Usage::
 
     python benchmarks/bench_aot.py [--repeat 5]
 
-Compiles a line-for-line C translation of ``keytraj.hmm._forward_scaled`` (the scaled
-forward pass with its recorded flush, the innermost loop of Baum-Welch) with the
+Compiles a line-for-line C translation of ``keytraj.hmm._scaled._forward_scaled`` (the
+scaled forward pass with its recorded flush, the innermost loop of Baum-Welch) with the
 machine's ``gcc`` at ``-O2`` and ``-O3``, loads it with ``ctypes``, and runs it and
 the numba kernel on the HMM and the quantised sequences of the paper-sized painting
 set.  Prints the time per lattice cell (sequence frames x states) of each, best of
@@ -41,7 +41,7 @@ _C = r"""
 #include <stdlib.h>
 #define FLUSH 1e-280
 #define TINY 5e-324
-/* keytraj.hmm._forward_scaled, line for line (row-major band (N, 3), emis (N, Q)) */
+/* keytraj.hmm._scaled._forward_scaled, line for line (row-major band (N, 3), emis (N, Q)) */
 void forward_scaled(int n, int q, int64_t t_len, const double *sp, const double *band,
                     const double *emis, const int64_t *seq, double *alpha, double *scale)
 {
@@ -176,7 +176,7 @@ def main():
         sys.exit("bench_aot.py: needs gcc on PATH")
 
     from keytraj import TrajectoryLearner, load_demonstrations
-    from keytraj.hmm import _forward_scaled
+    from keytraj.hmm._scaled import _forward_scaled
     from keytraj.datasets import painting_panel, save_csv_set
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -202,7 +202,7 @@ def main():
                 out.append((alpha, scale))
             return out
 
-        runs = {"numba (keytraj.hmm._forward_scaled)": numba_pass}
+        runs = {"numba (keytraj.hmm._scaled._forward_scaled)": numba_pass}
         for opt in ("-O2", "-O3"):
             f = _compile(tmp, opt)
             runs[f"C, gcc {opt}"] = lambda f=f: c_pass(f)

@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from keytraj import hmm
+from keytraj.hmm import _drivers, _extended, _params, _reference
 
 
 def sample_bakis(n_states, n_symbols, n_seq, n_frames, rng):
@@ -77,10 +78,10 @@ def bench_pipeline():
     hmm.BakisHMM(m.n_states_, m.n_symbols_, n_iter=2).fit(seqs, **init)   # compile
     t_fit, h = timed(lambda: hmm.BakisHMM(m.n_states_, m.n_symbols_).fit(seqs, **init))
     t_score, ll = timed(lambda: h.score_samples(seqs))
-    ref = np.array([hmm._reference_forward_log(h.startprob_, h.transmat_, h.emissionprob_,
+    ref = np.array([_reference._reference_forward_log(h.startprob_, h.transmat_, h.emissionprob_,
                                                q)[1] for q in seqs])
-    _, ll0_used = hmm._forward_many(*hmm._check_params(sp, a, b),
-                                    *hmm._check_sequences(seqs, m.n_symbols_)[1:])
+    _, ll0_used = _drivers._forward_many(*_params._check_params(sp, a, b),
+                                    *_params._check_sequences(seqs, m.n_symbols_)[1:])
     print(f"fit {t_fit:.3f} s, n_iter_={h.n_iter_}, converged_={h.converged_}")
     print(f"sequences redone by the fallback per EM iteration: {h.n_fallback_history_}")
     print(f"  (at the initial model: {np.flatnonzero(ll0_used).tolist()})")
@@ -118,23 +119,24 @@ def main():
     model.score_samples(seqs)
     model.decode(seqs[:1])
 
-    _, concat, offsets = hmm._check_sequences(seqs, args.symbols)
-    s, band, e = hmm._check_params(pi, a, b)
-    t_serial, _ = timed(lambda: hmm._accumulate_many(s, band, e, concat, offsets))
-    t_par, _ = timed(lambda: hmm._accumulate_many_parallel(s, band, e, concat, offsets))
-    forward_par = hmm._forward_many_parallel
+    _, concat, offsets = _params._check_sequences(seqs, args.symbols)
+    s, band, e = _params._check_params(pi, a, b)
+    t_serial, _ = timed(lambda: _drivers._accumulate_many(s, band, e, concat, offsets))
+    t_par, _ = timed(lambda: _drivers._threaded(_drivers._accumulate_many, s, band, e, concat,
+                                                offsets))
+    forward_par = _drivers._forward_many_parallel
     forward_par(s, band, e, concat, offsets)
-    t_fs, (_, used_fwd) = timed(lambda: hmm._forward_many(s, band, e, concat, offsets))
+    t_fs, (_, used_fwd) = timed(lambda: _drivers._forward_many(s, band, e, concat, offsets))
     t_fp, _ = timed(lambda: forward_par(s, band, e, concat, offsets))
     # the extended-range fallback kernels, run on every sequence, for comparison
     seqs64 = [concat[offsets[m]:offsets[m + 1]] for m in range(len(seqs))]
-    hmm._forward_ext(s, band, e, seqs64[0][:10])
-    t_flog, _ = timed(lambda: [hmm._forward_ext(s, band, e, q) for q in seqs64])
+    _extended._forward_ext(s, band, e, seqs64[0][:10])
+    t_flog, _ = timed(lambda: [_extended._forward_ext(s, band, e, q) for q in seqs64])
 
     def e_step_ext():
         n, q = e.shape
         for seq in seqs64:
-            hmm._accumulate_one_ext(s, band, e, seq, np.zeros(n), np.zeros((n, 3)),
+            _extended._accumulate_one_ext(s, band, e, seq, np.zeros(n), np.zeros((n, 3)),
                                     np.zeros((n, q)))
 
     e_step_ext()
@@ -176,7 +178,7 @@ def main():
           f"forward {t_flog:.4f} s")
     print(f"sequences redone by the fallback: fit {model.n_fallback_history_}, "
           f"score {int(used_fwd.sum())}")
-    ll_ours = float(hmm._forward_many(s, band, e, concat, offsets)[0].sum())
+    ll_ours = float(_drivers._forward_many(s, band, e, concat, offsets)[0].sum())
     print(f"\nlog-likelihood at init: keytraj {ll_ours:.3f}  "
           f"hmmlearn {make_ref(1).score(X, lengths):.3f}")
 

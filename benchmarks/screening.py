@@ -1,4 +1,4 @@
-"""Screening benchmark (issue 9): detection and false-alarm rates per kind of bad demonstration.
+"""Screening benchmark: detection and false-alarm rates per kind of bad demonstration.
 
 For every kind of :data:`keytraj.datasets.FAULT_KINDS` at every severity, and
 for the fault-free families ("clean", "tempo": subjects 2x faster than the

@@ -143,7 +143,7 @@ def test_first_run_compiles_the_hmm_kernels_in_a_second_process(tmp_path):
     files = _small_csv_set(tmp_path, random_state=1)
     out = tmp_path / "out.csv"
     code = ("import sys, warnings; warnings.simplefilter('ignore')\n"
-            "import keytraj._runtime.warmup as w, keytraj.cli, keytraj.hmm as h\n"
+            "import keytraj._runtime.warmup as w, keytraj.cli, keytraj.hmm._scaled as h\n"
             "assert not w.hmm_kernels_cached()\n"
             "try:\n    keytraj.cli.main(['learn', '-q', *sys.argv[1:]])\n"
             "except SystemExit as e:\n    assert not e.code, e.code\n"

@@ -33,10 +33,11 @@ _pending: subprocess.Popen | None = None
 
 
 def _hmm_dispatchers():
-    from .. import hmm
+    from ..hmm import _extended, _scaled
 
-    return (hmm._accumulate_one, hmm._forward_scaled, hmm._scaled_loss_bound,
-            hmm._forward_ext_kernel, hmm._backward_ext_kernel, hmm._viterbi_log)
+    return (_scaled._accumulate_one, _scaled._forward_scaled, _scaled._scaled_loss_bound,
+            _extended._forward_ext_kernel, _extended._backward_ext_kernel,
+            _scaled._viterbi_log)
 
 
 def hmm_kernels_cached() -> bool:

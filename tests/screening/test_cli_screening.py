@@ -1,4 +1,4 @@
-"""The screening parts of the CLI (issue 9): reasons in the table, --json and
+"""The screening parts of the CLI: reasons in the table, --json and
 learn --drop-outliers; learn --repair-spikes; the shared-path warning of learn."""
 import json
 from pathlib import Path
@@ -10,7 +10,7 @@ from click.testing import CliRunner
 from keytraj.cli import cli
 from keytraj.datasets import faulty_panel, save_csv_set
 
-PEG = Path(__file__).resolve().parents[2] / "shared" / "data" / "tool-demos" / "peg"
+from .cases import PEG_MISSING, peg_files
 
 
 def invoke(args):
@@ -105,15 +105,15 @@ def test_screen_plot_whiskers_reach_p1_and_p99(stopped, tmp_path, monkeypatch):
 
 
 def test_learn_warns_in_one_line_before_fitting_on_the_peg_set(monkeypatch, tmp_path):
-    if not PEG.is_dir():
-        pytest.skip(f"real peg recordings not found at {PEG}")
+    files = peg_files()
+    if not files:
+        pytest.skip(PEG_MISSING)
     import keytraj.cli
 
     def no_fit(*args, **kwargs):  # the warning must come before the (slow) fit
         raise click.ClickException("stopped before fitting")
 
     monkeypatch.setattr(keytraj.cli, "fit_method", no_fit)
-    files = sorted(str(p) for p in PEG.glob("data_demo_*.dat"))
     res = invoke(["learn", *files, "-o", tmp_path / "peg.csv", "--columns", "x,y,z"])
     assert "stopped before fitting" in res.stderr
     lines = [ln for ln in res.stderr.splitlines() if "do not share one path" in ln]
