@@ -6,7 +6,8 @@
 #         benchmarks/mutation.sh -n 120 -b 1800 learner
 #
 # MODULE is a file name under src/keytraj without ".py" (learner, weighting, spline,
-# lbg, preprocessing, correspondence, or any new module). Each module is mutated in a throw-away
+# lbg, preprocessing, correspondence, or any new module), or a package folder under it
+# (screening, hmm: every file of it is mutated). Each module is mutated in a throw-away
 # copy of the repository (the worktree is never touched) and every mutant runs a fast,
 # targeted subset of the tests (TESTS_<module> below, or the environment variable
 # MUTATION_TESTS_<module> to override: pytest arguments, shell-quoted). -n samples that many mutants at random
@@ -45,6 +46,10 @@ TESTS_preprocessing="tests/test_preprocessing.py"
 # panel fit and its DTW-scaled eq. (8) take minutes on a loaded machine)
 TESTS_correspondence="tests/test_correspondence.py tests/test_learner_units.py"
 TESTS_learner="tests/test_learner_units.py tests/test_learner.py -k 'not (corners or eq8 or length_is or yaw_is or starts_and_ends or intermediate or scattered)'"
+# packages: their test folders (the CLI's screening tests and the real-data ones are left
+# to the whole-suite check of the survivors)
+TESTS_hmm="tests/hmm"
+TESTS_screening="tests/screening --ignore=tests/screening/test_cli_screening.py"
 
 # Operators left out: replacements by bit or identity operators and %, which make
 # mostly type errors on floats; random variable insertion (not deterministic); and the
@@ -52,15 +57,21 @@ TESTS_learner="tests/test_learner_units.py tests/test_learner.py -k 'not (corner
 exclude='[".*_(RShift|LShift|BitOr|BitAnd|BitXor|Mod|Is|IsNot)$", "core/VariableReplacer", "core/VariableInserter", "core/RemoveDecorator"]'
 
 for module in "$@"; do
-    src="$here/src/keytraj/$module.py"
-    [ -f "$src" ] || { echo "mutation.sh: error: $src: no such module" >&2; exit 2; }
+    rel="src/keytraj/$module.py"
+    [ -f "$here/$rel" ] || rel="src/keytraj/$module"
+    src="$here/$rel"
+    [ -e "$src" ] || { echo "mutation.sh: error: src/keytraj/$module(.py): no such module" \
+        "or package" >&2; exit 2; }
     var="MUTATION_TESTS_$module"
     tests="${!var:-}"
     if [ -z "$tests" ]; then
         var="TESTS_$module"
         tests="${!var:-}"
     fi
-    [ -n "$tests" ] || tests="tests/test_$module.py"
+    if [ -z "$tests" ]; then
+        tests="tests/test_$module.py"
+        [ -d "$here/tests/$module" ] && tests="tests/$module"
+    fi
     work="$(mktemp -d "${TMPDIR:-/tmp}/keytraj-mutation-$module.XXXXXX")"
     trap 'rm -rf "$work"' EXIT
     cp -r "$here/src" "$here/tests" "$here/pyproject.toml" "$work/"
@@ -75,7 +86,7 @@ for module in "$@"; do
     timeout_s=$(( base * 4 > 60 ? base * 4 : 60 ))
     cat >"$work/cr.toml" <<EOF
 [cosmic-ray]
-module-path = "src/keytraj/$module.py"
+module-path = "$rel"
 timeout = $timeout_s
 excluded-modules = []
 test-command = "$cmd"
@@ -96,7 +107,7 @@ EOF
         cosmic-ray exec "$work/cr.toml" "$work/session.sqlite"
     fi
     python "$here/benchmarks/mutation_tools.py" report "$work/session.sqlite" "$module" \
-        "$src" "$out"
+        "$rel" "$out"
     cp "$work/session.sqlite" "$out/$module-session.sqlite"
     cd "$here"
     rm -rf "$work"

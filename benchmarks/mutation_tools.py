@@ -1,14 +1,16 @@
 """Helpers of ``benchmarks/mutation.sh``: sample a cosmic-ray session and score it.
 
     python benchmarks/mutation_tools.py sample SESSION.sqlite N SEED
-    python benchmarks/mutation_tools.py report SESSION.sqlite MODULE SOURCE.py OUT_DIR
+    python benchmarks/mutation_tools.py report SESSION.sqlite MODULE SOURCE OUT_DIR
 
 ``sample`` keeps N of the pending mutants, chosen at random with SEED, and marks
 the others skipped ("not sampled"), so that ``cosmic-ray exec`` runs only those.
 ``report`` counts killed (a test failed, or the tests timed out), survived,
 incompetent (the mutant could not run, e.g. an invalid operation for the types)
 and not-run mutants, appends a line to OUT_DIR/scores.tsv and writes every
-survivor, with its source line, to OUT_DIR/MODULE-survivors.txt.
+survivor, with its source line, to OUT_DIR/MODULE-survivors.txt.  SOURCE is the
+mutated file or package folder, relative to the working directory (the mutated
+copy), where each mutant's file is read.
 """
 from __future__ import annotations
 
@@ -34,7 +36,15 @@ def sample(session, n, seed):
 
 
 def report(session, module, source, out_dir):
-    lines = Path(source).read_text().splitlines()
+    files = {}
+
+    def line_of(path, number):
+        path = Path(path)
+        if path not in files:
+            files[path] = path.read_text().splitlines()
+        return files[path][number - 1].strip()
+
+    package = Path(source).is_dir()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     counts = dict(killed=0, timeout=0, survived=0, incompetent=0, not_run=0, skipped=0)
@@ -54,8 +64,9 @@ def report(session, module, source, out_dir):
                 counts["survived"] += 1
                 m = item.mutations[0]
                 line = m.start_pos[0]
-                survivors.append(f"{module}:{line}: {m.operator_name} #{m.occurrence}: "
-                                 f"{lines[line - 1].strip()}")
+                where = Path(m.module_path).relative_to(source) if package else module
+                survivors.append(f"{where}:{line}: {m.operator_name} #{m.occurrence}: "
+                                 f"{line_of(m.module_path, line)}")
             elif result.test_outcome == TestOutcome.INCOMPETENT:
                 counts["incompetent"] += 1
             elif result.output == "timeout":

@@ -20,9 +20,13 @@ The extra row "paper" is the built-in jerky demonstrator of painting_panel
 Targets: caught >= 95 % at "moderate"; false/16 <= 1; clean sets >= 90 % for
 "clean".  Run:  python benchmarks/screening.py [--seeds 50] [--jobs 2] [--all-severities]
 
-Default: natural durations (the paper's 37-79 s) at 100 Hz, moderate severity only
-(about 5 minutes with 2 jobs on an idle 2-core machine); --all-severities adds mild and
-severe.  At other rates the smoothing window follows the rate (0.1 s).
+Default: natural durations (the paper's 37-79 s) recorded at 100 Hz, moderate severity
+only (about 5 minutes with 2 jobs on an idle 2-core machine); --all-severities adds mild
+and severe.  The sets are screened as ``keytraj screen`` and ``learn --drop-outliers``
+screen them: resampled at the learner's learning rate (100 Hz, ``--learning-rate``)
+with its 10-sample smoothing window, whatever the recording rate (``--rate``);
+``--learning-rate 0`` screens at the recording rate instead, with the window scaled to
+the same 0.1 s.
 """
 from __future__ import annotations
 
@@ -34,9 +38,8 @@ import warnings
 
 import numpy as np
 
+from keytraj.datasets import FAULT_FREE_KINDS, FAULT_KINDS, SEVERITIES, faulty_panel, painting_panel
 from keytraj.screening import screen
-from keytraj.datasets import (FAULT_FREE_KINDS, FAULT_KINDS, SEVERITIES, faulty_panel,
-                               painting_panel)
 
 #: The words a reason must contain for each kind to count as caught for the right reason.
 EXPECTED = {
@@ -57,7 +60,7 @@ EXPECTED = {
 EXTRA_KINDS = ("paper",)
 
 
-def run_one(kind, severity, seed, duration_scale, rate):
+def run_one(kind, severity, seed, duration_scale, rate, learning_rate=100.0):
     """Screen one set; return (every bad demo flagged for the right reason, good flagged, good)."""
     if kind == "paper":
         s = painting_panel(n_subjects=4, jerky_subjects=(4,), duration_scale=duration_scale,
@@ -67,11 +70,13 @@ def run_one(kind, severity, seed, duration_scale, rate):
         fs = faulty_panel(kind, severity, duration_scale=duration_scale, rate=rate,
                           random_state=seed)
         s, bad_idx = fs.set, fs.bad
+    screened_at = learning_rate or rate
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         # the learner's 10-sample window at 100 Hz, the same 0.1 s at other rates
         res = screen(s.demonstrations, times=s.times, columns=s.columns,
-                     smoothing_window=max(1, int(round(10 * rate / 100.0))))
+                     learning_rate=learning_rate or None,
+                     smoothing_window=max(1, round(10 * screened_at / 100.0)))
     flagged = {i for i, src in enumerate(res.sources) if src in res.reasons}
     bad = set(bad_idx)
     ok = True
@@ -87,15 +92,18 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=50)
     ap.add_argument("--duration-scale", type=float, default=1.0)
-    ap.add_argument("--rate", type=float, default=100.0)
+    ap.add_argument("--rate", type=float, default=100.0, help="recording rate (Hz)")
+    ap.add_argument("--learning-rate", type=float, default=100.0,
+                    help="rate screened at, the learner's (Hz); 0: the recording rate")
     ap.add_argument("--all-severities", action="store_true",
                     help="mild and severe too (three times as long)")
     ap.add_argument("--kinds", default=",".join(FAULT_KINDS + EXTRA_KINDS + FAULT_FREE_KINDS))
     ap.add_argument("--jobs", type=int, default=1, help="worker processes")
     args = ap.parse_args(argv)
     kinds = args.kinds.split(",")
+    at = f"{args.learning_rate:g} Hz" if args.learning_rate else "the recording rate"
     print(f"{args.seeds} seeds per row, 16 demonstrations (4 subjects x 4), duration scale "
-          f"{args.duration_scale}, {args.rate:g} Hz; screened per demonstration")
+          f"{args.duration_scale}, {args.rate:g} Hz; screened per demonstration at {at}")
     print(f"{'kind':<10}{'severity':<10}{'caught':>8}{'false/16':>10}{'clean sets':>12}"
           f"{'s/set':>8}")
     worst = {"caught": 1.0, "false": 0.0, "clean": 1.0}
@@ -105,7 +113,7 @@ def main(argv=None):
         for sev in sevs:
             t0 = time.perf_counter()
             caught, false, clean = 0, 0.0, 0
-            jobs = [(kind, sev, seed, args.duration_scale, args.rate)
+            jobs = [(kind, sev, seed, args.duration_scale, args.rate, args.learning_rate)
                     for seed in range(args.seeds)]
             if args.jobs > 1:
                 with multiprocessing.Pool(args.jobs) as pool:

@@ -26,6 +26,8 @@ from keytraj.hmm._reference import (
 from keytraj.hmm._scaled import (
     _FLUSH,
     _LOSS_TOL,
+    _TINY,
+    _accumulate_one,
     _backward_scaled,
     _forward_scaled,
     _scaled_loss_bound,
@@ -198,3 +200,108 @@ def test_flag_stays_off_on_ordinary_long_data(seed):
     ref = [_reference_forward_log(pi, A, B, s)[1] for s in seqs]
     np.testing.assert_allclose(ll, ref, rtol=1e-11)
     np.testing.assert_allclose(ll_e, ref, rtol=1e-11)
+
+
+# --------------------------------------------------------------------------------------
+# The precision bound, value against its definition
+# --------------------------------------------------------------------------------------
+
+def loss_bound_by_definition(A, B, seq, alpha, scale):
+    """``E`` of ``_scaled_loss_bound`` from its docstring, in dense NumPy.
+
+    ``beta_{T-1} = 1`` on the cells with ``alpha != 0``; ``beta_t = A (b(o_{t+1})
+    beta_{t+1}) / c_{t+1}``, 0 where ``alpha == 0`` and flushed below ``_FLUSH``;
+    ``E = sum_t sum_{j: alpha_tj > 0} (d_tj + u_t) beta_t(j)`` with ``d_tj`` the
+    flushed value (``0 < alpha < _FLUSH``) and ``u_t = 4 _TINY (1 + 1/c_t)``,
+    summed from the last frame back and returned as soon as it exceeds
+    ``_LOSS_TOL`` (the kernel stops there).
+    """
+    t_len = len(seq)
+    beta = np.where(alpha[-1] != 0.0, 1.0, 0.0)
+    total = 0.0
+    for t in range(t_len - 1, -1, -1):
+        if t < t_len - 1:
+            with np.errstate(over="ignore", invalid="ignore"):   # inf: the kernel's too
+                beta = A @ (B[:, seq[t + 1]] * beta) / scale[t + 1]
+            beta = np.where((alpha[t] == 0.0) | (beta < _FLUSH), 0.0, beta)
+        pos = alpha[t] > 0.0
+        flushed = np.where(alpha[t] < _FLUSH, alpha[t], 0.0)
+        total += float(np.sum(((flushed + 4.0 * _TINY * (1.0 + 1.0 / scale[t])) * beta)[pos]))
+        if t < t_len - 1 and not total <= _LOSS_TOL:
+            return total
+    return total
+
+
+def bound_cases():
+    """(name, startprob, transmat, emissionprob, seq): flushes that matter a little,
+    too much and infinitely, tiny scale factors, and ordinary data."""
+    pi, A, B, seq = lost_mass_case()
+    # 48 frames of symbol 0 leave state 0 flushed behind the filter; every frame of
+    # symbol 1 after them multiplies its weight by ~5e9: E ~ 1.4e-13 after 28 of them,
+    # 6e-4 after 29, and beta overflows after the 100 of the whole case
+    cases = [("flushed at the last frame", pi, A, B, seq[:48]),
+             ("flushed, below the tolerance", pi, A, B, np.r_[seq[:48], seq[-28:]]),
+             ("flushed, above the tolerance", pi, A, B, np.r_[seq[:48], seq[-29:]]),
+             ("flushed, beta overflows", pi, A, B, seq)]
+    # symbol 0 is unlikely, symbol 2 even more: the underflow terms u_t = 4 _TINY
+    # (1 + 1/c_t) are what E is made of, the largest at the last frame
+    B2 = np.array([[1e-150, 1 - 1e-150 - 1e-200, 1e-200],
+                   [1e-100, 1 - 1e-100 - 1e-200, 1e-200]])
+    cases.append(("tiny scale factors", np.array([1.0, 0.0]),
+                  np.array([[0.5, 0.5], [0.0, 1.0]]), B2,
+                  np.array([0, 1] * 30 + [2], dtype=np.int64)))
+    # state 1 is never reached (a_01 = 0); its beta would grow by 1/c_t ~ 1e10 per
+    # frame, overflow, and make 0 * inf = NaN at state 0 if it were not set to 0
+    B4 = np.array([[1e-10, 1 - 1e-10], [1 - 1e-10, 1e-10], [1e-10, 1 - 1e-10]])
+    cases.append(("a state never reached", np.array([1.0, 0.0, 0.0]),
+                  np.array([[0.5, 0.0, 0.5], [0.0, 0.5, 0.5], [0.0, 0.0, 1.0]]), B4,
+                  np.zeros(50, dtype=np.int64)))
+    rng = np.random.default_rng(0)
+    pi3, A3, B3 = random_bakis(25, 32, rng, first_state_start=True)
+    A3 = band_to_dense(np.where(dense_to_band(A3) > 0, [0.98, 0.015, 0.005], 0.0))
+    A3 /= A3.sum(axis=1, keepdims=True)
+    cases.append(("ordinary long data", pi3, A3, B3, sample(pi3, A3, B3, 2500, rng)))
+    return cases
+
+
+@pytest.mark.parametrize("case", bound_cases(), ids=lambda c: c[0])
+def test_loss_bound_equals_its_definition(case):
+    """The bound is what its docstring defines (each scale factor at its frame: the
+    backward step divides by c_{t+1}, the underflow term of frame t uses c_t), the
+    E-step's fused bound is the same number, and the drivers take the scaled result
+    exactly when the bound is <= _LOSS_TOL (pinned by moving the tolerance onto the
+    bound itself)."""
+    import keytraj.hmm._drivers as drivers
+
+    _, pi, A, B, seq = case
+    band = dense_to_band(A)
+    alpha, scale = _forward_scaled(pi, band, B, seq)
+    assert np.all(scale > 0.0)
+    bound = _scaled_loss_bound(band, B, seq, alpha, scale)
+    with np.errstate(over="ignore", invalid="ignore"):
+        expected = loss_bound_by_definition(A, B, seq, alpha, scale)
+    if np.isfinite(expected):
+        assert bound > 0.0
+        assert bound == pytest.approx(expected, rel=1e-12)
+        if case[0].startswith("flushed, ") and "tolerance" in case[0]:
+            assert (bound <= _LOSS_TOL) == case[0].endswith("below the tolerance")
+    else:                                   # an overflowing beta flags the sequence
+        assert not np.isfinite(bound) and not bound <= _LOSS_TOL
+    n, q = B.shape
+    counts = np.zeros(n), np.zeros((n, 3)), np.zeros((n, q))
+    ll, fused = _accumulate_one(pi, band, B, seq, *counts)
+    if np.isfinite(bound):
+        assert fused == pytest.approx(bound, rel=1e-13)
+    else:
+        assert not np.isfinite(fused)
+    assert ll == pytest.approx(float(np.sum(np.log(scale))), rel=1e-12)
+    if not bound <= _LOSS_TOL:
+        return
+    offsets = np.array([0, len(seq)], dtype=np.int64)
+    for tol, used in ((bound, False), (np.nextafter(bound, 0.0), True)):
+        drivers._LOSS_TOL = tol
+        try:
+            assert drivers._forward_many(pi, band, B, seq, offsets)[1][0] == used
+            assert drivers._accumulate_many(pi, band, B, seq, offsets)[4][0] == used
+        finally:
+            drivers._LOSS_TOL = _LOSS_TOL

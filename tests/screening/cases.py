@@ -12,6 +12,11 @@ PEG = Path(os.environ.get(
     "KEYTRAJ_PEG_DATA",
     Path(__file__).resolve().parents[3] / "shared" / "data" / "tool-demos" / "peg"))
 
+#: The real contour recordings, as in tests/test_real_data.py (``$KEYTRAJ_CONTOUR_DATA``).
+CONTOUR = Path(os.environ.get(
+    "KEYTRAJ_CONTOUR_DATA",
+    Path(__file__).resolve().parents[3] / "shared" / "data" / "tool-demos" / "contour"))
+
 #: Why a peg test is skipped.
 PEG_MISSING = (f"real peg recordings not found in {PEG} (set KEYTRAJ_PEG_DATA to the "
                "folder holding the data_demo_{a,b}_*.dat files)")

@@ -9,6 +9,7 @@ import pytest
 
 from keytraj._validation import KeytrajWarning
 from keytraj.datasets import FAULT_KINDS, faulty_panel
+from keytraj.io import Demonstration
 from keytraj.screening import screen, shape_distances, shared_path_check, warn_if_paths_differ
 
 from .cases import as_demonstrations
@@ -109,3 +110,203 @@ def test_peg_shared_path_warning_is_one_line_naming_them(peg):
     assert named == [f for f in files if "_a_" in f and not f.endswith("a_7.dat")]
     consistent = [d for d in demos if d.source not in named]
     assert shared_path_check(consistent) == []
+
+
+def _straight_paths(offset, units):
+    """6 identical 0.5 m paths (an L: 0.4 m along x, then 0.1 m along y, at 20 mm/s)
+    in ``units``; the last one is moved by ``offset`` (m) along z: its start and end
+    are exactly ``offset`` from every other start and end."""
+    k = 1000.0 if units == "mm" else 1.0
+    t = np.arange(0, 25.0, 0.01)
+    s = np.minimum(t * 0.02, 0.5)
+    xyz = np.c_[np.minimum(s, 0.4), np.maximum(s - 0.4, 0.0), np.zeros_like(s)]
+    demos = []
+    for i in range(6):
+        shift = [0.0, 0.0, offset if i == 5 else 0.0]
+        demos.append(Demonstration(t, (xyz + shift) * k, ("x", "y", "z"), f"d{i}.csv",
+                                   units))
+    return demos
+
+
+@pytest.mark.parametrize("units", ["m", "mm"])
+def test_start_and_end_reasons_give_the_distance(units):
+    """The reason states the distance itself, in mm, with its significant digits: 37.0 mm
+    for paths 0.5 m long (a fraction 0.074 of the path length), whatever the units of
+    the data; the cheap check before learning says the same."""
+    res = screen(_straight_paths(0.037, units))
+    why = res.reasons["d5.csv"]
+    assert "path starts 37.0 mm away from where the others start" in why
+    assert "path ends 37.0 mm away from where the others end" in why
+    assert res.outliers == ["d5.csv"]
+    (label, reason), = shared_path_check(_straight_paths(0.037, units))
+    assert label == "d5.csv" and "path starts 37.0 mm away" in reason
+    # from 1 m on: in metres for data in metres, in mm for data in mm
+    res = screen(_straight_paths(1.25, units))
+    far = "1.25 m" if units == "m" else "1250 mm"
+    assert f"path starts {far} away from where the others start" in res.reasons["d5.csv"]
+
+
+def test_reason_lengths_in_position_units_when_unknown():
+    demos = [Demonstration(d.time, d.data, d.columns, d.source, None)
+             for d in _straight_paths(0.037, "m")]
+    why = screen(demos).reasons["d5.csv"]
+    assert "path starts 0.0370 (position units) away from where the others start" in why
+
+
+def test_peg_by_two_groups_says_one_thing(peg):
+    """`keytraj screen peg/*.dat --group '_([ab])_'`: two groups cannot be compared, the
+    per-demonstration checks still flag a_1 to a_6; the warning, the table and the
+    result agree (and a run that did not drop them says they were learned from)."""
+    from keytraj.screening import group_labels
+
+    files, demos = peg
+    with pytest.warns(KeytrajWarning) as rec:
+        res = screen(demos, groups=group_labels(files, r"_([ab])_"))
+    msgs = [str(w.message) for w in rec]
+    assert len(msgs) == 1 and "nothing was flagged" not in msgs[0]
+    assert "got 2 (a, b): no group is flagged for its motion; the 12 demonstrations are " \
+           "still checked one by one" in msgs[0]
+    expected = [f for f in files if Path(f).stem in {f"data_demo_a_{k}" for k in range(1, 7)}]
+    assert res.flagged == [] and res.outliers == expected
+    table = res.format_table()
+    assert "not applied: 2 groups, it needs at least 3" in table
+    assert ("flagged as inconsistent: " + ", ".join(expected)
+            + " (by the per-demonstration checks)") in table
+    assert res.format_outcome([])[1].startswith("dropped before learning: none (all 12 "
+                                                "learned from, the 6 flagged included")
+
+
+# ------------------------------------------------------------------------------ boundaries
+def test_nearest_half_by_hand():
+    """Each start's distance to the floor((M-1)/2)-th nearest other start (at least the
+    nearest): M = 3, 4 -> the nearest, M = 5, 6 -> the 2nd nearest."""
+    from keytraj.screening import path_measures
+
+    def starts(xs):
+        return [np.c_[[x, x + 1.0], [0.0, 0.0]] for x in xs]
+
+    got = path_measures(starts([0.0, 1.0, 5.0]))["start"]
+    np.testing.assert_allclose(got, [1.0, 1.0, 4.0])
+    got = path_measures(starts([0.0, 1.0, 3.0, 10.0]))["start"]
+    np.testing.assert_allclose(got, [1.0, 1.0, 2.0, 7.0])
+    got = path_measures(starts([0.0, 1.0, 3.0, 6.0, 10.0]))["start"]
+    np.testing.assert_allclose(got, [3.0, 2.0, 3.0, 4.0, 7.0])
+    got = path_measures(starts([0.0, 1.0, 3.0, 6.0, 10.0, 11.0]))["start"]
+    np.testing.assert_allclose(got, [3.0, 2.0, 3.0, 4.0, 4.0, 5.0])
+    pm = path_measures(starts([0.0, 1.0, 3.0]))
+    np.testing.assert_allclose(pm["path_length"], 1.0)
+    assert pm["scale"] == 1.0
+
+
+def test_check_values_by_hand():
+    from keytraj.screening._checks import _check_values
+
+    m = {"start": np.array([0.0, 0.5, 2.0]), "end": np.array([1.0, 1.0, 1.0]),
+         "shape": np.array([0.0, 0.01, 0.1]), "path_length": np.array([1.0, 2.0, 4.0]),
+         "scale": 2.0}
+    np.testing.assert_allclose(_check_values("start", None, m), [1e-12, 0.25, 1.0])
+    np.testing.assert_allclose(_check_values("end", None, m), [0.5, 0.5, 0.5])
+    np.testing.assert_allclose(_check_values("shape", None, m), [1e-12, 0.01, 0.1])
+    # half and twice the median length are as far: 2x either way
+    np.testing.assert_allclose(_check_values("length", None, m), [2.0, 1.0, 2.0])
+    per_demo = [{"pause": 0.0}, {"pause": 0.2}, {"pause": 0.05}]
+    np.testing.assert_allclose(_check_values("pause", per_demo, m), [1e-12, 0.2, 0.05])
+
+
+def test_longest_run_by_hand():
+    from keytraj.screening._checks import _longest_run
+
+    assert _longest_run(np.array([0, 1, 1, 0, 1, 1, 1, 0], bool)) == 3
+    assert _longest_run(np.array([1, 1, 0, 1], bool)) == 2
+    assert _longest_run(np.ones(5, bool)) == 5
+    assert _longest_run(np.zeros(5, bool)) == 0
+
+
+@pytest.mark.parametrize("check", ["start", "end"])
+def test_check_limits_are_strict(check, monkeypatch):
+    """A check flags a value above its floor and above min_ratio times the reference:
+    exactly at either, not flagged; one ulp inside, flagged."""
+    from keytraj.screening import _checks
+
+    demos = _straight_paths(0.037, "m")
+    value = screen(demos).check_scores[check]["values"][5]
+    assert value == pytest.approx(0.074, rel=0.01)   # 37 mm over the (smoothed) 0.5 m
+    ratio = screen(demos).check_scores[check]["ratio"][5]
+    min_ratio, floor = _checks.CHECK_LIMITS[check]
+    below = float(np.nextafter(value, 0.0))
+    for limits, flagged in (((min_ratio, value), False), ((min_ratio, below), True),
+                            ((ratio, floor), False),
+                            ((float(np.nextafter(ratio, 0.0)), floor), True)):
+        monkeypatch.setitem(_checks.CHECK_LIMITS, check, limits)
+        assert screen(demos).check_scores[check]["flags"][5] is flagged, limits
+
+
+def test_jerk_tail_at_speed_is_a_strict_limit(monkeypatch):
+    from keytraj.screening import _checks
+
+    fs = faulty_panel("jerks", "moderate", random_state=3)
+    s = fs.set
+    res = screen(s.demonstrations, times=s.times, columns=s.columns)
+    sc = res.check_scores["jerk_tail"]
+    i = fs.bad[0]
+    assert sc["flags"][i] and sc["at_speed"][i] > _checks.JERK_TAIL_AT_SPEED
+    why = [w for w in res.reasons[res.sources[i]] if w.startswith("jerk p99")]
+    assert why == [(f"jerk p99 {sc['values'][i]:.1f}x its median: {sc['ratio'][i]:.1f}x the "
+                    f"median demonstration's, {sc['at_speed'][i]:.1f}x what demonstrations "
+                    "at its speed show (intermittent jerks)")]
+    for limit, flagged in ((sc["at_speed"][i], False),
+                           (float(np.nextafter(sc["at_speed"][i], 0.0)), True)):
+        monkeypatch.setattr(_checks, "JERK_TAIL_AT_SPEED", limit)
+        again = screen(s.demonstrations, times=s.times, columns=s.columns)
+        assert again.check_scores["jerk_tail"]["flags"][i] is flagged
+
+
+def test_pause_and_jump_measures_by_hand():
+    """A still period of 4.00 s in a 20 s demonstration: pause 0.2, 4.0 s; a one-frame
+    jump of 30 mm on a path that moves 0.2 mm per frame: 30 mm, 150x the p95 step."""
+    from keytraj.screening._checks import _demo_measures
+
+    dt = 0.01
+    t = np.arange(2000) * dt
+    x = np.where(t < 8.0, t, np.where(t < 12.0, 8.0, t - 4.0)) * 20.0   # mm, 20 mm/s
+    xyz = np.c_[x, np.zeros_like(x), np.zeros_like(x)]
+    (d,) = _demo_measures([xyz], [xyz], dt, np.arange(3), np.array([], int), 0)
+    assert d["pause_s"] == pytest.approx(4.0, abs=2 * dt)
+    assert d["pause"] == pytest.approx(0.2, abs=0.002)
+    jumped = xyz.copy()
+    jumped[1000:, 1] += 30.0
+    (d,) = _demo_measures([jumped], [jumped], dt, np.arange(3), np.array([], int), 0)
+    assert d["max_jump"] == pytest.approx(30.0, rel=1e-9)
+    assert d["jumps"] == pytest.approx(30.0 / 0.2, rel=1e-9)
+    assert d["spike_frames"] == 0
+
+
+def test_shared_path_check_needs_three_paths_of_two_samples():
+    demos = _straight_paths(0.5, "m")
+    assert shared_path_check(demos[3:]) != []
+    assert shared_path_check(demos[4:]) == []
+    short = demos[:5] + [Demonstration(np.arange(2.0), np.full((2, 3), np.nan),
+                                       ("x", "y", "z"), "nan.csv", "m")]
+    assert shared_path_check(short) == []
+
+
+def test_paths_warning_counts_and_names():
+    with pytest.warns(KeytrajWarning, match=r"do not share one path: 1 of 6 \(d5\.csv\) "
+                                            r"start, end or run elsewhere"):
+        assert warn_if_paths_differ(_straight_paths(0.037, "m")) == ["d5.csv"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert warn_if_paths_differ(_straight_paths(0.0, "m")) == []
+
+
+def test_glitch_reason_counts_the_frames():
+    fs = faulty_panel("glitch", "moderate", random_state=3)
+    s = fs.set
+    res = screen(as_demonstrations(s, "g{}.csv"))
+    for i in fs.bad:
+        src = res.sources[i]
+        n = res.demo_stats[src]["checks"]["spike_frames"]
+        assert n > 0 and res.spikes[src] == n
+        assert res.reasons[src][0].startswith(f"tracking glitch: {n} frames up to ")
+        assert res.reasons[src][0].endswith(" mm off the path (repairable: learn "
+                                            "--repair-spikes)")

@@ -3,7 +3,7 @@ written-out differences, hand-worked motions and the learner's own preprocessing
 import numpy as np
 import pytest
 
-from keytraj.screening import QUANTITIES, derivative_magnitudes, motion_statistics
+from keytraj.screening import QUANTITIES, derivative_magnitudes, motion_statistics, screen
 
 
 def _reference_gradient(x, h):
@@ -78,3 +78,147 @@ def test_motion_statistics_plain_arrays_without_angles():
     # unit circle at 1 rad/s: speed 1, acceleration 1 (interior)
     np.testing.assert_allclose(stats[0].position["speed"][1:-1], 1.0, rtol=1e-3)
     np.testing.assert_allclose(stats[1].position["acceleration"][3:-3], 2.0, rtol=1e-3)
+
+
+def test_the_default_rate_is_the_learners_learning_rate():
+    """screen and motion_statistics resample at the learner's default learning_rate."""
+    import inspect
+
+    from keytraj.learner import TrajectoryLearner
+
+    default = TrajectoryLearner().learning_rate
+    for f in (motion_statistics, screen):
+        assert inspect.signature(f).parameters["learning_rate"].default == default == 100.0
+
+
+def test_irregular_recordings_are_screened_at_the_learning_rate(jerky_set):
+    """Recordings with irregular steps of 0.1-5 ms (a real tracker's, median 2.5 ms):
+    the magnitudes are the derivatives of exactly what the learner learns from at its
+    learning_rate, not at the recordings' median rate (above 300 Hz here); with
+    learning_rate=None, at that median rate, as the learner."""
+    from keytraj.learner import TrajectoryLearner
+    from keytraj.preprocessing import as_demonstration_arrays, median_rate
+
+    s = jerky_set
+    rng = np.random.default_rng(0)
+    demos, times = [], []
+    for t, x in zip(s.times[:3], s.demonstrations[:3]):
+        dense = np.cumsum(rng.uniform(1e-4, 5e-3, size=int(t[-1] / 2.5e-3)))
+        dense = dense[dense <= t[-1]]
+        x_dense = np.column_stack([np.interp(dense, t, x[:, j]) for j in range(x.shape[1])])
+        demos.append(x_dense)
+        times.append(dense)
+    raw = as_demonstration_arrays(demos, times=times, columns=s.columns)
+    assert median_rate(raw) > 300
+    for learning_rate in (100.0, 250.0, None):
+        stats = motion_statistics(demos, times=times, columns=s.columns,
+                                  learning_rate=learning_rate)
+        model = TrajectoryLearner(learning_rate=learning_rate)
+        model.adaptations_ = []
+        model._preprocess(raw)
+        expected_rate = median_rate(raw) if learning_rate is None else learning_rate
+        assert model.learning_rate_ == pytest.approx(expected_rate)
+        for st, X in zip(stats, model.demonstrations_):
+            assert st.dt == pytest.approx(1.0 / expected_rate, rel=1e-12)
+            ref = derivative_magnitudes(X[:, :3], model.dt_)
+            for q in QUANTITIES:
+                np.testing.assert_allclose(st.position[q], ref[q], rtol=1e-12)
+
+
+def test_contour_c1_median_acceleration_at_the_learning_rate():
+    """The real contour recording c_1 (metres, ~400 Hz, irregular): 0.60 m/s^2 at the
+    learner's 100 Hz, against 10.7 m/s^2 at the recording's own median rate."""
+    from .cases import CONTOUR
+
+    files = [CONTOUR / f"data_demo_c_{i}.dat" for i in (1, 2)]
+    if not all(f.is_file() for f in files):
+        pytest.skip(f"real contour recordings not found in {CONTOUR} (set "
+                    "KEYTRAJ_CONTOUR_DATA to the folder holding data_demo_c_1.dat)")
+    from keytraj.io import load_demonstrations
+    from keytraj.learner import TrajectoryLearner
+    from keytraj.preprocessing import as_demonstration_arrays
+
+    demos = load_demonstrations([str(f) for f in files])
+    assert demos[0].units == "m"
+    st = motion_statistics(demos)[0]
+    model = TrajectoryLearner()
+    model.adaptations_ = []
+    model._preprocess(as_demonstration_arrays(demos))
+    ref = derivative_magnitudes(model.demonstrations_[0][:, :3], model.dt_)
+    np.testing.assert_allclose(st.position["acceleration"], ref["acceleration"], rtol=1e-12)
+    assert float(np.median(st.position["acceleration"])) == pytest.approx(0.60, abs=0.01)
+    native = motion_statistics(demos, learning_rate=None)[0]
+    assert 1.0 / native.dt == pytest.approx(400.0, rel=0.05)
+    assert float(np.median(native.position["acceleration"])) == pytest.approx(10.7, abs=0.1)
+
+
+# ------------------------------------------------------------------------------ boundaries
+def test_derivative_magnitudes_two_rows_and_one_dimension():
+    """Two rows are enough (one-sided differences); a 1-D array is one column."""
+    out = derivative_magnitudes(np.array([[0.0, 0.0], [3.0, 4.0]]), 0.5)
+    np.testing.assert_allclose(out["speed"], [10.0, 10.0])
+    np.testing.assert_allclose(out["acceleration"], [0.0, 0.0])
+    one_d = derivative_magnitudes(np.array([0.0, 1.0, 4.0, 9.0]), 1.0)
+    two_d = derivative_magnitudes(np.array([[0.0], [1.0], [4.0], [9.0]]), 1.0)
+    for q in QUANTITIES:
+        np.testing.assert_array_equal(one_d[q], two_d[q])
+    np.testing.assert_allclose(one_d["speed"], [1.0, 2.0, 4.0, 5.0])     # |dx/dt|
+    with pytest.raises(ValueError, match=r"at least 2 rows, got shape \(1, 2\)"):
+        derivative_magnitudes(np.zeros((1, 2)), 0.5)
+    with pytest.raises(ValueError, match=r"2-D array with at least 2 rows, got shape "
+                                         r"\(2, 2, 1\)"):
+        derivative_magnitudes(np.zeros((2, 2, 1)), 0.5)
+
+
+def test_blocks_by_column_name():
+    """x, y, z (any case) are the positions when present, and only they; else every
+    non-angle column; roll, pitch, yaw are the orientation block."""
+    from keytraj.screening import _split_columns
+
+    pos, ang = _split_columns(["t1", "X", "y", "Z", "Yaw", "force"])
+    assert pos.tolist() == [1, 2, 3] and ang.tolist() == [4]
+    pos, ang = _split_columns(["a", "roll", "b", "pitch"])
+    assert pos.tolist() == [0, 2] and ang.tolist() == [1, 3]
+    pos, ang = _split_columns(["roll", "pitch", "yaw"])
+    assert pos.tolist() == [] and ang.tolist() == [0, 1, 2]
+
+
+def test_summary_is_numpys_percentiles():
+    from keytraj.screening._motion import _summary
+
+    x = np.random.default_rng(1).lognormal(size=101)
+    s = _summary(x)
+    expected = dict(zip(("p1", "q1", "median", "q3", "p95", "p99"),
+                        np.percentile(x, [1, 25, 50, 75, 95, 99])))
+    for k, v in expected.items():
+        assert s[k] == v
+    assert s["max"] == x.max() and s["n"] == 101
+
+
+def test_rates_are_checked_and_a_demonstration_too_short_at_the_learning_rate():
+    t = np.arange(20) / 100.0
+    demos = [np.c_[t, t ** 2]] * 3
+    with pytest.raises(ValueError, match=r"learning_rate=0.0 should be > 0"):
+        motion_statistics(demos, times=[t] * 3, learning_rate=0.0)
+    with pytest.raises(ValueError, match=r"rate=-1.0 should be > 0"):
+        motion_statistics(demos, rate=-1.0)
+    # 20 samples over 0.19 s: 20 samples at 100 Hz, 2 at 10 Hz, 1 at 5 Hz
+    assert [len(s.position["speed"]) for s in
+            motion_statistics(demos, times=[t] * 3, learning_rate=10.0)] == [2, 2, 2]
+    with pytest.raises(ValueError, match=r"demonstrations\[0\] should have at least 2 "
+                                         r"samples after resampling, got 1"):
+        motion_statistics(demos, times=[t] * 3, learning_rate=5.0)
+
+
+def test_plain_arrays_take_rate_for_their_time_stamps():
+    """Without times, plain arrays are sampled at ``rate`` (default 100 Hz): the same
+    samples at rate=50 are a motion half as fast."""
+    t = np.arange(300) / 100.0
+    demos = [np.c_[np.sin(t), np.cos(t)]] * 2
+    at_100 = motion_statistics(demos, smoothing_window=0)[0]
+    at_50 = motion_statistics(demos, rate=50.0, smoothing_window=0)[0]
+    assert at_100.dt == at_50.dt == 0.01
+    np.testing.assert_allclose(np.median(at_100.position["speed"]), 1.0, rtol=1e-3)
+    np.testing.assert_allclose(np.median(at_50.position["speed"]), 0.5, rtol=1e-3)
+    native = motion_statistics(demos, rate=50.0, learning_rate=None, smoothing_window=0)[0]
+    assert native.dt == 0.02

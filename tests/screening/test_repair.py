@@ -1,5 +1,7 @@
 """Tracking glitches: found (keytraj.preprocessing.spike_mask), interpolated over
 (repair_spikes) and repaired per demonstration (keytraj.screening.repair_demonstrations)."""
+import warnings
+
 import numpy as np
 import pytest
 
@@ -52,3 +54,41 @@ def test_repair_demonstrations_warns_once_and_fixes_the_glitch():
     assert err < 5.0  # the jumps were 100 mm
     for i in set(range(3)) - set(fs.bad):
         assert out[i] is demos[i]
+
+
+def test_repair_demonstrations_window_frames_and_angles():
+    """The running median spans SPIKE_HALF_WINDOW seconds at the file's own median step;
+    the warning counts the repaired frames; an angle column is repaired on its
+    continuous branch and wrapped back; files too short, or without positions, are kept."""
+    from keytraj.io import Demonstration
+    from keytraj.preprocessing import SPIKE_HALF_WINDOW
+
+    rate = 250.0
+    t = np.arange(1000) / rate
+    yaw = np.angle(np.exp(1j * (3.0 + 0.5 * t)))          # wraps through +-pi
+    x = np.c_[50 * np.sin(t), 50 * np.cos(t), 10 * t, yaw]
+    bad = x.copy()
+    bad[500:502, :3] += 80.0
+    bad[500:502, 3] = np.angle(np.exp(1j * (bad[500:502, 3] + 1.0)))
+    d = Demonstration(t, bad, ("x", "y", "z", "yaw"), "dir/w.csv", "mm")
+    with pytest.warns(KeytrajWarning, match=r"^repaired tracking glitches by linear "
+                                            r"interpolation: w\.csv \((\d+) frames\)$") as rec:
+        (out,) = repair_demonstrations([d])
+    expected_rows = repair_spikes(t, bad, [0, 1, 2],
+                                  half_window=round(SPIKE_HALF_WINDOW * rate))[1]
+    n = int(str(rec[0].message).split("(")[1].split()[0])
+    assert n == int(expected_rows.sum()) >= 2
+    np.testing.assert_allclose(out.data[~expected_rows], bad[~expected_rows])
+    np.testing.assert_allclose(out.data[expected_rows, :3], x[expected_rows, :3], atol=0.5)
+    assert np.all(np.abs(out.data[:, 3]) <= np.pi)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (out.data[expected_rows, 3]
+                                                      - x[expected_rows, 3]))), 0.0,
+                               atol=0.01)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert repair_demonstrations([d], warn=False)[0].data[500, 0] == pytest.approx(
+            x[500, 0], abs=0.5)
+        short = Demonstration(t[:2], bad[:2], d.columns, "s.csv", "mm")
+        angles = Demonstration(t, bad[:, 3:], ("yaw",), "a.csv", None)
+        kept = repair_demonstrations([short, angles])
+    assert kept[0] is short and kept[1] is angles

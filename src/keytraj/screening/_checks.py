@@ -19,6 +19,7 @@ import numpy as np
 
 from .._validation import KeytrajWarning, check_int
 from ._motion import _as_raw, _split_columns, derivative_magnitudes
+from ._result import format_significant
 from ._rules import tempo_corrected, upper_outliers
 
 #: The checks of :func:`consistency_checks`, with what each measures.  All are
@@ -123,11 +124,17 @@ def _longest_run(mask: np.ndarray) -> int:
 
 
 def _fmt_length(value, units):
+    """A length in words, with three significant digits: ``"37.2 mm"``.
+
+    In metres, lengths below 1 m are given in mm; without units, in "position units".
+    """
     if units == "m":
-        return f"{value * 1000:.0f} mm" if abs(value) < 1 else f"{value:.2f} m"
+        if abs(value) < 1:
+            return f"{format_significant(value * 1000)} mm"
+        return f"{format_significant(value)} m"
     if units == "mm":
-        return f"{value:.0f} mm"
-    return f"{value:.3g} (position units)"
+        return f"{format_significant(value)} mm"
+    return f"{format_significant(value)} (position units)"
 
 
 def path_measures(positions) -> dict:

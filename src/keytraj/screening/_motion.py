@@ -100,12 +100,18 @@ def derivative_magnitudes(X, dt: float) -> dict:
     return out
 
 
-def _preprocess(raw, rate, smoothing_window):
-    """The learner's step 1: uniform, filled, unwrapped, smoothed; returns (demos, dt)."""
+def _preprocess(raw, rate, learning_rate, smoothing_window):
+    """The learner's step 1: uniform, filled, unwrapped, smoothed; returns (demos, dt).
+
+    The uniform rate is the learner's: ``learning_rate``; if None, ``rate``; if None
+    too, the median rate of the recordings.
+    """
     from ..preprocessing import preprocess_demonstrations
 
     if rate is not None:
         rate = check_float(rate, "rate", min_value=0.0, min_inclusive=False)
+    if learning_rate is not None:
+        rate = check_float(learning_rate, "learning_rate", min_value=0.0, min_inclusive=False)
     demos, rate = preprocess_demonstrations(raw, rate=rate, smoothing_window=smoothing_window)
     return demos, 1.0 / rate
 
@@ -118,8 +124,14 @@ def _as_raw(demos, times, columns, rate):
 
 
 def motion_statistics(demos, *, times=None, columns=None, rate=None,
+                      learning_rate: float | None = 100.0,
                       smoothing_window: int = 10) -> list[MotionSamples]:
     """Speed, acceleration and jerk magnitudes of every demonstration (Fig. 5).
+
+    The demonstrations are resampled as :class:`keytraj.learner.TrajectoryLearner`
+    resamples them for learning, so the magnitudes are those of the samples the
+    learner learns from (finite differences of irregular raw samples would give
+    other, larger accelerations and jerks).
 
     Parameters
     ----------
@@ -131,10 +143,15 @@ def motion_statistics(demos, *, times=None, columns=None, rate=None,
     columns : sequence of str, optional
         Column names of plain arrays; default ``x0, x1, ...`` (all positions).
     rate : float, optional
-        The uniform rate (Hz) to resample to; default the median rate of the
-        recordings, as the learner does.
+        The rate (Hz) of plain arrays without ``times`` (default 100), as the
+        learner's ``rate``.
+    learning_rate : float or None, default 100
+        The uniform rate (Hz) to resample to: the learner's ``learning_rate``.
+        ``None``: ``rate``, or the median rate of the recordings when ``rate`` is
+        None too, as the learner does with ``learning_rate=None``.
     smoothing_window : int, default 10
-        Gaussian smoothing window (samples), as the learner's; 0 or 1 disables it.
+        Gaussian smoothing window (samples at ``learning_rate``), as the learner's;
+        0 or 1 disables it.
 
     Returns
     -------
@@ -143,7 +160,7 @@ def motion_statistics(demos, *, times=None, columns=None, rate=None,
     """
     smoothing_window = check_int(smoothing_window, "smoothing_window", min_value=0)
     raw = _as_raw(demos, times, columns, rate)
-    data, dt = _preprocess(raw, rate, smoothing_window)
+    data, dt = _preprocess(raw, rate, learning_rate, smoothing_window)
     return _samples(raw, data, dt)
 
 

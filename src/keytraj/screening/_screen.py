@@ -23,13 +23,18 @@ PAPER_AT_SPEED = 2.0
 
 
 def screen(demos, *, groups=None, times=None, columns=None, rate=None,
+           learning_rate: float | None = 100.0,
            smoothing_window: int = 10, criteria=("jerk", "roughness"),
            threshold: float = 3.5, min_ratio: float | None = None,
            checks: bool = True) -> ScreeningResult:
     """Screen the demonstrations (or demonstrators) for inconsistency (Section V-A).
 
-    For every unit (a demonstration, or a group of them when ``groups`` is
-    given) the samples of all its demonstrations are pooled, as the paper pools
+    The demonstrations are resampled at the learner's ``learning_rate`` (100 Hz by
+    default) and smoothed as the learner does, so the speeds, accelerations and
+    jerks are those of the samples the learner learns from, in the demonstrations'
+    units (``result.length_unit``, per s, s^2, s^3).  For every unit (a
+    demonstration, or a group of them when ``groups`` is given) the samples of
+    all its demonstrations are pooled, as the paper pools
     each subject's trajectories for Fig. 5, and summarised (median, quartiles,
     95th percentile, max).  A unit is flagged when, for at least one of the
     ``criteria``, its value is an upper outlier across units by
@@ -77,8 +82,14 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
     :func:`keytraj.preprocessing.spike_mask`) get a reason too, but they are
     not outliers: they are repaired (:func:`repair_demonstrations`,
     ``learn --repair-spikes``).  Every outlier gets its reasons in words in
-    ``result.reasons``.  With fewer than 3 units nothing can be flagged and a
-    :class:`~keytraj.KeytrajWarning` says so.
+    ``result.reasons``.  With fewer than 3 units the paper's rule cannot flag
+    any, and a :class:`~keytraj.KeytrajWarning` says so: with 2 groups of 3 or
+    more demonstrations the per-demonstration checks still run (the warning says
+    that too), with fewer than 3 demonstrations nothing can be flagged.
+
+    Flagged is not dropped: ``result.outliers`` are what the screening found;
+    a run drops them only when asked (``learn --drop-outliers``), and
+    :meth:`ScreeningResult.outcome` states both.
 
     Parameters
     ----------
@@ -87,8 +98,9 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
     groups : sequence of hashable, optional
         One label per demonstration (e.g. from :func:`group_labels`); flagged
         groups have all their demonstrations listed as outliers.
-    times, columns, rate, smoothing_window
-        See :func:`motion_statistics`.
+    times, columns, rate, learning_rate, smoothing_window
+        See :func:`motion_statistics`: ``learning_rate`` is the learner's (default
+        100 Hz), ``rate`` only the rate of plain arrays without ``times``.
     criteria : str or sequence of str, default ("jerk", "roughness")
         Names from :data:`CRITERIA`, optionally prefixed ``"orientation."``.
     threshold : float, default 3.5
@@ -106,20 +118,20 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
     raw = _as_raw(demos, times, columns, rate)
     from ..preprocessing import gaussian_smooth
 
-    unsmoothed, dt = _preprocess(raw, rate, 0)
+    unsmoothed, dt = _preprocess(raw, rate, learning_rate, 0)
     data = [gaussian_smooth(x, smoothing_window) for x in unsmoothed]  # the learner's order
     result = _new_result(_samples(raw, data, dt), groups, parsed, threshold, min_ratio)
-    if len(result.units) < 3:
-        warnings.warn(f"screening needs at least 3 demonstrations or groups to flag "
-                      f"outliers, got {len(result.units)}; nothing was flagged.",
-                      KeytrajWarning, stacklevel=2)
+    result.rate = 1.0 / dt
+    result.length_unit = _length_units(demos)
+    if not result.rule["applied"]:
+        warnings.warn(_too_few_units(result, checks), KeytrajWarning, stacklevel=2)
     _apply_paper_rule(result, parsed, _speeds_for_tempo(result, checks), threshold, min_ratio)
     reasons = _paper_reasons(result, parsed)
     if checks:
         result.demo_stats = _demo_stats(result)
         if len(result.sources) >= 3:
             _apply_checks(result, raw, data, unsmoothed, dt, threshold, reasons,
-                          _length_units(demos), smoothing_window)
+                          result.length_unit, smoothing_window)
     _collect_outliers(result, reasons)
     return result
 
@@ -178,7 +190,8 @@ def _new_result(samples, groups, parsed, threshold, min_ratio):
                                                 "statistic": "median per unit; roughness "
                                                 "= median|jerk| / median|acceleration|",
                                                 "threshold": threshold,
-                                                "min_ratio": min_ratio})
+                                                "min_ratio": min_ratio,
+                                                "applied": len(units) >= 3})
     for u in units:
         result.statistics[u] = _unit_statistics(result, u)
     return result
@@ -194,6 +207,19 @@ def _unit_statistics(result, unit):
                                          / max(entry[block]["acceleration"]["median"],
                                                np.finfo(float).tiny))
     return entry
+
+
+def _too_few_units(result, checks):
+    """The warning when the paper's rule has fewer than 3 units to compare."""
+    n_units, n_demos = len(result.units), len(result.sources)
+    if result.groups is None or not checks or n_demos < 3:
+        return (f"screening needs at least 3 demonstrations or groups to flag outliers, "
+                f"got {n_units}; nothing was flagged.")
+    names = ", ".join(result.units)
+    return (f"screening by group needs at least 3 groups to compare the demonstrators, "
+            f"got {n_units} ({names}): no group is flagged for its motion; the "
+            f"{n_demos} demonstrations are still checked one by one (path, glitches, "
+            f"pauses).")
 
 
 def _speeds_for_tempo(result, checks):

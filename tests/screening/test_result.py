@@ -1,0 +1,117 @@
+"""ScreeningResult (keytraj.screening._result): units and significant digits in the table,
+and what was flagged kept apart from what a run dropped."""
+import json
+
+import numpy as np
+import pytest
+
+from keytraj.datasets import faulty_panel
+from keytraj.screening import screen
+from keytraj.screening._result import format_significant
+
+from .cases import as_demonstrations
+
+
+@pytest.mark.parametrize("value, text", [
+    (0.04, "0.0400"), (0.0412, "0.0412"), (0.6, "0.600"), (-0.037, "-0.0370"),
+    (10.74, "10.7"), (10.75, "10.8"), (99.96, "100"), (999.4, "999"), (999.6, "1000"),
+    (1142.4, "1142"), (34352.4, "34352"), (1e-4, "0.000100"), (9.4e-5, "9.40e-05"),
+    (2.5e9, "2.50e+09"), (0.0, "0"), (np.float64(1.5), "1.50"),
+    (float("inf"), "inf"), (float("nan"), "nan"),
+])
+def test_format_significant_by_hand(value, text):
+    assert format_significant(value) == text
+
+
+def test_format_significant_never_shows_a_nonzero_value_as_zero():
+    for v in np.geomspace(1e-12, 1e12, 97):
+        for sign in (1, -1):
+            text = format_significant(sign * v)
+            assert float(text) != 0.0
+            assert float(text) == pytest.approx(sign * v, rel=5e-3)
+    assert format_significant(0.04321, digits=2) == "0.043"
+    assert format_significant(7.0, digits=1) == "7"
+
+
+@pytest.fixture(scope="module")
+def stopped_in_metres():
+    """6 demonstrations in metres (the mm set / 1000); demonstration 4 stops at 60 %."""
+    fs = faulty_panel("stopped", "severe", n_subjects=3, demos_per_subject=2,
+                      duration_scale=0.3, random_state=1)
+    s = fs.set
+    demos = as_demonstrations(s, "dir/p_{}.csv")
+    for d in demos:
+        d.data[:, :3] /= 1000.0
+        d.units = "m"
+    return screen(demos), fs.bad, demos
+
+
+def test_table_states_the_units_and_the_rate(stopped_in_metres):
+    res, _, _ = stopped_in_metres
+    assert res.rate == 100.0 and res.length_unit == "m"
+    lines = res.format_table().splitlines()
+    assert lines[1].split() == ["[m/s]", "[m/s^2]", "[m/s^2]", "[m/s^3]", "[m/s^3]",
+                                "[m/s^3]", "[1/s]"]
+    assert "derivatives at 100 Hz, the learning rate" in res.format_table()
+    # every value has 3 significant digits in m: a median speed of about 0.1 m/s is not 0
+    row = lines[3].split()
+    speed = res.statistics[res.units[0]]["position"]["speed"]["median"]
+    assert 0.01 < speed < 1 and row[2] == format_significant(speed)
+    assert float(row[2]) == pytest.approx(speed, rel=5e-3)
+    doc = json.loads(json.dumps(res.to_dict()))
+    assert doc["rate"] == 100.0 and doc["length_unit"] == "m"
+    assert doc["quantity_units"]["position"] == {"speed": "m/s", "acceleration": "m/s^2",
+                                                 "jerk": "m/s^3", "roughness": "1/s"}
+    assert doc["quantity_units"]["orientation"]["jerk"] == "rad/s^3"
+
+
+def test_quantity_unit_without_known_units_and_bad_names(stopped_in_metres):
+    res, _, _ = stopped_in_metres
+    assert res.quantity_unit("acceleration", "orientation") == "rad/s^2"
+    plain = screen([np.c_[np.arange(50.0), np.arange(50.0) ** 1.5]] * 3, checks=False)
+    assert plain.length_unit is None and plain.quantity_unit("speed") == "units/s"
+    with pytest.raises(ValueError, match=r"quantity should be one of .*got 'snap'"):
+        res.quantity_unit("snap")
+    with pytest.raises(ValueError, match=r"block 'position' or 'orientation', got "
+                                         r"'speed', 'angle'"):
+        res.quantity_unit("speed", "angle")
+
+
+def test_flagged_is_not_dropped(stopped_in_metres):
+    """For a run that did not drop the outliers, the result says they were flagged and
+    learned from; for one that dropped them, which; screen alone says only flagged."""
+    res, bad, _ = stopped_in_metres
+    src = res.sources
+    flagged = [src[i] for i in bad]
+    assert res.outliers == flagged
+    assert res.outcome() == {"flagged": flagged, "dropped": None, "learned_from": None,
+                             "flagged_learned_from": None}
+    assert res.outcome([]) == {"flagged": flagged, "dropped": [], "learned_from": src,
+                               "flagged_learned_from": flagged}
+    by_index = res.outcome(list(bad))
+    assert by_index == res.outcome(flagged)
+    assert by_index["dropped"] == flagged and by_index["flagged_learned_from"] == []
+    assert by_index["learned_from"] == [s for s in src if s not in flagged]
+    assert res.format_outcome() == [f"flagged as inconsistent: {flagged[0]}"]
+    assert res.format_outcome([])[1] == (
+        "dropped before learning: none (all 6 learned from, the 1 flagged included; "
+        "learn --drop-outliers drops them)")
+    assert res.format_outcome(list(bad))[1] == (
+        f"dropped before learning: {flagged[0]} (1 of 6; learned from 5)")
+    assert json.loads(json.dumps(res.to_dict()))["dropped"] is None
+    assert res.to_dict(dropped=list(bad))["dropped"] == flagged
+    assert res.to_dict(dropped=[])["outliers"] == flagged
+    with pytest.raises(ValueError, match=r"indices into the 6 sources, got 6"):
+        res.outcome([6])
+    with pytest.raises(ValueError, match=r"indices or sources of the screened "
+                                         r"demonstrations, got 'other\.csv'"):
+        res.outcome(["other.csv"])
+
+
+def test_nothing_flagged_nothing_dropped():
+    s = faulty_panel("clean", n_subjects=3, demos_per_subject=1, duration_scale=0.3,
+                     random_state=2).set
+    res = screen(s.demonstrations, times=s.times, columns=s.columns)
+    assert res.format_outcome() == ["flagged as inconsistent: none"]
+    assert res.format_outcome([]) == ["flagged as inconsistent: none",
+                                      "dropped before learning: none (all 3 learned from)"]
