@@ -310,3 +310,41 @@ def test_glitch_reason_counts_the_frames():
         assert res.reasons[src][0].startswith(f"tracking glitch: {n} frames up to ")
         assert res.reasons[src][0].endswith(" mm off the path (repairable: learn "
                                             "--repair-spikes)")
+
+
+def test_glitches_are_found_at_the_recording_rate():
+    """A 400 Hz tracker's glitch of 1-3 samples: resampling at the 100 Hz learning rate
+    would step over most of it, so glitches are found at the recording rate: the same
+    frames as when screening at 400 Hz, every bad demonstration named."""
+    fs = faulty_panel("glitch", "moderate", n_subjects=3, demos_per_subject=2,
+                      duration_scale=0.3, rate=400.0, random_state=0)
+    s = fs.set
+    res = screen(s.demonstrations, times=s.times, columns=s.columns)
+    native = screen(s.demonstrations, times=s.times, columns=s.columns, learning_rate=None,
+                    smoothing_window=40)
+    assert res.rate == 100.0 and native.rate == 400.0
+    bad = {res.sources[i] for i in fs.bad}
+    assert set(res.spikes) == set(native.spikes) == bad
+    assert res.spikes == native.spikes
+    assert res.outliers == [] and set(res.reasons) == bad
+
+
+def test_glitch_frames_map_onto_the_screening_rate():
+    """The frames interpolated over at the screening rate are those a recording-rate
+    spike frame falls on: at equal rates the spike frames themselves, at 400 -> 100 Hz
+    the frame k / 4 for a spike frame k that is a multiple of 4, and none otherwise."""
+    from keytraj.preprocessing import as_demonstration_arrays
+    from keytraj.screening._screen import _glitches
+
+    t = np.arange(4000) / 400.0
+    x = np.c_[100 * np.sin(t), 100 * np.cos(t), 10 * t]
+    spiky = x.copy()
+    spiky[[1200, 2001], 0] += 60.0
+    raw = as_demonstration_arrays([spiky, x, x], times=[t] * 3, columns=("x", "y", "z"))
+    at_100 = [u[::4] for u in (spiky, x, x)]
+    (frames, top, ratio, bad), clean, _ = _glitches(raw, None, at_100, 100.0, ("x", "y", "z"))
+    assert frames == 2 and top == pytest.approx(60.0, rel=0.01) and ratio > 5.0
+    assert np.flatnonzero(bad).tolist() == [300]
+    assert clean == (0, 0.0, clean[2], None)
+    (frames, _, _, bad), *_ = _glitches(raw, None, [spiky, x, x], 400.0, ("x", "y", "z"))
+    assert frames == 2 and np.flatnonzero(bad).tolist() == [1200, 2001]

@@ -121,3 +121,25 @@ def test_learn_warns_in_one_line_before_fitting_on_the_peg_set(monkeypatch, tmp_
     named = {f"data_demo_a_{k}.dat" for k in range(1, 7)}
     assert all(n in lines[0] for n in named)
     assert "a_7" not in lines[0] and "data_demo_b" not in lines[0]
+
+
+def test_screen_by_two_groups_on_the_peg_set_says_one_thing():
+    """`keytraj screen peg/*.dat --group '_([ab])_'`: one warning that the groups cannot
+    be compared but the demonstrations are still checked, and a table that lists what
+    those checks flagged as such, not "nothing was flagged" then a list of outliers."""
+    files = peg_files()
+    if not files:
+        pytest.skip(PEG_MISSING)
+    res = invoke(["screen", *files, "--group", "_([ab])_"])
+    assert res.exit_code == 0, res.output
+    warns = [ln for ln in res.stderr.splitlines() if ln.startswith("keytraj: warning:")]
+    assert len(warns) == 1 and "nothing was flagged" not in warns[0]
+    assert "got 2 (a, b): no group is flagged for its motion" in warns[0]
+    out = res.stdout.splitlines()
+    flagged = [ln for ln in out if ln.startswith("flagged as inconsistent: ")]
+    assert len(flagged) == 1 and flagged[0].endswith("(by the per-demonstration checks)")
+    assert [Path(f).name for f in files if f"{Path(f).name}" in flagged[0]] == [
+        f"data_demo_a_{k}.dat" for k in range(1, 7)]
+    assert not any(ln.startswith("outliers:") for ln in out)
+    assert any(ln.startswith("rule: ") and ln.endswith("not applied: 2 groups, it needs "
+                                                       "at least 3") for ln in out)

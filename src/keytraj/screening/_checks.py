@@ -226,26 +226,37 @@ def _reason(name, value, ratio, demo, measures, units, what):
     return f"{name} {ratio:.1f}x the median"
 
 
-def _demo_measures(smoothed, raw_uniform, dt, pos, ang, smoothing_window):
+def _demo_measures(smoothed, raw_uniform, dt, pos, ang, smoothing_window, glitches=None):
     """Per-demonstration motion, spike, jump and pause measures.
 
-    Spikes are found on the unsmoothed samples first; a demonstration with
-    spikes has its motion measures taken after interpolating over them (and
-    smoothing again), so that a glitch counts as a glitch only.
+    A demonstration with spikes has its motion and jump measures taken after
+    interpolating over them (and smoothing again), so that a glitch counts as a
+    glitch only.  ``glitches`` (one per demonstration, see :func:`consistency_checks`)
+    gives spikes found elsewhere and the frames to interpolate over; without it the
+    spikes are found on ``raw_uniform``.
     """
     from ..preprocessing import SPIKE_HALF_WINDOW, _interpolate_rows, gaussian_smooth, spike_mask
 
     out = []
     half = max(1, int(round(SPIKE_HALF_WINDOW / dt)))
-    for x, u in zip(smoothed, raw_uniform):
+    for m, (x, u) in enumerate(zip(smoothed, raw_uniform)):
         up = u[:, pos]
-        if up.shape[0] >= 3:
-            mask, resid, scale = spike_mask(up, half_window=half)
+        rows = np.arange(up.shape[0], dtype=float)
+        if glitches is not None:
+            frames, spike_max, spike_ratio, bad = glitches[m]
         else:
-            mask, resid, scale = np.zeros(up.shape[0], bool), np.zeros(up.shape[0]), 1.0
-        frames = np.arange(up.shape[0], dtype=float)
-        if mask.any() and not mask.all():
-            x = gaussian_smooth(_interpolate_rows(frames, u, mask), smoothing_window)
+            if up.shape[0] >= 3:
+                mask, resid, scale = spike_mask(up, half_window=half)
+            else:
+                mask, resid, scale = np.zeros(up.shape[0], bool), np.zeros(up.shape[0]), 1.0
+            frames = int(mask.sum())
+            spike_max = float(resid[mask].max()) if mask.any() else 0.0
+            spike_ratio = float(resid.max() / scale) if resid.size else 0.0
+            bad = mask if mask.any() and not mask.all() else None
+        clean = up
+        if bad is not None:
+            x = gaussian_smooth(_interpolate_rows(rows, u, bad), smoothing_window)
+            clean = _interpolate_rows(rows, up, bad)
         p = x[:, pos]
         m = derivative_magnitudes(p, dt)
         d = {"jerk_p99_ratio": _tail(m["jerk"]), "path_length": _path_length(p),
@@ -254,11 +265,10 @@ def _demo_measures(smoothed, raw_uniform, dt, pos, ang, smoothing_window):
         if ang.size:
             mo = derivative_magnitudes(x[:, ang], dt)
             d["ori_jerk_p99_ratio"] = d["orientation_jerk_tail"] = _tail(mo["jerk"])
-        d["spike_frames"] = int(mask.sum())
-        d["spike_max"] = float(resid[mask].max()) if mask.any() else 0.0
-        d["spike_ratio"] = float(resid.max() / scale) if resid.size else 0.0
+        d["spike_frames"] = int(frames)
+        d["spike_max"] = float(spike_max)
+        d["spike_ratio"] = float(spike_ratio)
         # jumps on the path with its spikes taken out
-        clean = _interpolate_rows(frames, up, mask) if mask.any() and not mask.all() else up
         steps = np.sqrt(np.sum(np.diff(clean, axis=0) ** 2, axis=1))
         p95 = max(float(np.percentile(steps, 95)), np.finfo(float).tiny) if steps.size else 1.0
         d["max_jump"] = float(steps.max()) if steps.size else 0.0
@@ -274,7 +284,7 @@ def _demo_measures(smoothed, raw_uniform, dt, pos, ang, smoothing_window):
 
 
 def consistency_checks(smoothed, raw_uniform, dt, columns, *, units=None,
-                       threshold: float = 3.5, smoothing_window: int = 10):
+                       threshold: float = 3.5, smoothing_window: int = 10, glitches=None):
     """Apply :func:`upper_outliers` to every check of :data:`CHECKS`, per demonstration.
 
     Parameters
@@ -282,7 +292,8 @@ def consistency_checks(smoothed, raw_uniform, dt, columns, *, units=None,
     smoothed : list of ndarray (N_m, D)
         The learner's preprocessed demonstrations (uniform, filled, smoothed).
     raw_uniform : list of ndarray (N_m, D)
-        The same without smoothing (spikes are found there).
+        The same without smoothing (spikes are found there when ``glitches`` is
+        not given).
     dt : float
         Their sampling period (s).
     columns : sequence of str
@@ -291,6 +302,13 @@ def consistency_checks(smoothed, raw_uniform, dt, columns, *, units=None,
     threshold : float, default 3.5
     smoothing_window : int, default 10
         The window ``smoothed`` was made with (to smooth again after a repair).
+    glitches : list, optional
+        Per demonstration, the tracking glitches found at another rate (what
+        :func:`~keytraj.screening.screen` does: at the recordings' own rate), as
+        ``(frames, max_offset, ratio, bad)``: the number of spike frames, the
+        largest offset from the median path, the largest offset over the p95
+        step, and the frames of ``raw_uniform`` to interpolate over (None: none).
+        By default the spikes are found on ``raw_uniform``, at its rate.
 
     Returns
     -------
@@ -304,7 +322,8 @@ def consistency_checks(smoothed, raw_uniform, dt, columns, *, units=None,
         Per demonstration, the number of spike frames found.
     """
     pos, ang = _split_columns(columns)
-    measures = _demo_measures(smoothed, raw_uniform, dt, pos, ang, smoothing_window)
+    measures = _demo_measures(smoothed, raw_uniform, dt, pos, ang, smoothing_window,
+                              glitches)
     paths = path_measures([d.pop("_smoothed")[:, pos] for d in measures])
     reasons = [[] for _ in smoothed]
     scores = {}

@@ -101,7 +101,7 @@ def derivative_magnitudes(X, dt: float) -> dict:
 
 
 def _preprocess(raw, rate, learning_rate, smoothing_window):
-    """The learner's step 1: uniform, filled, unwrapped, smoothed; returns (demos, dt).
+    """The learner's step 1: uniform, filled, unwrapped, smoothed; returns (demos, rate).
 
     The uniform rate is the learner's: ``learning_rate``; if None, ``rate``; if None
     too, the median rate of the recordings.
@@ -113,7 +113,7 @@ def _preprocess(raw, rate, learning_rate, smoothing_window):
     if learning_rate is not None:
         rate = check_float(learning_rate, "learning_rate", min_value=0.0, min_inclusive=False)
     demos, rate = preprocess_demonstrations(raw, rate=rate, smoothing_window=smoothing_window)
-    return demos, 1.0 / rate
+    return demos, rate
 
 
 def _as_raw(demos, times, columns, rate):
@@ -160,8 +160,8 @@ def motion_statistics(demos, *, times=None, columns=None, rate=None,
     """
     smoothing_window = check_int(smoothing_window, "smoothing_window", min_value=0)
     raw = _as_raw(demos, times, columns, rate)
-    data, dt = _preprocess(raw, rate, learning_rate, smoothing_window)
-    return _samples(raw, data, dt)
+    data, used = _preprocess(raw, rate, learning_rate, smoothing_window)
+    return _samples(raw, data, 1.0 / used)
 
 
 def _samples(raw, data, dt) -> list[MotionSamples]:

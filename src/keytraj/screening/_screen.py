@@ -9,7 +9,7 @@ import numpy as np
 
 from .._validation import KeytrajWarning, check_float, check_int
 from ._checks import _GLITCH, CHECK_LIMITS, _jerk_reason, _jerk_tail_rule, consistency_checks
-from ._motion import QUANTITIES, _as_raw, _preprocess, _samples, _summary
+from ._motion import QUANTITIES, _as_raw, _preprocess, _samples, _split_columns, _summary
 from ._result import ScreeningResult
 from ._rules import robust_outliers, tempo_corrected
 
@@ -118,10 +118,11 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
     raw = _as_raw(demos, times, columns, rate)
     from ..preprocessing import gaussian_smooth
 
-    unsmoothed, dt = _preprocess(raw, rate, learning_rate, 0)
+    unsmoothed, used = _preprocess(raw, rate, learning_rate, 0)
+    dt = 1.0 / used
     data = [gaussian_smooth(x, smoothing_window) for x in unsmoothed]  # the learner's order
     result = _new_result(_samples(raw, data, dt), groups, parsed, threshold, min_ratio)
-    result.rate = 1.0 / dt
+    result.rate = used
     result.length_unit = _length_units(demos)
     if not result.rule["applied"]:
         warnings.warn(_too_few_units(result, checks), KeytrajWarning, stacklevel=2)
@@ -130,7 +131,7 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
     if checks:
         result.demo_stats = _demo_stats(result)
         if len(result.sources) >= 3:
-            _apply_checks(result, raw, data, unsmoothed, dt, threshold, reasons,
+            _apply_checks(result, raw, rate, data, unsmoothed, dt, threshold, reasons,
                           result.length_unit, smoothing_window)
     _collect_outliers(result, reasons)
     return result
@@ -305,13 +306,56 @@ def _length_units(demos):
         return None
 
 
-def _apply_checks(result, raw, data, unsmoothed, dt, threshold, reasons, units,
+def _glitches(raw, rate, unsmoothed, used, columns):
+    """Per demonstration ``(frames, max_offset, ratio, bad)`` for the checks.
+
+    Tracking glitches last a few samples of the tracker, which resampling at a lower
+    learning rate can step over; so they are found (:func:`keytraj.preprocessing.
+    spike_mask`, a running median over :data:`~keytraj.preprocessing.SPIKE_HALF_WINDOW`
+    s) on the recordings resampled at their own rate (``rate``, else their median
+    rate), and ``bad`` marks the frames at the screening rate ``used`` that such a
+    spike frame falls on (less than one recording step away): the frames
+    :func:`consistency_checks` interpolates over before measuring the motion.  At
+    equal rates ``bad`` is the spike mask itself.
+    """
+    from ..preprocessing import SPIKE_HALF_WINDOW, median_rate, spike_mask
+
+    native_rate = float(rate) if rate is not None else median_rate(raw)
+    native = unsmoothed
+    if native_rate != used:
+        native, native_rate = _preprocess(raw, native_rate, None, 0)
+    pos, _ = _split_columns(columns)
+    half = max(1, round(SPIKE_HALF_WINDOW * native_rate))
+    out = []
+    for u, x in zip(native, unsmoothed):
+        up = u[:, pos]
+        if up.shape[0] < 3:
+            out.append((0, 0.0, 0.0, None))
+            continue
+        mask, resid, scale = spike_mask(up, half_window=half)
+        bad = None
+        if mask.any() and not mask.all():
+            k = np.flatnonzero(mask).astype(float)
+            j = np.arange(x.shape[0], dtype=float)
+            # |j / used - k / native| < 1 / native, in whole multiples of the rates
+            bad = np.zeros(x.shape[0], dtype=bool)
+            for kk in k:
+                bad |= np.abs(j * native_rate - kk * used) < used
+            if not bad.any() or bad.all():
+                bad = None
+        out.append((int(mask.sum()), float(resid[mask].max()) if mask.any() else 0.0,
+                    float(resid.max() / scale), bad))
+    return out
+
+
+def _apply_checks(result, raw, rate, data, unsmoothed, dt, threshold, reasons, units,
                   smoothing_window):
     """Run :func:`consistency_checks` and add its findings to ``result`` and ``reasons``."""
     sources = result.sources
-    measures, scores, why, spikes = consistency_checks(data, unsmoothed, dt, raw[0].columns,
-                                                       units=units, threshold=threshold,
-                                                       smoothing_window=smoothing_window)
+    measures, scores, why, spikes = consistency_checks(
+        data, unsmoothed, dt, raw[0].columns, units=units, threshold=threshold,
+        smoothing_window=smoothing_window,
+        glitches=_glitches(raw, rate, unsmoothed, result.rate, raw[0].columns))
     if result.groups is not None:
         why = _group_jerk_tails(result, scores, why, threshold, reasons)
     for i, ws in enumerate(why):
