@@ -348,3 +348,22 @@ def test_glitch_frames_map_onto_the_screening_rate():
     assert clean == (0, 0.0, clean[2], None)
     (frames, _, _, bad), *_ = _glitches(raw, None, [spiky, x, x], 400.0, ("x", "y", "z"))
     assert frames == 2 and np.flatnonzero(bad).tolist() == [1200, 2001]
+
+
+def test_pause_reason_gives_seconds_and_percent():
+    """Six L paths at 20 mm/s; one holds still for 5.0 s in the middle (5 of its
+    30 s, 17 %): the reason says how long, and which fraction of the demonstration."""
+    demos = _straight_paths(0.0, "m")
+    x = demos[5].data
+    i = int(np.searchsorted(demos[5].time, 12.5))
+    held = np.vstack([x[:i], np.repeat(x[i:i + 1], 500, axis=0), x[i:]])
+    demos[5] = Demonstration(np.arange(held.shape[0]) * 0.01, held, demos[5].columns,
+                             "d5.csv", "m")
+    res = screen(demos)
+    checks = res.demo_stats["d5.csv"]["checks"]
+    assert checks["pause_s"] == pytest.approx(5.0, abs=0.1)
+    assert checks["pause"] == pytest.approx(5.0 / 30.0, abs=0.005)
+    ratio = res.check_scores["pause"]["ratio"][5]
+    assert (f"still for {checks['pause_s']:.1f} s ({100 * checks['pause']:.0f} % of the "
+            f"demonstration), {ratio:.1f}x the median") in res.reasons["d5.csv"]
+    assert res.outliers == ["d5.csv"]

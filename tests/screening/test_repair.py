@@ -67,9 +67,9 @@ def test_repair_demonstrations_window_frames_and_angles():
     t = np.arange(1000) / rate
     yaw = np.angle(np.exp(1j * (3.0 + 0.5 * t)))          # wraps through +-pi
     x = np.c_[50 * np.sin(t), 50 * np.cos(t), 10 * t, yaw]
-    bad = x.copy()
-    bad[500:502, :3] += 80.0
-    bad[500:502, 3] = np.angle(np.exp(1j * (bad[500:502, 3] + 1.0)))
+    bad = x.copy()              # a glitch where the yaw wraps (3 + 0.5 t = pi at row 70.8)
+    bad[70:72, :3] += 80.0
+    bad[70:72, 3] = np.angle(np.exp(1j * (bad[70:72, 3] + 1.0)))
     d = Demonstration(t, bad, ("x", "y", "z", "yaw"), "dir/w.csv", "mm")
     with pytest.warns(KeytrajWarning, match=r"^repaired tracking glitches by linear "
                                             r"interpolation: w\.csv \((\d+) frames\)$") as rec:
@@ -86,8 +86,8 @@ def test_repair_demonstrations_window_frames_and_angles():
                                atol=0.01)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert repair_demonstrations([d], warn=False)[0].data[500, 0] == pytest.approx(
-            x[500, 0], abs=0.5)
+        assert repair_demonstrations([d], warn=False)[0].data[70, 0] == pytest.approx(
+            x[70, 0], abs=0.5)
         short = Demonstration(t[:2], bad[:2], d.columns, "s.csv", "mm")
         angles = Demonstration(t, bad[:, 3:], ("yaw",), "a.csv", None)
         kept = repair_demonstrations([short, angles])

@@ -115,3 +115,57 @@ def test_nothing_flagged_nothing_dropped():
     assert res.format_outcome() == ["flagged as inconsistent: none"]
     assert res.format_outcome([]) == ["flagged as inconsistent: none",
                                       "dropped before learning: none (all 3 learned from)"]
+
+
+def test_public_signatures():
+    """The public functions take the demonstrations (or values) positionally and every
+    option by keyword only, named as documented."""
+    import inspect
+
+    import keytraj.screening as screening
+
+    positional = {
+        "screen": ["demonstrations"], "motion_statistics": ["demonstrations"],
+        "shared_path_check": ["demonstrations"], "warn_if_paths_differ": ["demonstrations"],
+        "repair_demonstrations": ["demonstrations"], "robust_outliers": ["values"],
+        "upper_outliers": ["values"], "tempo_corrected": ["values", "speeds"],
+        "group_labels": ["paths", "regex"], "shape_distances": ["positions"],
+        "path_measures": ["positions"], "derivative_magnitudes": ["X", "dt"],
+        "consistency_checks": ["smoothed", "raw_uniform", "dt", "columns"],
+    }
+    for name, first in positional.items():
+        params = inspect.signature(getattr(screening, name)).parameters.values()
+        assert [p.name for p in params if p.kind is p.POSITIONAL_OR_KEYWORD] == first, name
+        assert all(p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) for p in params), name
+    with pytest.raises(TypeError):
+        screening.robust_outliers([1.0, 2.0, 3.0], 3.5)
+    with pytest.raises(TypeError):
+        screening.group_labels(["a_s1_.csv"], r"_s(\d)_", False)
+
+
+def test_the_documented_limits():
+    """The rule's constants are the ones docs/screening.md and the docstrings state."""
+    from scipy.stats import norm
+
+    import keytraj.screening as screening
+    from keytraj.screening._rules import _MAD_CONSTANT
+
+    assert _MAD_CONSTANT == pytest.approx(norm.ppf(0.75), abs=5e-5)
+    assert screening.PAPER_AT_SPEED == 2.0 and screening.JERK_TAIL_AT_SPEED == 2.5
+    assert screening.CHECK_LIMITS == {
+        "jerk_tail": (2.5, None), "orientation_jerk_tail": (2.5, None), "jumps": (3.0, None),
+        "shape": (3.0, 0.005), "length": (1.25, None), "start": (3.0, 0.05),
+        "end": (3.0, 0.05), "pause": (3.0, 0.05)}
+    assert set(screening.CHECKS) == set(screening.CHECK_LIMITS) | {"spikes"}
+    assert screening.CRITERIA == ("speed", "acceleration", "jerk", "roughness")
+
+
+def test_length_unit_only_when_every_demonstration_states_the_same(stopped_in_metres):
+    _, _, demos = stopped_in_metres
+    from keytraj.io import Demonstration
+
+    mixed = [Demonstration(d.time, d.data, d.columns, d.source, "mm" if i == 3 else "m")
+             for i, d in enumerate(demos)]
+    assert screen(mixed, checks=False).length_unit is None
+    assert screen(demos, checks=False).length_unit == "m"
+    assert screen([np.asarray(d.data) for d in demos], checks=False).length_unit is None

@@ -18,7 +18,7 @@ from pathlib import PurePath
 import numpy as np
 
 from .._validation import KeytrajWarning, check_int
-from ._motion import _as_raw, _split_columns, derivative_magnitudes
+from ._motion import _as_raw, _common_unit, _split_columns, derivative_magnitudes
 from ._result import format_significant
 from ._rules import tempo_corrected, upper_outliers
 
@@ -360,7 +360,7 @@ def consistency_checks(smoothed, raw_uniform, dt, columns, *, units=None,
     return measures, scores, reasons, [d["spike_frames"] for d in measures]
 
 
-def shared_path_check(demos, *, n_points: int = _SHAPE_POINTS) -> list[tuple[str, str]]:
+def shared_path_check(demonstrations, *, n_points: int = _SHAPE_POINTS) -> list[tuple[str, str]]:
     """Which demonstrations do not follow the others' path (cheap; used before learning).
 
     Positions only (``x, y, z`` or the non-angle columns), every demonstration
@@ -371,7 +371,7 @@ def shared_path_check(demos, *, n_points: int = _SHAPE_POINTS) -> list[tuple[str
 
     Parameters
     ----------
-    demos : list of Demonstration or (N_m, D) arrays
+    demonstrations : list of Demonstration or (N_m, D) arrays
     n_points : int, default 100
 
     Returns
@@ -379,7 +379,7 @@ def shared_path_check(demos, *, n_points: int = _SHAPE_POINTS) -> list[tuple[str
     list of (str, str)
         ``(source or "demo <m>", reason)`` of every inconsistent demonstration.
     """
-    raw = _as_raw(demos, None, None, None)
+    raw = _as_raw(demonstrations, None, None, None)
     pos, _ = _split_columns(raw[0].columns)
     paths, labels = [], []
     for m, r in enumerate(raw):
@@ -392,7 +392,7 @@ def shared_path_check(demos, *, n_points: int = _SHAPE_POINTS) -> list[tuple[str
         labels.append(str(r.source) if r.source is not None else f"demo {m + 1}")
     if len(paths) < 3:
         return []
-    units = getattr(demos[0], "units", None)
+    units = _common_unit(demonstrations)
     meas = path_measures(paths)
     out = {}
     for name in ("shape", "start", "end"):
@@ -405,7 +405,7 @@ def shared_path_check(demos, *, n_points: int = _SHAPE_POINTS) -> list[tuple[str
     return [(labels[i], "; ".join(out[i])) for i in sorted(out)]
 
 
-def warn_if_paths_differ(demos) -> list[str]:
+def warn_if_paths_differ(demonstrations) -> list[str]:
     """Warn in one line when the demonstrations do not share one path.
 
     Calls :func:`shared_path_check`; learning from demonstrations of different
@@ -416,10 +416,11 @@ def warn_if_paths_differ(demos) -> list[str]:
     list of str
         The inconsistent demonstrations' labels (empty: no warning).
     """
-    bad = shared_path_check(demos)
+    bad = shared_path_check(demonstrations)
     if bad:
         names = ", ".join(PurePath(s).name for s, _ in bad)
-        warnings.warn(f"the demonstrations do not share one path: {len(bad)} of {len(demos)} "
+        warnings.warn(f"the demonstrations do not share one path: {len(bad)} of "
+                      f"{len(demonstrations)} "
                       f"({names}) start, end or run elsewhere than the others; their average "
                       "follows none of them (keytraj screen gives the reasons; learn "
                       "--drop-outliers drops them)", KeytrajWarning, stacklevel=2)

@@ -116,6 +116,15 @@ def _preprocess(raw, rate, learning_rate, smoothing_window):
     return demos, rate
 
 
+def _common_unit(demonstrations):
+    """The length unit ("mm", "m") every demonstration states, else None."""
+    try:
+        units = {getattr(d, "units", None) for d in demonstrations}
+    except TypeError:                   # not iterable: the validation will say so
+        return None
+    return units.pop() if len(units) == 1 else None
+
+
 def _as_raw(demos, times, columns, rate):
     from ..preprocessing import as_demonstration_arrays
 
@@ -123,7 +132,7 @@ def _as_raw(demos, times, columns, rate):
                                    rate=100.0 if rate is None else rate)
 
 
-def motion_statistics(demos, *, times=None, columns=None, rate=None,
+def motion_statistics(demonstrations, *, times=None, columns=None, rate=None,
                       learning_rate: float | None = 100.0,
                       smoothing_window: int = 10) -> list[MotionSamples]:
     """Speed, acceleration and jerk magnitudes of every demonstration (Fig. 5).
@@ -135,7 +144,7 @@ def motion_statistics(demos, *, times=None, columns=None, rate=None,
 
     Parameters
     ----------
-    demos : list
+    demonstrations : list
         :class:`keytraj.io.Demonstration` objects or (N_m, D) arrays (at least 2),
         as accepted by :class:`keytraj.learner.TrajectoryLearner`.
     times : list of array-like, optional
@@ -159,7 +168,7 @@ def motion_statistics(demos, *, times=None, columns=None, rate=None,
         One per demonstration, in order.
     """
     smoothing_window = check_int(smoothing_window, "smoothing_window", min_value=0)
-    raw = _as_raw(demos, times, columns, rate)
+    raw = _as_raw(demonstrations, times, columns, rate)
     data, used = _preprocess(raw, rate, learning_rate, smoothing_window)
     return _samples(raw, data, 1.0 / used)
 

@@ -10,7 +10,7 @@ from .._validation import KeytrajWarning
 from ._motion import _split_columns
 
 
-def repair_demonstrations(demos, *, threshold=None, warn: bool = True):
+def repair_demonstrations(demonstrations, *, threshold=None, warn: bool = True):
     """Interpolate over the tracking glitches of every demonstration (``learn --repair-spikes``).
 
     Each demonstration is repaired on its own samples by
@@ -21,7 +21,8 @@ def repair_demonstrations(demos, *, threshold=None, warn: bool = True):
 
     Parameters
     ----------
-    demos : list of Demonstration (or anything with ``time``, ``data``, ``columns``)
+    demonstrations : list of Demonstration (or anything with ``time``, ``data``,
+        ``columns``)
     threshold : float, optional
         Default :data:`keytraj.preprocessing.SPIKE_THRESHOLD`.
     warn : bool, default True
@@ -38,7 +39,7 @@ def repair_demonstrations(demos, *, threshold=None, warn: bool = True):
 
     threshold = SPIKE_THRESHOLD if threshold is None else threshold
     out, notes = [], []
-    for m, d in enumerate(demos):
+    for m, d in enumerate(demonstrations):
         t = np.asarray(d.time, dtype=float)
         x = np.asarray(d.data, dtype=float)
         pos, _ = _split_columns(d.columns)

@@ -9,7 +9,15 @@ import numpy as np
 
 from .._validation import KeytrajWarning, check_float, check_int
 from ._checks import _GLITCH, CHECK_LIMITS, _jerk_reason, _jerk_tail_rule, consistency_checks
-from ._motion import QUANTITIES, _as_raw, _preprocess, _samples, _split_columns, _summary
+from ._motion import (
+    QUANTITIES,
+    _as_raw,
+    _common_unit,
+    _preprocess,
+    _samples,
+    _split_columns,
+    _summary,
+)
 from ._result import ScreeningResult
 from ._rules import robust_outliers, tempo_corrected
 
@@ -22,7 +30,7 @@ CRITERIA = QUANTITIES + ("roughness",)
 PAPER_AT_SPEED = 2.0
 
 
-def screen(demos, *, groups=None, times=None, columns=None, rate=None,
+def screen(demonstrations, *, groups=None, times=None, columns=None, rate=None,
            learning_rate: float | None = 100.0,
            smoothing_window: int = 10, criteria=("jerk", "roughness"),
            threshold: float = 3.5, min_ratio: float | None = None,
@@ -93,7 +101,7 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
 
     Parameters
     ----------
-    demos : list
+    demonstrations : list
         Demonstrations, as for :func:`motion_statistics`.
     groups : sequence of hashable, optional
         One label per demonstration (e.g. from :func:`group_labels`); flagged
@@ -115,7 +123,7 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
     """
     threshold, min_ratio, parsed = _check_rule(criteria, threshold, min_ratio)
     smoothing_window = check_int(smoothing_window, "smoothing_window", min_value=0)
-    raw = _as_raw(demos, times, columns, rate)
+    raw = _as_raw(demonstrations, times, columns, rate)
     from ..preprocessing import gaussian_smooth
 
     unsmoothed, used = _preprocess(raw, rate, learning_rate, 0)
@@ -123,7 +131,7 @@ def screen(demos, *, groups=None, times=None, columns=None, rate=None,
     data = [gaussian_smooth(x, smoothing_window) for x in unsmoothed]  # the learner's order
     result = _new_result(_samples(raw, data, dt), groups, parsed, threshold, min_ratio)
     result.rate = used
-    result.length_unit = _length_units(demos)
+    result.length_unit = _common_unit(demonstrations)
     if not result.rule["applied"]:
         warnings.warn(_too_few_units(result, checks), KeytrajWarning, stacklevel=2)
     _apply_paper_rule(result, parsed, _speeds_for_tempo(result, checks), threshold, min_ratio)
@@ -296,14 +304,6 @@ def _demo_stats(result):
                                 for q in QUANTITIES}
         stats[source] = entry
     return stats
-
-
-def _length_units(demos):
-    """The demonstrations' length unit ("mm", "m") for the reasons, or None."""
-    try:
-        return getattr(demos[0], "units", None)
-    except (TypeError, IndexError, KeyError):
-        return None
 
 
 def _glitches(raw, rate, unsmoothed, used, columns):
