@@ -122,7 +122,7 @@ def test_public_signatures():
     option by keyword only, named as documented."""
     import inspect
 
-    import keytraj.screening as screening
+    from keytraj import screening
 
     positional = {
         "screen": ["demonstrations"], "motion_statistics": ["demonstrations"],
@@ -147,7 +147,7 @@ def test_the_documented_limits():
     """The rule's constants are the ones docs/screening.md and the docstrings state."""
     from scipy.stats import norm
 
-    import keytraj.screening as screening
+    from keytraj import screening
     from keytraj.screening._rules import _MAD_CONSTANT
 
     assert _MAD_CONSTANT == pytest.approx(norm.ppf(0.75), abs=5e-5)
