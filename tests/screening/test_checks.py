@@ -10,7 +10,13 @@ import pytest
 from keytraj._validation import KeytrajWarning
 from keytraj.datasets import FAULT_KINDS, faulty_panel
 from keytraj.io import Demonstration
-from keytraj.screening import screen, shape_distances, shared_path_check, warn_if_paths_differ
+from keytraj.screening import (
+    repair_demonstrations,
+    screen,
+    shape_distances,
+    shared_path_check,
+    warn_if_paths_differ,
+)
 
 from .cases import as_demonstrations
 
@@ -367,3 +373,50 @@ def test_pause_reason_gives_seconds_and_percent():
     assert (f"still for {checks['pause_s']:.1f} s ({100 * checks['pause']:.0f} % of the "
             f"demonstration), {ratio:.1f}x the median") in res.reasons["d5.csv"]
     assert res.outliers == ["d5.csv"]
+
+
+@pytest.mark.parametrize("rate", [100.0, 400.0])
+def test_a_glitch_as_long_as_the_half_window_is_found(rate):
+    """The running median spans SPIKE_HALF_WINDOW (0.04 s) each side, 4 frames at 100 Hz
+    and 16 at 400 Hz: a glitch of 3 frames is found, its frames counted at the
+    recording rate, by screen and by consistency_checks at its own rate (a window of
+    one frame per side would keep it)."""
+    from keytraj.screening import consistency_checks
+
+    t = np.arange(0, 20.0, 1.0 / rate)
+    base = np.c_[100 * np.sin(t), 100 * np.cos(t), 10 * t]
+    n = 3
+    demos = []
+    for i in range(4):
+        x = base.copy()
+        if i == 2:
+            x[len(t) // 2:len(t) // 2 + n] += [60.0, 0.0, 0.0]
+        demos.append(Demonstration(t, x, ("x", "y", "z"), f"s{i}.csv", "mm"))
+    res = screen(demos)
+    assert set(res.spikes) == {"s2.csv"} and res.spikes["s2.csv"] == n
+    uniform = [d.data for d in demos]
+    *_, spikes = consistency_checks(uniform, uniform, 1.0 / rate, ("x", "y", "z"), units="mm",
+                                    smoothing_window=0)
+    assert spikes == [0, 0, n, 0]
+
+
+def test_shared_path_check_takes_a_path_of_two_samples():
+    far = Demonstration(np.arange(2.0), np.array([[0.0, 0.0, 2.0], [0.5, 0.0, 2.0]]),
+                        ("x", "y", "z"), "two.csv", "m")
+    (label, why), = shared_path_check(_straight_paths(0.0, "m")[:5] + [far])
+    assert label == "two.csv" and "path starts 2.00 m away" in why
+
+
+def test_warnings_point_at_the_caller():
+    """Each warning is reported at the line that called the library (stacklevel)."""
+    fs = faulty_panel("glitch", "severe", n_subjects=3, demos_per_subject=1,
+                      duration_scale=0.3, random_state=2)
+    with pytest.warns(KeytrajWarning) as rec:
+        repair_demonstrations(as_demonstrations(fs.set, "d{}.csv"))
+    with pytest.warns(KeytrajWarning) as rec2:
+        warn_if_paths_differ(_straight_paths(0.037, "m"))
+    s = fs.set
+    with pytest.warns(KeytrajWarning) as rec3:
+        screen(s.demonstrations[:2], times=s.times[:2], columns=s.columns)
+    for r in (rec, rec2, rec3):
+        assert [w.filename for w in r] == [__file__]

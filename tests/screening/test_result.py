@@ -16,7 +16,8 @@ from .cases import as_demonstrations
     (0.04, "0.0400"), (0.0412, "0.0412"), (0.6, "0.600"), (-0.037, "-0.0370"),
     (10.74, "10.7"), (10.75, "10.8"), (99.96, "100"), (999.4, "999"), (999.6, "1000"),
     (1142.4, "1142"), (34352.4, "34352"), (1e-4, "0.000100"), (9.4e-5, "9.40e-05"),
-    (2.5e9, "2.50e+09"), (0.0, "0"), (np.float64(1.5), "1.50"),
+    (2.5e9, "2.50e+09"), (1e9, "1.00e+09"), (999999999.0, "999999999"), (0.0, "0"),
+    (np.float64(1.5), "1.50"),
     (float("inf"), "inf"), (float("nan"), "nan"),
 ])
 def test_format_significant_by_hand(value, text):
@@ -169,3 +170,77 @@ def test_length_unit_only_when_every_demonstration_states_the_same(stopped_in_me
     assert screen(mixed, checks=False).length_unit is None
     assert screen(demos, checks=False).length_unit == "m"
     assert screen([np.asarray(d.data) for d in demos], checks=False).length_unit is None
+
+
+def _hand_made_result(**kw):
+    """A result of three demonstrations with round statistics (only the table's fields)."""
+    from keytraj.screening import ScreeningResult
+
+    def st(s, a, ap, j, jp, jpp):
+        return {"speed": {"median": s}, "acceleration": {"median": a, "p95": ap},
+                "jerk": {"median": j, "p95": jp, "p99": jpp}, "roughness": j / a}
+
+    units = ["a.csv", "b.csv", "long_name.csv"]
+    args = dict(  # noqa: C408  (the dataclass's fields, as keywords)
+        samples=[], sources=units, groups=None, units=units,
+        statistics={"a.csv": {"n_demos": 1, "position": st(0.04, 0.6, 2.5, 33.0, 120.0, 250.0)},
+                    "b.csv": {"n_demos": 1, "position": st(0.0412, 0.61, 2.4, 35.5, 118.0,
+                                                           240.0)},
+                    "long_name.csv": {"n_demos": 1, "position": st(0.05, 0.7, 3.1, 99.5, 400.0,
+                                                                   1234.5)}},
+        scores={"a.csv": {"jerk": {"z": -0.5}}, "b.csv": {"jerk": {"z": 0.0}},
+                "long_name.csv": {"jerk": {"z": float("inf")}}},
+        flagged=["long_name.csv"], outliers=["long_name.csv"],
+        rule={"criteria": ["jerk"], "threshold": 3.5, "min_ratio": 1.5, "applied": True},
+        reasons={"long_name.csv": ["median jerk 2.9x the median demonstration's"]},
+        rate=100.0, length_unit="m")
+    args.update(kw)
+    return ScreeningResult(**args)
+
+
+def test_format_table_by_hand():
+    """Every column as wide as its widest cell, the names left-aligned and the numbers
+    right-aligned, three significant digits in the units of the units row, z with two
+    decimals or inf."""
+    expected = """\
+unit           demos  speed med  acc med  acc p95  jerk med  jerk p95  jerk p99  rough  z jerk     flag
+                          [m/s]  [m/s^2]  [m/s^2]   [m/s^3]   [m/s^3]   [m/s^3]  [1/s]
+-------------  -----  ---------  -------  -------  --------  --------  --------  -----  ------  -------
+a.csv              1     0.0400    0.600     2.50      33.0       120       250   55.0   -0.50
+b.csv              1     0.0412    0.610     2.40      35.5       118       240   58.2    0.00
+long_name.csv      1     0.0500    0.700     3.10      99.5       400      1234    142     inf  OUTLIER
+rule: jerk: modified z-score of the log > 3.5 and > 1.5 x the median unit (derivatives at \
+100 Hz, the learning rate; rough = med|j| / med|a|)
+flagged as inconsistent: long_name.csv
+  long_name.csv: median jerk 2.9x the median demonstration's"""
+    assert _hand_made_result().format_table() == expected
+    plain = _hand_made_result(rate=None, length_unit=None, flagged=[], outliers=[],
+                              reasons={}).format_table().splitlines()
+    assert plain[1].split()[0] == "[units/s]" and "derivatives at" not in plain[6]
+    assert plain[-1] == "flagged as inconsistent: none"
+
+
+def test_to_dict_makes_json_values():
+    """inf and -inf as strings, NaN as null, NumPy scalars as Python ones, tuples as
+    lists, keys as strings."""
+    res = _hand_made_result(check_scores={"jumps": {"z": [np.inf, -np.inf, np.nan, 1.5],
+                                                    "flags": (np.bool_(True), False),
+                                                    "n": np.int64(3)}},
+                            spikes={1: np.int64(4)})
+    doc = res.to_dict()
+    assert json.loads(json.dumps(doc)) == doc
+    assert doc["checks"]["jumps"] == {"z": ["inf", "-inf", None, 1.5], "flags": [True, False],
+                                      "n": 3}
+    assert type(doc["checks"]["jumps"]["flags"][0]) is bool
+    assert type(doc["checks"]["jumps"]["n"]) is int
+    assert doc["spikes"] == {"1": 4}
+    assert doc["scores"]["long_name.csv"]["jerk"]["z"] == "inf"
+    assert doc["quantity_units"] == {} and doc["length_unit"] == "m"
+
+
+def test_pooled_without_the_block_is_empty(stopped_in_metres):
+    res, _, _ = stopped_in_metres
+    u = res.units[0]
+    assert res.pooled(u, "jerk").shape == res.samples[0].position["jerk"].shape
+    no_angles = screen([np.c_[np.arange(50.0), np.arange(50.0) ** 1.5]] * 3, checks=False)
+    assert no_angles.pooled(no_angles.units[0], "jerk", "orientation").shape == (0,)

@@ -163,3 +163,11 @@ def test_tempo_corrected_needs_four_values_and_two_speeds():
     np.testing.assert_allclose(tempo_corrected(four, [2.0] * 4), four / 6.0)  # sqrt(4 * 9)
     # 4 values on a power law: the fit removes it
     np.testing.assert_allclose(tempo_corrected(four, [1.0, 2.0, 3.0, 4.0]), 1.0, rtol=1e-12)
+
+
+def test_upper_outliers_zero_spread_gives_signed_infinities():
+    """s = 0: z is +inf above the reference, -inf below it, 0 at it."""
+    _, z, _ = upper_outliers([1.0, 1.0, 1.0, 2.0, 8.0], min_ratio=3.0)
+    assert z.tolist() == [0.0, 0.0, 0.0, np.inf, np.inf]
+    _, z, _ = upper_outliers([0.5, 1.0, 1.0, 1.0, 8.0], min_ratio=3.0)
+    assert z.tolist() == [-np.inf, 0.0, 0.0, 0.0, np.inf]
