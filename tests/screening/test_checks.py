@@ -420,3 +420,40 @@ def test_warnings_point_at_the_caller():
         screen(s.demonstrations[:2], times=s.times[:2], columns=s.columns)
     for r in (rec, rec2, rec3):
         assert [w.filename for w in r] == [__file__]
+
+
+def test_jerk_tail_is_p99_over_the_median():
+    from keytraj.screening._checks import _tail
+
+    x = np.random.default_rng(4).lognormal(size=1000)
+    assert _tail(x) == np.percentile(x, 99) / np.median(x)
+    assert _tail(np.r_[np.zeros(60), np.ones(40)]) == 1.0 / np.finfo(float).tiny
+
+
+def test_shape_reason_gives_the_distance_as_a_percentage():
+    fs = faulty_panel("reversed", "moderate", random_state=3)
+    s = fs.set
+    res = screen(s.demonstrations, times=s.times, columns=s.columns)
+    i = fs.bad[0]
+    value, ratio = (res.check_scores["shape"][k][i] for k in ("values", "ratio"))
+    pct = f"{100 * value:.2g}" if value < 0.1 else f"{100 * value:.0f}"
+    assert (f"DTW distance {ratio:.1f}x the median (does not follow the others' path: {pct} % "
+            "of the path length)") in res.reasons[res.sources[i]]
+
+
+def test_shape_distances_scale_and_points():
+    a = np.c_[np.linspace(0, 1, 11), np.zeros(11)]
+    b = a + [0.0, 0.2]
+    one = shape_distances([a, b], n_points=11, scale=1.0)
+    np.testing.assert_allclose(shape_distances([a, b], n_points=11, scale=2.0), one / 2)
+    # by default the median path length (1.0 here) and 100 points
+    np.testing.assert_allclose(shape_distances([a, b]), one)
+    import inspect
+
+    assert inspect.signature(shape_distances).parameters["n_points"].default == 100
+
+
+def test_shared_path_check_names_plain_arrays_by_position():
+    arrays = [np.asarray(d.data) for d in _straight_paths(0.5, "m")]
+    (label, why), = shared_path_check(arrays)
+    assert label == "demo 6" and "path starts 0.500 (position units) away" in why

@@ -224,3 +224,18 @@ def test_repeated_sources_get_their_position(jerky_demos):
     assert [smp.label for smp in res.samples] == res.sources
     res = screen(d[:3] + same[:1], checks=False)
     assert res.sources == [x.source for x in d[:3]] + ["a.csv"]
+
+
+def test_paper_rule_at_speed_is_the_tempo_corrected_value(jerky_set):
+    """Per demonstration, ``at_speed`` is the value over what a repeated-median fit on
+    the demonstrations' mean speeds predicts, relative to the median of those."""
+    from keytraj.screening import tempo_corrected
+
+    s = jerky_set
+    res = screen(s.demonstrations, times=s.times, columns=s.columns)
+    speeds = np.array([np.mean(smp.position["speed"]) for smp in res.samples])
+    for crit in ("jerk", "roughness"):
+        vals = np.array([res.scores[u][crit]["value"] for u in res.units])
+        corrected = tempo_corrected(vals, speeds)
+        np.testing.assert_allclose([res.scores[u][crit]["at_speed"] for u in res.units],
+                                   corrected / np.median(corrected), rtol=1e-12)
