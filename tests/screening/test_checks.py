@@ -451,9 +451,22 @@ def test_shape_distances_scale_and_points():
     import inspect
 
     assert inspect.signature(shape_distances).parameters["n_points"].default == 100
+    assert shape_distances([a, b], n_points=2, scale=1.0)[0, 1] == pytest.approx(0.1)
+    with pytest.raises(ValueError, match=r"n_points=1 should be >= 2"):
+        shape_distances([a, b], n_points=1)
 
 
 def test_shared_path_check_names_plain_arrays_by_position():
     arrays = [np.asarray(d.data) for d in _straight_paths(0.5, "m")]
     (label, why), = shared_path_check(arrays)
     assert label == "demo 6" and "path starts 0.500 (position units) away" in why
+
+
+def test_very_short_demonstrations_are_screened():
+    """Demonstrations of 2 and 3 samples at the learning rate: no spike test below 3
+    samples (a running median needs them), and no error."""
+    t2, t3 = np.arange(2) / 100.0, np.arange(3) / 100.0
+    demos = [np.c_[t2, t2], np.c_[t2, 2 * t2], np.c_[t3, t3], np.c_[t3, -t3]]
+    res = screen(demos, times=[t2, t2, t3, t3])
+    assert res.spikes == {} and len(res.demo_stats) == 4
+    assert [res.demo_stats[s]["checks"]["spike_frames"] for s in res.sources] == [0] * 4

@@ -92,3 +92,16 @@ def test_repair_demonstrations_window_frames_and_angles():
         angles = Demonstration(t, bad[:, 3:], ("yaw",), "a.csv", None)
         kept = repair_demonstrations([short, angles])
     assert kept[0] is short and kept[1] is angles
+
+
+def test_repair_warning_names_a_demonstration_without_a_source():
+    from keytraj.io import Demonstration
+
+    t = np.arange(400) / 100.0
+    x = np.c_[50 * np.sin(t), 50 * np.cos(t), 10 * t]
+    bad = x.copy()
+    bad[200:202] += 80.0
+    demos = [Demonstration(t, x, ("x", "y", "z"), "a.csv"),
+             Demonstration(t, bad, ("x", "y", "z"), None)]
+    with pytest.warns(KeytrajWarning, match=r"interpolation: demo 2 \(\d+ frames\)$"):
+        repair_demonstrations(demos)

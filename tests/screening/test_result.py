@@ -104,6 +104,9 @@ def test_flagged_is_not_dropped(stopped_in_metres):
     assert res.to_dict(dropped=[])["outliers"] == flagged
     with pytest.raises(ValueError, match=r"indices into the 6 sources, got 6"):
         res.outcome([6])
+    with pytest.raises(ValueError, match=r"indices into the 6 sources, got -1"):
+        res.outcome([-1])
+    assert res.outcome([0])["dropped"] == [src[0]] and res.outcome([5])["dropped"] == [src[5]]
     with pytest.raises(ValueError, match=r"indices or sources of the screened "
                                          r"demonstrations, got 'other\.csv'"):
         res.outcome(["other.csv"])
@@ -145,7 +148,10 @@ def test_public_signatures():
 
 
 def test_the_documented_limits():
-    """The rule's constants are the ones docs/screening.md and the docstrings state."""
+    """The rule's constants and defaults are the ones docs/screening.md and the
+    docstrings state."""
+    import inspect
+
     from scipy.stats import norm
 
     from keytraj import screening
@@ -159,6 +165,17 @@ def test_the_documented_limits():
         "end": (3.0, 0.05), "pause": (3.0, 0.05)}
     assert set(screening.CHECKS) == set(screening.CHECK_LIMITS) | {"spikes"}
     assert screening.CRITERIA == ("speed", "acceleration", "jerk", "roughness")
+    defaults = {
+        "robust_outliers": {"threshold": 3.5, "min_ratio": 1.5},
+        "upper_outliers": {"threshold": 3.5, "floor": None},
+        "screen": {"threshold": 3.5, "min_ratio": None, "criteria": ("jerk", "roughness"),
+                   "smoothing_window": 10, "learning_rate": 100.0, "checks": True},
+        "shape_distances": {"n_points": 100}, "shared_path_check": {"n_points": 100},
+        "consistency_checks": {"threshold": 3.5, "smoothing_window": 10},
+    }
+    for name, want in defaults.items():
+        params = inspect.signature(getattr(screening, name)).parameters
+        assert {k: params[k].default for k in want} == want, name
 
 
 def test_length_unit_only_when_every_demonstration_states_the_same(stopped_in_metres):

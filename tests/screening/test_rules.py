@@ -105,6 +105,7 @@ def test_robust_outliers_with_two_values_flags_nothing():
 
 @pytest.mark.parametrize("bad, match", [
     ([[1.0, 2.0, 3.0]], r"non-empty 1-D array, got shape \(1, 3\)"),
+    (5.0, r"non-empty 1-D array, got shape \(\)"),
     ([], r"non-empty 1-D array, got shape \(0,\)"),
     ([1.0, -1.0, 2.0], r"finite and > 0, got \[1.0, -1.0, 2.0\]"),
     ([1.0, np.nan, 2.0], r"finite and > 0"),
