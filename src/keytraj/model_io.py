@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +32,7 @@ import numpy as np
 from ._runtime.files import atomic_write
 from ._validation import InputError
 
-__all__ = ["save_model", "load_model", "FORMAT_NAME", "FORMAT_VERSION"]
+__all__ = ["save_model", "load_model", "model_file_errors", "FORMAT_NAME", "FORMAT_VERSION"]
 
 FORMAT_NAME = "keytraj-model"
 FORMAT_VERSION = 1
@@ -60,6 +61,16 @@ _OPTIONAL_ARRAYS = (
     "reference_refined_", "reference_key_frames_", "turn_frames_", "cluster_centers_",
 )
 _OPTIONAL_JSON = ("params_", "alignment_stride_", "refine_updates_")
+#: The tube and the frame model (:mod:`keytraj.adaptation`); files written before
+#: them load without, and ``adapt`` recomputes the default frames.
+_ADAPTATION_ARRAYS = (
+    "covariance_", "std_", "frame_poses_", "frame_means_", "frame_covariances_",
+    "frame_rotations_", "frame_rotation_covariances_", "frame_relevance_", "frame_key_times_",
+    "frame_key_weights_", "frame_key_lengths_",
+)
+_ADAPTATION_JSON = ("frame_names_", "position_floor_", "rotation_floor_", "frame_dense_",
+                    "frame_speed_exponent_",
+                    "adaptation_")
 
 
 def _version():
@@ -101,7 +112,7 @@ def save_model(model, path):
     arrays = {}
     for name in _ARRAYS:
         arrays[name] = np.asarray(getattr(model, name))
-    for name in _OPTIONAL_ARRAYS:
+    for name in _OPTIONAL_ARRAYS + _ADAPTATION_ARRAYS:
         if hasattr(model, name):
             arrays[name] = np.asarray(getattr(model, name))
     for name in _RAGGED:
@@ -121,8 +132,8 @@ def save_model(model, path):
         "keytraj_version": _version(),
         "params": _to_builtin(model.get_params()),
         "scalars": {name: _to_builtin(getattr(model, name)) for name in _SCALARS + _JSON},
-        "optional": {name: _to_builtin(getattr(model, name)) for name in _OPTIONAL_JSON
-                     if hasattr(model, name)},
+        "optional": {name: _to_builtin(getattr(model, name))
+                     for name in _OPTIONAL_JSON + _ADAPTATION_JSON if hasattr(model, name)},
         "hmm": {"n_iter_": int(hmm.n_iter_), "converged_": bool(hmm.converged_),
                 "log_likelihood_history_": [float(v) for v in hmm.log_likelihood_history_],
                 "n_iter": int(hmm.n_iter), "tol": float(hmm.tol)},
@@ -182,6 +193,19 @@ def load_model(path, cls):
 
 def _bad(path, message):
     return InputError(f"not a valid keytraj model file: {message}", path=str(path))
+
+
+def _current_params(params, cls, path):
+    """The saved constructor parameters under today's names (older files are read too)."""
+    params = dict(params)
+    for old, new in getattr(cls, "_renamed_params", {}).items():
+        if old in params:
+            params.setdefault(new, params.pop(old))
+    unknown = sorted(set(params) - set(cls._get_param_names()))
+    if unknown:
+        raise _bad(path, f"unknown parameter(s) {', '.join(map(repr, unknown))} in "
+                         "__meta__ 'params'")
+    return params
 
 
 def _check_arrays(npz, meta, path, max_frames):
@@ -280,6 +304,40 @@ def _check_arrays(npz, meta, path, max_frames):
         raise _bad(path, f"'dt_' should be > 0, got {scalars['dt_']!r}")
 
 
+def _check_frame_model(model, path):
+    """The frame model's arrays agree with each other and with the trajectory."""
+    names = model.frame_names_
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise _bad(path, "'frame_names_' should be a list of frame names")
+    model.frame_names_ = tuple(names)
+    need = ("frame_poses_", "frame_means_", "frame_covariances_", "frame_relevance_",
+            "frame_key_times_", "frame_key_weights_")
+    missing = [n for n in need if not hasattr(model, n)]
+    if missing:
+        raise _bad(path, f"the frame model has no {missing[0]!r}")
+    F, (M, D) = len(names), (len(model.lengths_), len(model.columns_))
+    mean = model.frame_means_
+    if mean.ndim != 3 or mean.shape[0] != F:
+        raise _bad(path, f"'frame_means_' should have shape ({F}, K, d), got {mean.shape}")
+    K, d = mean.shape[1:]
+    shapes = {"frame_poses_": (M, F, d + 1, d + 1), "frame_covariances_": (F, K, d, d),
+              "frame_relevance_": (K, F), "frame_key_times_": (K,),
+              "frame_key_weights_": (K,)}
+    if hasattr(model, "frame_rotations_"):
+        shapes.update(frame_rotations_=(F, K, 3, 3), frame_rotation_covariances_=(F, K, 3, 3))
+    if hasattr(model, "frame_key_lengths_"):
+        shapes.update(frame_key_lengths_=(max(K - 1, 0),))
+    n = model.trajectory_.shape[0]
+    if hasattr(model, "covariance_"):
+        shapes.update(covariance_=(n, D, D), std_=(n, D))
+    for name, shape in shapes.items():
+        if getattr(model, name).shape != shape:
+            raise _bad(path, f"{name!r} should have shape {shape}, got "
+                             f"{getattr(model, name).shape}")
+    if not _is_number(getattr(model, "position_floor_", None)):
+        raise _bad(path, "'position_floor_' should be a number")
+
+
 def _is_number(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
@@ -309,10 +367,10 @@ def _read(npz, path, cls):
     if not isinstance(meta.get("params"), dict) or not isinstance(meta.get("hmm"), dict):
         raise _bad(path, "__meta__ 'params' and 'hmm' should be JSON objects")
     _check_arrays(npz, meta, path, resolve_max_frames())
-    model = cls(**meta["params"])
+    model = cls(**_current_params(meta["params"], cls, path))
     for name in _ARRAYS:
         setattr(model, name, npz[name])
-    for name in _OPTIONAL_ARRAYS:
+    for name in _OPTIONAL_ARRAYS + _ADAPTATION_ARRAYS:
         if name in npz:
             if npz[name].dtype.kind not in "biuf":
                 raise _bad(path, f"array {name!r} should be numeric, got dtype "
@@ -321,7 +379,7 @@ def _read(npz, path, cls):
     optional = meta.get("optional", {})
     if not isinstance(optional, dict):
         raise _bad(path, "__meta__ 'optional' should be a JSON object")
-    for name in _OPTIONAL_JSON:
+    for name in _OPTIONAL_JSON + _ADAPTATION_JSON:
         if name in optional:
             setattr(model, name, optional[name])
     for name in _RAGGED:
@@ -356,4 +414,25 @@ def _read(npz, path, cls):
     hmm.converged_ = h["converged_"]
     hmm.log_likelihood_history_ = list(h["log_likelihood_history_"])
     model.hmm_ = hmm
+    if hasattr(model, "frame_names_"):
+        _check_frame_model(model, path)
     return model
+
+
+@contextmanager
+def model_file_errors(path):
+    """Inside the block, arrays of the model file ``path`` that do not fit together give
+    an :class:`InputError` naming the file (exit 2 on the command line).
+
+    :func:`load_model` checks every array's type, shape and bounds it knows of; a plot
+    or a report reads combinations of them.  ``path`` None (a model fitted in this
+    process) lets every exception through.
+    """
+    try:
+        yield
+    except (ValueError, IndexError, TypeError, KeyError, AttributeError) as exc:
+        if path is None or isinstance(exc, InputError):
+            raise
+        text = " ".join(str(exc).split())[:200]
+        raise InputError(f"the model's arrays do not fit together ({type(exc).__name__}: "
+                         f"{text})", path=str(path)) from None

@@ -108,12 +108,12 @@ def test_learn_warns_in_one_line_before_fitting_on_the_peg_set(monkeypatch, tmp_
     files = peg_files()
     if not files:
         pytest.skip(PEG_MISSING)
-    import keytraj.cli
+    import keytraj.methods
 
     def no_fit(*args, **kwargs):  # the warning must come before the (slow) fit
         raise click.ClickException("stopped before fitting")
 
-    monkeypatch.setattr(keytraj.cli, "fit_method", no_fit)
+    monkeypatch.setattr(keytraj.methods, "fit_method", no_fit)
     res = invoke(["learn", *files, "-o", tmp_path / "peg.csv", "--columns", "x,y,z"])
     assert "stopped before fitting" in res.stderr
     lines = [ln for ln in res.stderr.splitlines() if "do not share one path" in ln]

@@ -54,6 +54,7 @@ def test_motion_statistics_use_the_learners_preprocessing(jerky_set):
     demos, times = s.demonstrations[:3], s.times[:3]
     stats = motion_statistics(demos, times=times, columns=s.columns)
     model = TrajectoryLearner()
+    model._validate_params()
     model.adaptations_ = []
     model._preprocess(as_demonstration_arrays(demos, times=times, columns=s.columns))
     for st, X in zip(stats, model.demonstrations_):
@@ -94,10 +95,10 @@ def test_the_default_rate_is_the_learners_learning_rate():
 def test_irregular_recordings_are_screened_at_the_learning_rate(jerky_set):
     """Recordings with irregular steps of 0.1-5 ms (a real tracker's, median 2.5 ms):
     the magnitudes are the derivatives of exactly what the learner learns from at its
-    learning_rate, not at the recordings' median rate (above 300 Hz here); with
-    learning_rate=None, at that median rate, as the learner."""
+    learning_rate, not at the recordings' own rate (above 300 Hz here); with
+    learning_rate=None, at that rate, as the learner."""
     from keytraj.learner import TrajectoryLearner
-    from keytraj.preprocessing import as_demonstration_arrays, median_rate
+    from keytraj.preprocessing import as_demonstration_arrays, recording_rate
 
     s = jerky_set
     rng = np.random.default_rng(0)
@@ -109,14 +110,15 @@ def test_irregular_recordings_are_screened_at_the_learning_rate(jerky_set):
         demos.append(x_dense)
         times.append(dense)
     raw = as_demonstration_arrays(demos, times=times, columns=s.columns)
-    assert median_rate(raw) > 300
+    assert recording_rate(raw)[0] > 300
     for learning_rate in (100.0, 250.0, None):
         stats = motion_statistics(demos, times=times, columns=s.columns,
                                   learning_rate=learning_rate)
         model = TrajectoryLearner(learning_rate=learning_rate)
+        model._validate_params()
         model.adaptations_ = []
         model._preprocess(raw)
-        expected_rate = median_rate(raw) if learning_rate is None else learning_rate
+        expected_rate = recording_rate(raw)[0] if learning_rate is None else learning_rate
         assert model.learning_rate_ == pytest.approx(expected_rate)
         for st, X in zip(stats, model.demonstrations_):
             assert st.dt == pytest.approx(1.0 / expected_rate, rel=1e-12)
@@ -127,7 +129,7 @@ def test_irregular_recordings_are_screened_at_the_learning_rate(jerky_set):
 
 def test_contour_c1_median_acceleration_at_the_learning_rate():
     """The real contour recording c_1 (metres, ~400 Hz, irregular): 0.60 m/s^2 at the
-    learner's 100 Hz, against 10.7 m/s^2 at the recording's own median rate."""
+    learner's 100 Hz, against 10.7 m/s^2 at the recording's own rate."""
     from .cases import CONTOUR
 
     files = [CONTOUR / f"data_demo_c_{i}.dat" for i in (1, 2)]
@@ -142,6 +144,7 @@ def test_contour_c1_median_acceleration_at_the_learning_rate():
     assert demos[0].units == "m"
     st = motion_statistics(demos)[0]
     model = TrajectoryLearner()
+    model._validate_params()
     model.adaptations_ = []
     model._preprocess(as_demonstration_arrays(demos))
     ref = derivative_magnitudes(model.demonstrations_[0][:, :3], model.dt_)

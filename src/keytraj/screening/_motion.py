@@ -104,14 +104,16 @@ def _preprocess(raw, rate, learning_rate, smoothing_window):
     """The learner's step 1: uniform, filled, unwrapped, smoothed; returns (demos, rate).
 
     The uniform rate is the learner's: ``learning_rate``; if None, ``rate``; if None
-    too, the median rate of the recordings.
+    too, the recordings' own rate (:func:`keytraj.preprocessing.recording_rate`).
     """
-    from ..preprocessing import preprocess_demonstrations
+    from ..preprocessing import preprocess_demonstrations, recording_rate
 
     if rate is not None:
         rate = check_float(rate, "rate", min_value=0.0, min_inclusive=False)
     if learning_rate is not None:
         rate = check_float(learning_rate, "learning_rate", min_value=0.0, min_inclusive=False)
+    elif rate is None:
+        rate = recording_rate(raw)[0]
     demos, rate = preprocess_demonstrations(raw, rate=rate, smoothing_window=smoothing_window)
     return demos, rate
 
@@ -156,8 +158,9 @@ def motion_statistics(demonstrations, *, times=None, columns=None, rate=None,
         learner's ``rate``.
     learning_rate : float or None, default 100
         The uniform rate (Hz) to resample to: the learner's ``learning_rate``.
-        ``None``: ``rate``, or the median rate of the recordings when ``rate`` is
-        None too, as the learner does with ``learning_rate=None``.
+        ``None``: ``rate``, or the recordings' own rate
+        (:func:`keytraj.preprocessing.recording_rate`) when ``rate`` is None too, as the
+        learner does with ``learning_rate=None``.
     smoothing_window : int, default 10
         Gaussian smoothing window (samples at ``learning_rate``), as the learner's;
         0 or 1 disables it.

@@ -312,15 +312,15 @@ def _glitches(raw, rate, unsmoothed, used, columns):
     Tracking glitches last a few samples of the tracker, which resampling at a lower
     learning rate can step over; so they are found (:func:`keytraj.preprocessing.
     spike_mask`, a running median over :data:`~keytraj.preprocessing.SPIKE_HALF_WINDOW`
-    s) on the recordings resampled at their own rate (``rate``, else their median
-    rate), and ``bad`` marks the frames at the screening rate ``used`` that such a
+    s) on the recordings resampled at their own rate (``rate``, else
+    :func:`keytraj.preprocessing.recording_rate`), and ``bad`` marks the frames at the screening rate ``used`` that such a
     spike frame falls on (less than one recording step away): the frames
     :func:`consistency_checks` interpolates over before measuring the motion.  At
     equal rates ``bad`` is the spike mask itself.
     """
-    from ..preprocessing import SPIKE_HALF_WINDOW, median_rate, spike_mask
+    from ..preprocessing import SPIKE_HALF_WINDOW, recording_rate, spike_mask
 
-    native_rate = float(rate) if rate is not None else median_rate(raw)
+    native_rate = float(rate) if rate is not None else recording_rate(raw)[0]
     native = unsmoothed
     if native_rate != used:
         native, native_rate = _preprocess(raw, native_rate, None, 0)

@@ -6,7 +6,6 @@ Playwright (pointed at the system browser, never a browser build of its own).
 """
 import json
 import re
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +14,6 @@ from click.testing import CliRunner
 
 from keytraj.cli import cli
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 METHODS = "keytraj,calinon"
 
 
@@ -39,19 +37,6 @@ def report_case(tmp_path_factory):
     screen_json = json.loads(_run(["screen", *files, "--json"]).stdout)
     compare_json = json.loads(_run(["compare", *files, "--json", "--methods", METHODS]).stdout)
     return {"files": files, "html": html_path, "screen": screen_json, "compare": compare_json}
-
-
-@pytest.fixture(scope="session")
-def browser():
-    if CHROMIUM is None:
-        pytest.skip("no chromium on PATH (.ci/run installs Debian's chromium)")
-    sync_api = pytest.importorskip("playwright.sync_api",
-                                   reason="playwright is in the test extra")
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=[
-            "--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"])
-        yield b
-        b.close()
 
 
 @pytest.fixture(scope="session")
@@ -84,8 +69,9 @@ def loaded(browser, report_case):
 def test_report_is_one_file_under_10_mb(report_case):
     text = report_case["html"].read_text(encoding="utf-8")
     assert report_case["html"].stat().st_size < 10e6
-    # everything inline: no external script, style sheet or image
-    assert not re.search(r"<(script|img|link)[^>]+(src|href)=", text)
+    # everything inline: no external script, style sheet or image (images are data URIs)
+    assert not re.search(r"<(script|img|link)[^>]+(src|href)=(?![\"']data:)", text)
+    assert re.search(r"<img [^>]*src=\"data:image/png;base64,", text)
     assert "<section id=\"summary\">" in text and text.index("id=\"summary\"") < text.index(
         "id=\"trajectory\"") < text.index("id=\"screening\"") < text.index(
         "id=\"learned\"") < text.index("id=\"comparison\"") < text.index(
@@ -121,13 +107,16 @@ def _values(page, table_id):
     return page.eval_on_selector_all(
         f"#{table_id} tbody tr",
         "rows => rows.map(r => Array.from(r.cells).map(c => "
-        "c.dataset.value !== undefined ? Number(c.dataset.value) : c.textContent))")
+        "c.dataset.value !== undefined ? Number(c.dataset.value) : (c.title || c.textContent)))")
 
 
 def test_screening_table_matches_screen_json(loaded, report_case):
     rows = _values(loaded["page"], "screening-table")
     js = report_case["screen"]
-    assert [r[0] for r in rows] == report_case["files"]
+    assert [r[0] for r in rows] == report_case["files"]  # the path, in the cell's title
+    shown = loaded["page"].eval_on_selector_all("#screening-table tbody tr td:first-child",
+                                                "cells => cells.map(c => c.textContent)")
+    assert shown == [Path(f).name for f in report_case["files"]]
     crit = js["rule"]["criteria"]
     for r in rows:
         st = js["statistics"][r[0]]["position"]
@@ -166,12 +155,13 @@ def test_summary_without_javascript(browser, report_case):
 def test_learn_report_records_every_warning(report_case, tmp_path):
     out = tmp_path / "run.html"
     result = CliRunner().invoke(cli, ["learn", *report_case["files"], "-o",
-                                      str(tmp_path / "gen.csv"), "--report", str(out)])
+                                      str(tmp_path / "gen.csv"), "--report", str(out),
+                                      "--q", "256"])
     assert result.exit_code == 0, result.output
     assert f"wrote {out}" in result.stdout
     shown = [ln.removeprefix("keytraj: warning: ") for ln in result.stderr.splitlines()
              if ln.startswith("keytraj: warning: ")]
-    assert shown, "the short panel should make the learner adapt Q (a warning)"
+    assert shown, "an explicit Q = 256 on the short panel is adapted with a warning"
     import html as _html
 
     text = out.read_text(encoding="utf-8")
