@@ -69,6 +69,21 @@ TESTS_baselines__dba="tests/baselines/test_dba.py tests/baselines/test_guards.py
 TESTS_baselines__base="tests/baselines/test_guards.py tests/baselines/test_methods.py"
 TESTS_baselines_methods="tests/baselines/test_methods.py"
 TESTS_baselines_compare="tests/baselines/test_compare.py tests/baselines/test_guards.py"
+# screening and hmm: every module against its package's test folder (screening's CLI tests
+# and the real-data ones are left to the whole-suite check of the survivors)
+screening_tests="tests/screening --ignore=tests/screening/test_cli_screening.py"
+TESTS_screening__checks="$screening_tests"
+TESTS_screening__motion="$screening_tests"
+TESTS_screening__repair="$screening_tests"
+TESTS_screening__result="$screening_tests"
+TESTS_screening__rules="$screening_tests"
+TESTS_screening__screen="$screening_tests"
+TESTS_hmm__drivers="tests/hmm"
+TESTS_hmm__extended="tests/hmm"
+TESTS_hmm__model="tests/hmm"
+TESTS_hmm__params="tests/hmm"
+TESTS_hmm__reference="tests/hmm"
+TESTS_hmm__scaled="tests/hmm"
 
 # Operators left out: replacements by bit or identity operators and %, which make
 # mostly type errors on floats; random variable insertion (not deterministic); and the

@@ -128,7 +128,9 @@ def learn_run(demonstrations, *, method: str = "keytraj", params: dict | None = 
         demos = _screening.repair_demonstrations(demos)
     result = None
     if drop_outliers or screen:
+        # at the rate the learner learns at (its learning_rate), as the learner smooths
         result = _screening.screen(demos, groups=groups, rate=rate,
+                                   learning_rate=params.get("learning_rate", 100.0),
                                    smoothing_window=params.get("smoothing_window", 10))
     if not drop_outliers:
         _screening.warn_if_paths_differ(demos)

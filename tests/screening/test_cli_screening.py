@@ -1,4 +1,4 @@
-"""The screening parts of the CLI (issue 9): reasons in the table, --json and
+"""The screening parts of the CLI: reasons in the table, --json and
 learn --drop-outliers; learn --repair-spikes; the shared-path warning of learn."""
 import json
 from pathlib import Path
@@ -10,7 +10,7 @@ from click.testing import CliRunner
 from keytraj.cli import cli
 from keytraj.datasets import faulty_panel, save_csv_set
 
-PEG = Path(__file__).resolve().parents[2] / "shared" / "data" / "tool-demos" / "peg"
+from .cases import PEG_MISSING, peg_files
 
 
 def invoke(args):
@@ -105,15 +105,15 @@ def test_screen_plot_whiskers_reach_p1_and_p99(stopped, tmp_path, monkeypatch):
 
 
 def test_learn_warns_in_one_line_before_fitting_on_the_peg_set(monkeypatch, tmp_path):
-    if not PEG.is_dir():
-        pytest.skip(f"real peg recordings not found at {PEG}")
+    files = peg_files()
+    if not files:
+        pytest.skip(PEG_MISSING)
     import keytraj.baselines.methods
 
     def no_fit(*args, **kwargs):  # the warning must come before the (slow) fit
         raise click.ClickException("stopped before fitting")
 
     monkeypatch.setattr(keytraj.baselines.methods, "fit_method", no_fit)
-    files = sorted(str(p) for p in PEG.glob("data_demo_*.dat"))
     res = invoke(["learn", *files, "-o", tmp_path / "peg.csv", "--columns", "x,y,z"])
     assert "stopped before fitting" in res.stderr
     lines = [ln for ln in res.stderr.splitlines() if "do not share one path" in ln]
@@ -121,3 +121,25 @@ def test_learn_warns_in_one_line_before_fitting_on_the_peg_set(monkeypatch, tmp_
     named = {f"data_demo_a_{k}.dat" for k in range(1, 7)}
     assert all(n in lines[0] for n in named)
     assert "a_7" not in lines[0] and "data_demo_b" not in lines[0]
+
+
+def test_screen_by_two_groups_on_the_peg_set_says_one_thing():
+    """`keytraj screen peg/*.dat --group '_([ab])_'`: one warning that the groups cannot
+    be compared but the demonstrations are still checked, and a table that lists what
+    those checks flagged as such, not "nothing was flagged" then a list of outliers."""
+    files = peg_files()
+    if not files:
+        pytest.skip(PEG_MISSING)
+    res = invoke(["screen", *files, "--group", "_([ab])_"])
+    assert res.exit_code == 0, res.output
+    warns = [ln for ln in res.stderr.splitlines() if ln.startswith("keytraj: warning:")]
+    assert len(warns) == 1 and "nothing was flagged" not in warns[0]
+    assert "got 2 (a, b): no group is flagged for its motion" in warns[0]
+    out = res.stdout.splitlines()
+    flagged = [ln for ln in out if ln.startswith("flagged as inconsistent: ")]
+    assert len(flagged) == 1 and flagged[0].endswith("(by the per-demonstration checks)")
+    assert [Path(f).name for f in files if f"{Path(f).name}" in flagged[0]] == [
+        f"data_demo_a_{k}.dat" for k in range(1, 7)]
+    assert not any(ln.startswith("outliers:") for ln in out)
+    assert any(ln.startswith("rule: ") and ln.endswith("not applied: 2 groups, it needs "
+                                                       "at least 3") for ln in out)
