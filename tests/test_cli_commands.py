@@ -346,7 +346,8 @@ def test_limits_are_reported_and_retime_meets_them_on_the_same_path(small, learn
     res = ok(invoke(["learn", *small[1], "-o", out, "--max-speed", v_max, "--max-acc", a_max,
                      "--retime", "-q"]))
     # every violation is a warning line on stderr, standard output stays the summary
-    reported = re.findall(r"^keytraj: warning: (speed|acceleration) ([\d.]+) \S+ > ([\d.]+) "
+    reported = re.findall(r"^keytraj: warning: limit exceeded: (speed|acceleration) ([\d.]+) "
+                          r"\S+ > ([\d.]+) "
                           r"\S+ from ([\d.]+) s to ([\d.]+) s$", res.stderr, flags=re.M)
     assert {r[0] for r in reported} == {"speed", "acceleration"}
     for quantity, peak, limit, start, end in reported:
@@ -381,7 +382,8 @@ def test_limits_without_retime_only_report(small, learned, tmp_path):
     speed, _ = speed_acc(table[:, 0], table[:, 1:4])
     out = tmp_path / "same.csv"
     res = ok(invoke(["learn", *small[1], "-o", out, "--max-speed", 0.8 * speed.max(), "-q"]))
-    assert re.search(r"^keytraj: warning: speed [\d.]+ \S+ > [\d.]+ \S+ from [\d.]+ s to "
+    assert re.search(r"^keytraj: warning: limit exceeded: speed [\d.]+ \S+ > [\d.]+ \S+ "
+                     r"from [\d.]+ s to "
                      r"[\d.]+ s$", res.stderr, re.M)
     assert "retimed" not in res.stderr
     np.testing.assert_allclose(read_csv(out)[1], table, atol=1e-12)
@@ -628,15 +630,16 @@ def test_missing_ezc3d_says_how_to_install(formats, monkeypatch, tmp_path):
     res = invoke(["learn", *formats[1]["c3d"], "--markers", "A,B,C", "-o", tmp_path / "g.csv"])
     assert res.exit_code == 2
     assert res.stderr.strip().splitlines() == [
-        f"keytraj: error: {formats[1]['c3d'][0]}: reading .c3d files needs the ezc3d package: "
-        "pip install keytraj[c3d]"]
+        f"keytraj: error: {formats[1]['c3d'][0]}: reading .c3d files needs the c3d extra (ezc3d "
+        "is not installed): pip install 'keytraj[c3d]' (from a clone of the source: pip "
+        "install '.[c3d]')"]
 
 
 def test_missing_rosbags_says_how_to_install(formats, small, monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "rosbags.highlevel", None)
     monkeypatch.setitem(sys.modules, "rosbags.rosbag2", None)
     res = invoke(["learn", *formats[1]["bag"], "-o", tmp_path / "g.csv"])
-    assert res.exit_code == 2 and re.search(r"pip install '?keytraj\[ros\]'?", res.stderr)
+    assert res.exit_code == 2 and "pip install 'keytraj[ros]'" in res.stderr
     res = invoke(["learn", *small[1], "-o", tmp_path / "b", "--output-format", "rosbag2"])
     assert res.exit_code == 2 and "pip install 'keytraj[ros]'" in res.stderr
     assert res.stdout == ""  # said before fitting
@@ -647,8 +650,9 @@ def test_help_lists_every_command_and_each_help_works():
     proc = run_keytraj(["--help"])
     assert proc.returncode == 0
     listed = re.findall(r"^  (\w+)\s", proc.stdout.split("Commands:")[1], flags=re.M)
-    assert sorted(listed) == sorted(cli.commands) == ["batch", "compare", "demo", "learn",
-                                                      "plot", "report", "screen"]
+    assert sorted(listed) == sorted(cli.commands) == ["adapt", "batch", "compare", "demo",
+                                                      "learn", "plot", "report", "robot",
+                                                      "screen"]
     for name in cli.commands:
         res = ok(invoke([name, "--help"]))
         assert res.stdout.startswith("Usage: ") and f" {name} " in res.stdout.splitlines()[0]

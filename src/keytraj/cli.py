@@ -16,10 +16,9 @@ from pathlib import Path
 import click
 
 from ._version import __version__
-from .methods import METHODS
+from .baselines.methods import METHODS, needs_learner
 
 #: The methods that fit the keytraj learner (Calinon's and Asfour's reuse its key points).
-LEARNER_METHODS = ("keytraj", "calinon", "asfour")
 
 # NumPy (via keytraj._validation) and every other heavy module are imported inside
 # the commands, so that `keytraj --help` starts in a fraction of a second.
@@ -169,11 +168,9 @@ def check_output(output, output_format, *, inputs=(), extra=()):
     check_targets([(output, "output", "bag" if output_format == "rosbag2" else "file"),
                    *extra], inputs=inputs)
     if output_format == "rosbag2":
-        try:
-            import rosbags.rosbag2  # noqa: F401
-        except ImportError:
-            raise DataError(f"{output}: writing ROS 2 bags needs the rosbags package: "
-                            "pip install 'keytraj[ros]'") from None
+        from ._runtime.extras import require
+
+        require("rosbags.rosbag2", "ros", "writing ROS 2 bags", path=str(output))
     return output_format
 
 
@@ -355,19 +352,9 @@ def _write_report(path, run):
     from .report import RunRecord, write_report
 
     ctx = click.get_current_context()
-    options = {k: (str(v) if isinstance(v, Path) else
-                   [str(x) for x in v] if isinstance(v, tuple) else v)
-               for k, v in ctx.params.items() if k != "files"}
-    lim = run.limits
-    limits = {"max_speed": lim.max_speed, "max_acc": lim.max_acc, "unit": lim.unit,
-              "violations": lim.violations, "retimed": lim.retimed}
-    rec = RunRecord(model=run.model, demos=run.demonstrations, command=command_line(ctx),
-                    kept=run.kept, screening=run.screening, method=run.method,
-                    estimator=run.estimator, result_time=run.time,
-                    result_trajectory=run.trajectory, limits=limits,
-                    comparison=run.comparison,
-                    warnings=list(ctx.meta.get("keytraj.warnings", [])), options=options)
-    write_report(path, rec)
+    write_report(path, RunRecord.from_run(
+        run, command=command_line(ctx), warnings=ctx.meta.get("keytraj.warnings", []),
+        options={k: v for k, v in ctx.params.items() if k != "files"}))
 
 
 def _echo_run(run, quiet):
@@ -379,11 +366,13 @@ def _echo_run(run, quiet):
             click.echo(f"  {src}: " + "; ".join(run.screening.reasons.get(src, [])), err=True)
     elif run.screening is not None and not quiet:
         click.echo("screening: no inconsistent demonstration", err=True)
-    from .limits import format_violations
+    from .limits import warn_violations
 
-    if run.limits.violations:
-        for line in format_violations(run.limits.violations).splitlines():
-            warn(line)
+    warn_violations(run.limits.violations)      # keytraj: warning: limit exceeded: ...
+    lim = run.limits
+    if not lim.violations and not quiet and (lim.max_speed is not None or
+                                             lim.max_acc is not None):
+        click.echo("within limits")
     if run.limits.retimed:
         est = run.estimator
         click.echo(f"retimed: {run.time[-1] - run.time[0]:.2f} s instead of "
@@ -433,6 +422,10 @@ def cli():
 @click.option("--repair-spikes", is_flag=True,
               help="Interpolate over tracking glitches (a few frames off the path and back) "
                    "before learning, with a warning naming the files.")
+@click.option("--task-frames", "task_frames_path", default=None,
+              type=click.Path(dir_okay=False, path_type=Path),
+              help="CSV of task-frame poses per demonstration (demo,frame,x,y,z,roll,pitch,"
+                   "yaw), for 'keytraj adapt'; see docs/adaptation.md.")
 @group_option
 @limit_options
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
@@ -446,8 +439,8 @@ def cli():
 @handle_errors
 @with_progress
 def learn(files, output, output_format, method, gmr_components, model_path, drop_outliers,
-          repair_spikes, group_regex, max_speed, max_acc, retime, plot_dir, timings,
-          report_path, quiet, inputs, params):
+          repair_spikes, task_frames_path, group_regex, max_speed, max_acc, retime, plot_dir,
+          timings, report_path, quiet, inputs, params):
     """Learn a generalized trajectory from demonstration FILES (one per demonstration).
 
     \b
@@ -457,7 +450,7 @@ def learn(files, output, output_format, method, gmr_components, model_path, drop
     from ._runtime import warmup
     from ._runtime.files import staged_outputs
     from .io import write_trajectory
-    from .run import output_metadata
+    from .run import output_metadata, tube_metadata
 
     output_format = check_output(output, output_format, inputs=files,
                                  extra=[(model_path, "model", "file"),
@@ -467,33 +460,39 @@ def learn(files, output, output_format, method, gmr_components, model_path, drop
         raise click.UsageError("--group is used by --drop-outliers; add --drop-outliers "
                                "(or run 'keytraj screen --group')")
     _check_retime(retime, max_speed, max_acc)
-    if method not in LEARNER_METHODS:
-        for given, flag in ((model_path, "--model"), (plot_dir, "--plot")):
+    frames = None
+    if task_frames_path is not None:    # read before fitting: a bad file is said at once
+        from .adaptation import read_task_frames
+
+        frames = read_task_frames(task_frames_path, [str(f) for f in files])
+    if not needs_learner(method):
+        for given, flag in ((model_path, "--model"), (plot_dir, "--plot"),
+                            (task_frames_path, "--task-frames")):
             if given is not None:
                 raise click.UsageError(f"{flag} needs the keytraj learner, which --method "
                                        f"{method} does not fit")
-    if method in LEARNER_METHODS:
+    if needs_learner(method) or report_path is not None:
         warmup.start()      # first run only: the HMM kernels compile in a second process
     run = learn_run_for(files, inputs, group_regex=group_regex, screen=report_path is not None,
                         method=method, params=params, gmr_components=gmr_components,
                         repair_spikes=repair_spikes, drop_outliers=drop_outliers,
-                        max_speed=max_speed, max_acc=max_acc, retime=retime)
+                        max_speed=max_speed, max_acc=max_acc, retime=retime, frames=frames)
     _echo_run(run, quiet)
     est = run.estimator
     meta = output_metadata(method=method, params=(run.model or est).get_params(),
-                           sources=[run.sources[i] for i in run.kept], units=run.units)
+                           sources=[run.sources[i] for i in run.kept], units=run.units,
+                           **tube_metadata(run.model))
     with staged_outputs(new_folders=[plot_dir]):  # every output, or none
         write_trajectory(output, run.time, run.trajectory, est.columns_, format=output_format,
                          metadata=meta)
         if model_path is not None:
             run.model.save(model_path)
         if plot_dir is not None:
-            from .plotting import plot_all
+            from .report.plotting import plot_all
 
             plot_all(run.model, plot_dir, screening=run.screening if drop_outliers else None)
     if not quiet:
-        if run.model is not None:
-            click.echo(run.model.summary())
+        click.echo((run.model or est).summary())
         click.echo(f"wrote {output}")
     if timings:
         _echo_timings(run)
@@ -533,7 +532,7 @@ def screen(files, group_regex, as_json, plot_path, smoothing_window, inputs):
     else:
         click.echo(result.format_table())
     if plot_path is not None:
-        from .plotting import plot_screening
+        from .report.plotting import plot_screening
 
         plot_screening(result, plot_path)
 
@@ -568,7 +567,7 @@ def compare(files, methods, refs, gmr_components, as_json, plot_dir, timings, in
     import json
 
     from ._runtime.files import staged_outputs
-    from .methods import comparison_to_dict, format_comparison, run_comparison
+    from .baselines.methods import comparison_to_dict, format_comparison, run_comparison
 
     names = _method_names(methods)
     references = None
@@ -587,7 +586,7 @@ def compare(files, methods, refs, gmr_components, as_json, plot_dir, timings, in
     else:
         click.echo(format_comparison(report, timings=timings))
     if plot_dir is not None:
-        from .plotting import plot_comparison
+        from .report.plotting import plot_comparison
 
         with staged_outputs(new_folders=[plot_dir]):
             Path(plot_dir).mkdir(parents=True, exist_ok=True)
@@ -615,7 +614,7 @@ def plot(files, model_path, out, group_regex, inputs, params):
     from ._runtime.files import staged_outputs
     from .learner import TrajectoryLearner
     from .model_io import model_file_errors
-    from .plotting import plot_all
+    from .report.plotting import plot_all
 
     if (model_path is None) == (not files):
         raise click.UsageError("give either demonstration FILES or --model, not both")
@@ -755,7 +754,7 @@ def batch(task_dirs, out_dir, scheduler, workers, serial, force, quiet, inputs, 
     Example:
       keytraj batch cell/program_* -o learned/ --workers 2
     """
-    from .batch import format_table, learn_many
+    from .batch import BatchInterrupted, exit_status, format_table, learn_many
 
     if serial and scheduler is not None:
         raise click.UsageError("--serial and --scheduler exclude each other")
@@ -769,16 +768,221 @@ def batch(task_dirs, out_dir, scheduler, workers, serial, force, quiet, inputs, 
         if show else None
     if bar is not None:
         bar.__enter__()
+    interrupted = False
     try:
         rows = learn_many(list(task_dirs), False if serial else scheduler, out_dir=out_dir,
                           rate=inputs.rate, load_options=load, force=force, n_workers=workers,
                           on_result=(lambda row: bar.update(1)) if bar else None, **params)
+    except BatchInterrupted as stop:  # Ctrl-C: the cluster is closed, batch.json written
+        rows, interrupted = stop.rows, True
     finally:
         if bar is not None:
             bar.__exit__(None, None, None)
     if not quiet:
         click.echo(format_table(rows))
         click.echo(f"wrote {out_dir / 'batch.json'}")
+    if interrupted:
+        click.echo("keytraj: interrupted: the finished tasks are kept", err=True)
+    click.get_current_context().exit(130 if interrupted else exit_status(rows))
+
+
+@cli.command(short_help="Turn a trajectory into the checked joint trajectory of a robot.")
+@click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
+@click.option("--robot", default="ur5", show_default=True,
+              type=click.Choice(["ur5", "ur10", "panda", "xarm7"]),
+              help="A robot description of example-robot-data (the name shown with --urdf).")
+@click.option("--urdf", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Any URDF file instead (needs --tool-frame).")
+@click.option("--tool-frame", default=None,
+              help="The frame --tcp is given in (default: the flange: tool0, panda_link8, "
+                   "link_eef).")
+@click.option("--base", default=None,
+              help="The robot's root frame in the trajectory's frame: x,y,z,roll,pitch,yaw "
+                   "(trajectory units, degrees); default 0,0,0,0,0,0.")
+@click.option("--tcp", default=None,
+              help="The tool centre point in the tool frame: x,y,z,roll,pitch,yaw "
+                   "(trajectory units, degrees); default the flange.")
+@click.option("--units", type=click.Choice(["mm", "m"]), default=None,
+              help="Units of the trajectory when the file does not state them (CSV, model).")
+@click.option("--tool-orientation", default=None,
+              help="roll,pitch,yaw (degrees) of the TCP for every sample, instead of the "
+                   "trajectory's; default for positions only: 180,0,0 (pointing down).")
+@click.option("--free-tool-axis", is_flag=True,
+              help="Leave the rotation about the tool axis free (a symmetric tool); it "
+                   "is used to stay away from joint limits.")
+@click.option("--tool-axis", type=click.Choice(["z", "x", "y"]), default="z",
+              show_default=True,
+              help="The TCP frame's axis that is the tool's axis, for --free-tool-axis.")
+@click.option("--retime", is_flag=True,
+              help="Slow the path down until the joint speed and acceleration limits hold.")
+@click.option("--max-joint-acc", default=None,
+              help="Joint acceleration limits (rad/s^2): one value, or one per joint "
+                   "(default: the Panda's published limits; none for the others).")
+@click.option("--min-singular-value", type=float, default=0.01, show_default=True,
+              help="Singularity margin below which a sample fails (docs/robot.md).")
+@click.option("--place-base", "region", default=None,
+              help="Search the base in x0:x1,y0:y1,z0:z1[,yaw0:yaw1] (trajectory units, "
+                   "degrees), with the roll and pitch of --base; prints the pose found.")
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="The joint trajectory: CSV (t and one column per joint, radians) or a "
+                   "ROS 2 bag folder (--output-format rosbag2).")
+@click.option("--output-format", default="csv", show_default=True,
+              type=click.Choice(["csv", "rosbag2"]),
+              help="rosbag2: one trajectory_msgs/JointTrajectory on /keytraj/joint_trajectory.")
+@click.option("--json", "json_path", default=None,
+              help="Write the feasibility summary (every violation with its span) to this "
+                   "JSON file ('-': print it).")
+@click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Write an HTML report: the robot along the path, joints "
+                                 "against limits, margins.")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors and warnings.")
+@handle_errors
+def robot(input_path, robot, urdf, tool_frame, base, tcp, units, tool_orientation,
+          free_tool_axis, tool_axis, retime, max_joint_acc, min_singular_value, region, output,
+          output_format, json_path, report_path, quiet):
+    """Turn a trajectory (INPUT: keytraj learn's output or model) into robot joints.
+
+    Inverse kinematics on Pinocchio with a description of example-robot-data (or
+    --urdf), checked for reach, joint limits, speed and acceleration, singularities,
+    continuity and self-collision. An infeasible path exits with status 2 and the
+    first violation; --json lists them all. Needs: pip install 'keytraj[robot]'.
+
+    \b
+    Example:
+      keytraj robot gen.csv --units mm --robot ur5 --base=230,733,-2,0,0,137 \\
+          --tcp 0,0,100,180,0,0 -o joints.csv --json summary.json --report robot.html
+    """
+    from .robot._run import run_robot
+
+    run = run_robot(input_path, output, robot=robot, urdf=urdf, tool_frame=tool_frame,
+                    base=base, tcp=tcp, units=units, tool_orientation=tool_orientation,
+                    free_tool_axis=free_tool_axis, tool_axis=tool_axis, retime=retime,
+                    max_joint_acc=max_joint_acc, min_singular_value=min_singular_value,
+                    region=region, output_format=output_format, json_path=json_path,
+                    report_path=report_path, command=command_line())
+    for line in run.lines(quiet):
+        click.echo(line)
+    if run.error:
+        raise DataError(run.error)
+
+
+def _adapt_arguments(set_frames, start, goal, vias):
+    """``--set-frame``, ``--start``, ``--goal`` and ``--via`` as ``adapt``'s arguments."""
+    from .adaptation import parse_pose
+
+    sizes = tuple(range(1, 8))
+    frames = {}
+    for item in set_frames:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise click.BadParameter(f"should be NAME=x,y,z,roll,pitch,yaw, got {item!r}",
+                                     param_hint="'--set-frame'")
+        frames[name.strip()] = parse_pose(value, f"--set-frame {name.strip()}", sizes=(3, 6, 7))
+    via = []
+    for item in vias:
+        t, sep, value = item.partition(":")
+        try:
+            t = float(t)
+        except ValueError:
+            t = None
+        if not sep or t is None:
+            raise click.BadParameter(f"should be T:x,y,z[,roll,pitch,yaw] with T in seconds, "
+                                     f"got {item!r}", param_hint="'--via'")
+        via.append((t, parse_pose(value, f"--via {item}", sizes=sizes)))
+    return (frames, None if start is None else parse_pose(start, "--start", sizes=sizes),
+            None if goal is None else parse_pose(goal, "--goal", sizes=sizes), via)
+
+
+@cli.command(short_help="Adapt a learned model to a new scene: frames, start, goal, via.")
+@click.argument("model_path", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--set-frame", "set_frames", multiple=True,
+              help="The pose of a task frame in the new scene, NAME=x,y,z,roll,pitch,yaw "
+                   "(or x,y,z,qw,qx,qy,qz); repeatable. Frames not given keep their "
+                   "demonstrated mean pose.")
+@click.option("--start", default=None, help="Start pose x,y,z[,roll,pitch,yaw], met exactly.")
+@click.option("--goal", default=None, help="Goal pose x,y,z[,roll,pitch,yaw], met exactly.")
+@click.option("--via", "vias", multiple=True,
+              help="T:x,y,z[,roll,pitch,yaw]: a pose met exactly at T seconds of the learned "
+                   "trajectory; repeatable.")
+@click.option("--timing", default="scaled", show_default=True,
+              type=click.Choice(["scaled", "learned"]),
+              help="With task frames: 'scaled' times every stretch whose length changed "
+                   "by the demonstrations' own law of time against length; 'learned' keeps "
+                   "the learned time axis.")
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="The adapted trajectory: .csv, .json, .npz (the columns of learn's).")
+@click.option("--output-format", default=None,
+              type=click.Choice(["csv", "json", "npz", "rosbag2"]),
+              help="Output format (default: from the extension).")
+@click.option("--model", "adapted_model", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Also save the adapted model (keytraj-model .npz).")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print the frame distances, constraint errors and warnings as JSON.")
+@click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Also write an HTML report of the adaptation (the tube as "
+                                 "a band).")
+@limit_options
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors and warnings.")
+@handle_errors
+@with_progress
+def adapt(model_path, set_frames, start, goal, vias, timing, output, output_format,
+          adapted_model, as_json, report_path, max_speed, max_acc, retime, quiet):
+    """Adapt a learned model to a new scene: frame poses, start, goal and via poses.
+
+    The shape is kept in the frame each part of the task belongs to; start, goal
+    and via poses are met exactly (docs/adaptation.md).
+
+    \b
+    Example:
+      keytraj adapt m.npz --set-frame part=650,40,0,0,0,0.5 --start 150,-450,450 \\
+          --via 12.5:640,20,30 -o new.csv --json
+    """
+    import json
+
+    from ._runtime.files import staged_outputs
+    from .io import write_trajectory
+    from .learner import TrajectoryLearner
+    from .limits import apply_limits, warn_violations
+    from .run import output_metadata, tube_metadata
+
+    output_format = check_output(output, output_format, inputs=[model_path],
+                                 extra=[(adapted_model, "model", "file"),
+                                        (report_path, "report", "file")])
+    _check_report_path(report_path)
+    _check_retime(retime, max_speed, max_acc)
+    frames, start_pose, goal_pose, via = _adapt_arguments(set_frames, start, goal, vias)
+    model = TrajectoryLearner.load(model_path)
+    new = model.adapt(frames=frames, start=start_pose, goal=goal_pose, via=via, timing=timing)
+    limits = apply_limits(new.time_, new.trajectory_, new.columns_, max_speed=max_speed,
+                          max_acc=max_acc, retime=retime)
+    warn_violations(limits.violations)
+    info = new.adaptation_
+    meta = output_metadata(method="keytraj adapt", params=new.get_params(),
+                           sources=[str(model_path)], model=str(model_path), adaptation=info,
+                           **tube_metadata(new))
+    with staged_outputs():
+        write_trajectory(output, limits.time, limits.trajectory, new.columns_,
+                         format=output_format, metadata=meta)
+        if adapted_model is not None:
+            new.save(adapted_model)
+        if report_path is not None:
+            from .adaptation.report import write_adaptation_report
+
+            write_adaptation_report(report_path, model, new, command=command_line(),
+                                    result=(limits.time, limits.trajectory))
+    if as_json:
+        click.echo(json.dumps({"output": str(output), "samples": int(limits.time.size),
+                               "duration": float(limits.time[-1] - limits.time[0]),
+                               "retimed": limits.retimed,
+                               "frame_distances": info["frame_distances"],
+                               "constraint_errors": info["constraint_errors"],
+                               "warnings": info["warnings"]}, indent=2))
+    elif not quiet:
+        for err in info["constraint_errors"]:
+            click.echo(f"constraint at {err['t']:.3f} s: position error {err['position']:.2e}"
+                       + (f", orientation {err['orientation_deg']:.2e} deg"
+                          if "orientation_deg" in err else ""))
+        click.echo(f"wrote {output}")
 
 
 def main(argv=None):

@@ -502,7 +502,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         return align
 
     # ---------------------------------------------------------------------- fit
-    def fit(self, demonstrations, *, times=None, columns=None):
+    def fit(self, demonstrations, *, times=None, columns=None, frames=None):
         """Learn the generalized trajectory (Fig. 1, one block per step).
 
         Parameters
@@ -514,6 +514,10 @@ class TrajectoryLearner(TrajectoryEstimator):
             Time stamps in seconds for plain arrays.
         columns : sequence of str, optional
             Column names for plain arrays; ``roll``, ``pitch``, ``yaw`` are angles.
+        frames : dict, optional
+            Task frames: ``{name: one pose per demonstration}`` (4x4, or ``x, y, z,
+            roll, pitch, yaw``, or ``x, y, z, qw, qx, qy, qz``), for :meth:`adapt`;
+            see :mod:`keytraj.adaptation`. The trajectory does not depend on them.
 
         Returns
         -------
@@ -547,14 +551,33 @@ class TrajectoryLearner(TrajectoryEstimator):
         with self._timed("weighting_interpolation"):
             self._weight()
             self._interpolate()
+        from .adaptation import fit_tube_and_frames
+
+        fit_tube_and_frames(self, frames)   # the tube; with frames, the frame model for adapt()
         return self
+
+    def adapt(self, frames=None, start=None, goal=None, via=None, *, timing="scaled"):
+        """The learned task in a new scene, through exact start, goal and via poses.
+
+        Returns a new fitted model and leaves this one unchanged; see
+        :func:`keytraj.adaptation.adapt_model` for the arguments.
+        """
+        from .adaptation import adapt_model
+
+        return adapt_model(self, frames=frames, start=start, goal=goal, via=via,
+                           timing=timing)
 
     # Step 1: preprocessing (Section V-A) and the features alpha (Section II-B) ------
     def _preprocess(self, raw):
         self.columns_ = raw[0].columns
         self.sources_ = [r.source for r in raw]
         self.angle_columns_ = _prep.angle_columns(self.columns_)
-        self.rate_ = float(self.rate) if self.rate is not None else _prep.median_rate(raw)
+        if self.rate is not None:
+            self.rate_ = float(self.rate)
+        else:
+            self.rate_, spread = _prep.recording_rate(raw)
+            if spread is not None:
+                warnings.warn(spread, KeytrajWarning, stacklevel=3)
         self.learning_rate_ = (float(self.learning_rate) if self.learning_rate is not None
                                else self.rate_)
         demos, _ = _prep.preprocess_demonstrations(raw, rate=self.learning_rate_,

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["Run", "learn_run", "output_metadata"]
+import numpy as np
+
+__all__ = ["Run", "learn_run", "output_metadata", "tube_metadata"]
 
 
 @dataclass
@@ -75,7 +77,7 @@ def learn_run(demonstrations, *, method: str = "keytraj", params: dict | None = 
               repair_spikes: bool = False, drop_outliers: bool = False, groups=None,
               screen: bool = False, max_speed: float | None = None,
               max_acc: float | None = None, retime: bool = False,
-              compare=None, references=None) -> Run:
+              compare=None, references=None, frames=None) -> Run:
     """Screen, learn and check one task: what ``keytraj learn`` and ``report`` do.
 
     Parameters
@@ -107,6 +109,11 @@ def learn_run(demonstrations, *, method: str = "keytraj", params: dict | None = 
         (:func:`keytraj.baselines.methods.run_comparison`).
     references : list of int, optional
         The demonstrations to DTW-scale against in the comparison.
+    frames : dict, optional
+        Task frames, ``{name: one pose per demonstration}`` in the order of
+        ``demonstrations`` (:func:`keytraj.adaptation.read_task_frames`): the model's
+        frame model is fitted on those of the demonstrations learned from, for
+        :meth:`~keytraj.learner.TrajectoryLearner.adapt`.
 
     Returns
     -------
@@ -121,7 +128,9 @@ def learn_run(demonstrations, *, method: str = "keytraj", params: dict | None = 
         demos = _screening.repair_demonstrations(demos)
     result = None
     if drop_outliers or screen:
+        # at the rate the learner learns at (its learning_rate), as the learner smooths
         result = _screening.screen(demos, groups=groups, rate=rate,
+                                   learning_rate=params.get("learning_rate", 100.0),
                                    smoothing_window=params.get("smoothing_window", 10))
     if not drop_outliers:
         _screening.warn_if_paths_differ(demos)
@@ -130,7 +139,7 @@ def learn_run(demonstrations, *, method: str = "keytraj", params: dict | None = 
     learn_from = [demos[i] for i in kept]
     comparison = None
     if compare:
-        from .methods import run_comparison
+        from .baselines.methods import run_comparison
 
         wanted = list(dict.fromkeys(["keytraj", *compare, method]))
         comparison = run_comparison(learn_from, wanted, references=references, rate=rate,
@@ -138,10 +147,17 @@ def learn_run(demonstrations, *, method: str = "keytraj", params: dict | None = 
         model = comparison["model"]
         estimator = model if method == "keytraj" else comparison["estimators"][method]
     else:
-        from .methods import fit_method
+        from .baselines.methods import fit_method
 
+        # gmr and dba need no learner; it is fitted for them only when the report
+        # (screen) or task frames want its model
         model, estimator = fit_method(method, learn_from, rate=rate,
-                                      gmr_components=gmr_components, **params)
+                                      gmr_components=gmr_components,
+                                      with_learner=screen or frames is not None, **params)
+    if frames is not None and model is not None:
+        from .adaptation import fit_frame_model
+
+        fit_frame_model(model, {name: np.asarray(poses)[kept] for name, poses in frames.items()})
     units = getattr(demos[0], "units", None)
     limits = apply_limits(estimator.time_, estimator.trajectory_, estimator.columns_,
                           max_speed=max_speed, max_acc=max_acc, retime=retime,
@@ -166,3 +182,17 @@ def output_metadata(*, method: str, params: dict, sources, units=None, **extra) 
 
     return {"keytraj_version": __version__, "method": method, "params": params,
             "sources": [str(s) for s in sources], "units": units, **extra}
+
+
+def tube_metadata(model) -> dict:
+    """``{"std": ...}``: the variability tube of ``model`` for the output metadata.
+
+    ``{"std": {"columns", "time", "values"}}`` with ``model.std_`` (n, D) on the learned
+    time axis (before any retiming), angles in radians; ``{}`` for a model without a
+    tube (a baseline, or a model file saved before the tube).
+    """
+    std = getattr(model, "std_", None)
+    if std is None:
+        return {}
+    return {"std": {"columns": list(model.columns_), "time": np.asarray(model.time_).tolist(),
+                    "values": np.asarray(std).tolist()}}

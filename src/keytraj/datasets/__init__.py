@@ -9,11 +9,16 @@ Three families, one module each:
 - :mod:`~keytraj.datasets.manipulation`: pick-and-place and dispensing tasks whose
   rests, contacts and obstacle are known (part of :data:`TASK_FAMILIES`);
 - :mod:`~keytraj.datasets.faults`: sets with known bad demonstrations for screening
-  (:func:`faulty_panel`).
+  (:func:`faulty_panel`);
+- :mod:`~keytraj.datasets.frames`: 6-D tasks in frames that move from one
+  demonstration to the next, for adaptation (:data:`FRAME_FAMILIES`:
+  :func:`seam_task`, :func:`pick_place_task`).
 
-Units are millimetres, radians and seconds; every set is a :class:`SyntheticSet`.
+Units are millimetres, radians and seconds; every set but the frame families'
+(:class:`FrameTask`) is a :class:`SyntheticSet`.
 """
 from ._common import COLUMNS, STANDOFF, SyntheticSet, save_csv_set
+from .frames import FRAME_FAMILIES, FrameTask, pick_place_task, scene_poses, seam_task
 from .faults import FAULT_FREE_KINDS, FAULT_KINDS, SEVERITIES, FaultySet, faulty_panel
 from .manipulation import (
                            MANIPULATION_FAMILIES,
@@ -43,4 +48,5 @@ __all__ = [
     "pick_and_place", "glue_dots", "hesitation_task", "ManipulationSet", "RestTruth",
     "MANIPULATION_FAMILIES",
     "FaultySet", "faulty_panel", "FAULT_KINDS", "FAULT_FREE_KINDS", "SEVERITIES",
+    "FrameTask", "seam_task", "pick_place_task", "scene_poses", "FRAME_FAMILIES",
 ]

@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._runtime.extras import require
 from .._runtime.files import atomic_write, stage_commit
 from .._validation import check_array
 from ._demonstration import ANGLE_COLUMNS, QUATERNION_COLUMNS
@@ -75,11 +76,7 @@ def _json_default(obj):
     raise TypeError(f"metadata values should be JSON-serialisable, got {type(obj).__name__}")
 
 
-def _atomic_file(target: Path, write):
-    atomic_write(target, write)
-
-
-def _write_csv(fh, time, data, columns, metadata):
+def _write_csv(fh, time, data, columns):
     buf = _io.StringIO()
     buf.write(",".join(["t", *columns]) + "\n")
     for t, row in zip(time, data):
@@ -149,13 +146,16 @@ def _write_bag(bagdir: Path, time, data, columns, metadata):
         c_path = writer.add_connection(PATH_TOPIC, PathMsg.__msgtype__, typestore=ts)
         for ns, msg in zip(stamps, msgs):
             writer.write(c_pose, int(ns), ts.serialize_cdr(msg, PoseStamped.__msgtype__))
-        last = msgs[-1].header if msgs else Header(stamp=Time(sec=0, nanosec=0),
-                                                  frame_id=frame_id)
-        writer.write(c_path, int(stamps[-1]) if len(stamps) else 0,
-                     ts.serialize_cdr(PathMsg(header=last, poses=msgs), PathMsg.__msgtype__))
+        # write_trajectory refuses an empty trajectory: there is a last pose
+        writer.write(c_path, int(stamps[-1]),
+                     ts.serialize_cdr(PathMsg(header=msgs[-1].header, poses=msgs),
+                                      PathMsg.__msgtype__))
 
 
-def _atomic_bag(target: Path, time, data, columns, metadata):
+def _atomic_bag(target: Path, time, data, columns, metadata, write=None):
+    """Write a bag folder with ``write(folder, time, data, columns, metadata)`` (default
+    :func:`_write_bag`), atomically (see the module docstring)."""
+    write = _write_bag if write is None else write
     if target.exists() and not (target.is_dir() and (target / "metadata.yaml").is_file()):
         raise FileExistsError(f"{target} exists and is not a ROS 2 bag folder; not overwriting.")
     tmpdir = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"))
@@ -180,7 +180,7 @@ def _atomic_bag(target: Path, time, data, columns, metadata):
             abort()
 
     try:
-        _write_bag(new, time, data, columns, metadata)
+        write(new, time, data, columns, metadata)
     except BaseException:
         abort()
         raise
@@ -233,10 +233,14 @@ def write_trajectory(path, time, data, columns, *, format=None, metadata=None) -
         raise FileNotFoundError(f"path={os.fspath(path)!r}: the folder {target.parent} does "
                                 "not exist.")
     if format == "rosbag2":
+        require("rosbags.rosbag2", "ros", "writing ROS 2 bags", path=os.fspath(path))
         _atomic_bag(target, time, data, columns, metadata)
     else:
-        writer = {"csv": _write_csv, "json": _write_json, "npz": _write_npz}[format]
         # serialise metadata first so a bad value fails before any file is touched
         json.dumps(metadata, default=_json_default)
-        _atomic_file(target, lambda fh: writer(fh, time, data, columns, metadata))
+        if format == "csv":  # CSV has no place for metadata (module docstring)
+            atomic_write(target, lambda fh: _write_csv(fh, time, data, columns))
+        else:
+            writer = {"json": _write_json, "npz": _write_npz}[format]
+            atomic_write(target, lambda fh: writer(fh, time, data, columns, metadata))
     return target
