@@ -450,7 +450,7 @@ def learn(files, output, output_format, method, gmr_components, model_path, drop
     from ._runtime import warmup
     from ._runtime.files import staged_outputs
     from .io import write_trajectory
-    from .run import output_metadata, tube_metadata
+    from .run import output_metadata, rests_metadata, tube_metadata
 
     output_format = check_output(output, output_format, inputs=files,
                                  extra=[(model_path, "model", "file"),
@@ -481,7 +481,8 @@ def learn(files, output, output_format, method, gmr_components, model_path, drop
     est = run.estimator
     meta = output_metadata(method=method, params=(run.model or est).get_params(),
                            sources=[run.sources[i] for i in run.kept], units=run.units,
-                           **tube_metadata(run.model))
+                           **tube_metadata(run.model),
+                           **(rests_metadata(run.model) if method == "keytraj" else {}))
     with staged_outputs(new_folders=[plot_dir]):  # every output, or none
         write_trajectory(output, run.time, run.trajectory, est.columns_, format=output_format,
                          metadata=meta)

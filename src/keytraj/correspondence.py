@@ -54,13 +54,17 @@ from .dtw import dba_update
 #: (:func:`snap_to_places`).
 TURN_TOLERANCE = 0.5
 
+#: A group of turns is a corner of the task (:func:`correspond`) when more than this
+#: fraction of the demonstrations turn sharply in it.
+CORNER_SHARE = 0.5
+
 __all__ = ["coarse_indices", "upsample_map", "map_to_path", "dba_update", "refine_reference",
            "matched_frames", "average_progress", "median_progress", "turning_frames",
            "group_turns", "select_key_frames", "fill_time_gaps", "thin_in_time",
            "cluster_members", "snap_to_places", "geometric_median", "alignment_scale",
            "Correspondence", "correspond", "with_clusters", "align_by_state",
            "state_key_times",
-           "cluster_centers", "TURN_TOLERANCE"]
+           "cluster_centers", "TURN_TOLERANCE", "CORNER_SHARE"]
 
 
 def matched_frames(path, n_reference: int) -> np.ndarray:
@@ -903,6 +907,9 @@ def correspond(demonstrations, reference_warped, reference_key_times, state_key_
     groups = group_turns(demo_turns, u_of_v, X, radius=2.0 * radius if turn_angle > 0
                          else 0.0, tolerance=window,
                          reference=reference_refined[:, position_columns])
+    # a corner of the task is one most demonstrations turn at; the turn of one or a
+    # few (a demonstrator's own sharper tip) would pull every member to its place
+    groups = [g for g in groups if len(g["members"]) > CORNER_SHARE * len(demonstrations)]
     key_frames = select_key_frames(reference_key_times, [g["frame"] for g in groups], L,
                                    min_separation=min_separation, max_gap=key_gap / dt)
     duration = (L - 1) * dt

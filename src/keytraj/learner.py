@@ -70,7 +70,7 @@ PRESETS = {
     "keytraj": {"correspondence": "dtw", "refine_iter": 3, "turn_angle": 45.0,
                 "turn_radius": 0.01, "key_gap": 0.2, "timing": "median",
                 "angle_weight": 0.25, "alignment_band": 0.25, "alignment_frames": 1000,
-                "center": "median", "rest_speed": 0.025, "corner_weight": 10.0},
+                "center": "median", "rest_speed": 0.04, "corner_weight": 10.0},
     "paper": {"correspondence": "state", "refine_iter": 0, "turn_angle": 0.0,
               "turn_radius": 0.01, "key_gap": 0.0, "timing": "mean",
               "angle_weight": 1.0, "alignment_band": 0.1, "alignment_frames": 0,

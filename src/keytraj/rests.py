@@ -83,12 +83,19 @@ class Rest:
         return self.time + self.duration
 
     def as_dict(self, columns=None) -> dict:
-        """JSON-ready form: time, duration, position (by column name), n_demonstrations."""
-        names = columns if columns is not None else [str(d) for d in
-                                                      range(self.position.size)]
+        """JSON-ready form.
+
+        ``{"time", "duration", "end" (s), "position" {column: value},
+        "n_demonstrations", "held" [column names held still]}``; the columns are
+        named by ``columns`` (default ``"0"``, ``"1"``, ...).
+        """
+        names = ([str(c) for c in columns] if columns is not None
+                 else [str(d) for d in range(self.position.size)])
         return {"time": float(self.time), "duration": float(self.duration),
-                "position": {str(c): float(v) for c, v in zip(names, self.position)},
-                "n_demonstrations": int(self.n_demonstrations)}
+                "end": float(self.end),
+                "position": {c: float(v) for c, v in zip(names, self.position)},
+                "n_demonstrations": int(self.n_demonstrations),
+                "held": [c for c, h in zip(names, np.asarray(self.held, dtype=bool)) if h]}
 
 
 # ----------------------------------------------------------------------------- detection

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Run", "learn_run", "output_metadata", "tube_metadata"]
+__all__ = ["Run", "learn_run", "output_metadata", "tube_metadata", "rests_metadata"]
 
 
 @dataclass
@@ -196,3 +196,18 @@ def tube_metadata(model) -> dict:
         return {}
     return {"std": {"columns": list(model.columns_), "time": np.asarray(model.time_).tolist(),
                     "values": np.asarray(std).tolist()}}
+
+
+def rests_metadata(model) -> dict:
+    """``{"rests": [...]}``: the stops of ``model`` for the output metadata.
+
+    One :meth:`keytraj.rests.Rest.as_dict` per stop of ``model.rests_`` (start,
+    duration and end in s on the learned time axis, before any retiming; the pose
+    held, by column; how many demonstrations rest there; the columns held still),
+    ``[]`` for a learner that found no shared rest; ``{}`` for a model without
+    ``rests_`` (a baseline, or a model file saved before rests were kept).
+    """
+    rests = getattr(model, "rests_", None)
+    if rests is None:
+        return {}
+    return {"rests": [r.as_dict(model.columns_) for r in rests]}

@@ -97,6 +97,15 @@ def trajectory_3d(model, result, labels):
                                        colorscale="Viridis", cmin=0, cmax=1,
                                        colorbar=dict(title="w_j", orientation="h", y=-0.08,
                                                      len=0.5, thickness=14))))
+    stops = getattr(model, "rests_", None) or []
+    if stops:
+        at = {("x", "y", "z")[k]: [float(r.position[d]) for r in stops]
+              for k, d in enumerate(dims)}                 # a few points: plain lists
+        fig.add_trace(kind(mode="markers", name="stops (shared rests)", **at,
+                           text=[f"stop {k + 1}: {r.time:.2f} s for {r.duration:.2f} s"
+                                 for k, r in enumerate(stops)], hoverinfo="text+name",
+                           marker=dict(symbol="diamond", size=7 if len(dims) == 3 else 11,
+                                       color="#d62728", line=dict(color="black", width=1))))
     if len(dims) == 3:
         fig.update_layout(scene=dict(xaxis_title=names[0], yaxis_title=names[1],
                                      zaxis_title=names[2], aspectmode="data"))
@@ -113,7 +122,8 @@ DIMENSIONS_CAPTION = (
     "The demonstrations are warped onto X_gen's time axis: each is aligned by its DTW "
     "path to the reference, and reference frame u is drawn at the time the learner gives "
     "it (the time of the key-point clusters there, through which the spline X_gen "
-    "passes). X_gen is drawn as it was learned, before any re-timing.")
+    "passes). X_gen is drawn as it was learned, before any re-timing. Shaded spans: "
+    "its stops, where most demonstrations rest.")
 
 
 def dimensions(model):
@@ -169,6 +179,9 @@ def dimensions(model):
                                  line=dict(color="black", width=2), name="X_gen",
                                  legendgroup="gen", showlegend=first), row=r, col=1)
         fig.update_yaxes(title_text=name, row=r, col=1)
+    for r in getattr(model, "rests_", None) or []:
+        fig.add_vrect(x0=float(r.time), x1=float(r.end), fillcolor="rgba(214,39,40,0.15)",
+                      line_width=0, layer="below", row="all", col=1)
     fig.update_xaxes(title_text="t (s), time of X_gen", row=len(cols), col=1)
     fig.update_layout(title="Each dimension against time, with the band of the "
                             "demonstrations warped onto X_gen's time by DTW")

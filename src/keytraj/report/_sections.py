@@ -157,7 +157,36 @@ def trajectory(figs, rec) -> dict:
         dims = figs.make(_figures.dimensions(model), "fig-dimensions",
                          height=max(420, 190 * len(model.columns_)),
                          image=static_image(plotting.dimensions_figure, model))
-    return {"view": view, "dimensions": dims, "caption": _figures.DIMENSIONS_CAPTION}
+    return {"view": view, "dimensions": dims, "caption": _figures.DIMENSIONS_CAPTION,
+            "rests": rests(rec)}
+
+
+def rests(rec) -> dict | None:
+    """Section 2's stops: one row per shared rest of the learner (:mod:`keytraj.rests`).
+
+    ``None`` when the model has no ``rests_`` (a model file saved before rests were
+    kept); ``{"table": None, "searched": bool}`` when it found none (``searched``:
+    its ``rest_speed`` was above 0); else ``{"table": Table}`` with the start, the
+    duration, the end (s, the learned time axis), the pose held in every column, how
+    many of the demonstrations rest there and the columns held still.
+    """
+    model = rec.model
+    found = getattr(model, "rests_", None)
+    if found is None:
+        return None
+    params = getattr(model, "params_", None) or {}
+    if not found:
+        return {"table": None, "searched": bool(params.get("rest_speed") or 0.0)}
+    cols = list(model.columns_)
+    M = len(getattr(model, "lengths_", ())) or None
+    rows = []
+    for k, r in enumerate(found):
+        held = [c for c, h in zip(cols, np.asarray(r.held, dtype=bool)) if h]
+        share = (f"{r.n_demonstrations} of {M}" if M else str(r.n_demonstrations))
+        rows.append([num(k + 1), num(r.time), num(r.duration), num(r.end)]
+                    + [num(v) for v in r.position] + [share, ", ".join(held)])
+    return {"table": Table(["stop", "start (s)", "duration (s)", "end (s)", *cols,
+                            "demonstrations", "held still"], rows, "rests-table")}
 
 
 def screening(figs, rec) -> dict | None:
