@@ -250,6 +250,10 @@ def median_progress(paths, lengths, n_reference: int) -> np.ndarray:
     return out
 
 
+#: Frames :func:`_chord_neighbours` tests at once per frame.
+_CHORD_BLOCK = 16
+
+
 def _chord_neighbours(x, radius: float):
     """For every frame n, the nearest frames a < n and b > n at distance >= ``radius``.
 
@@ -266,10 +270,16 @@ def _chord_neighbours(x, radius: float):
         k = np.clip(start, 0, n - 1)
         end = 0 if step < 0 else n - 1
         short = (np.linalg.norm(x[k] - x, axis=1) < radius) & (k != end)
+        ahead = step * np.arange(1, _CHORD_BLOCK + 1)
         while short.any():
+            # the next _CHORD_BLOCK frames of every frame still short at once (where a
+            # tool dwells, its chord stays short for many frames): the first at distance
             i = idx[short]
-            k[i] += step
-            short[i] = (np.linalg.norm(x[k[i]] - x[i], axis=1) < radius) & (k[i] != end)
+            cand = np.clip(k[i, None] + ahead, 0, n - 1)
+            far = np.linalg.norm(x[cand] - x[i, None], axis=2) >= radius
+            hit = far.any(axis=1)
+            k[i] = np.where(hit, cand[np.arange(i.size), np.argmax(far, axis=1)], cand[:, -1])
+            short[i] = ~hit & (k[i] != end)
         out.append(k)
     a, b = out
     valid = ((np.linalg.norm(x[a] - x, axis=1) >= radius)

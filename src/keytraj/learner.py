@@ -740,7 +740,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.rest_threshold_ = found.threshold
         self.rests_, times, total = _rests.place_rests(
             found.kept, c.key_frames, c.times[0], c.progress,
-            (self.reference_length_ - 1) * self.dt_)
+            (self.reference_length_ - 1) * self.dt_, rate=self.rate_)
         c = replace(c, times=np.broadcast_to(times, c.frames.shape).copy())
         if self.rests_:
             window = _rests.APPROACH_WINDOW

@@ -519,8 +519,14 @@ def find_rests(demonstrations, paths, reference, *, dt: float, position_columns,
     return RestFit(found, float(threshold), kept)
 
 
-def place_rests(kept, key_frames, key_times, progress, duration: float):
+def place_rests(kept, key_frames, key_times, progress, duration: float,
+                rate: float | None = None):
     """Step 4: the stops in the generalized time (:func:`insert_rests`).
+
+    With ``rate`` (Hz, of the generalized trajectory) and at least one stop, the
+    motion after the last stop is stretched (by less than one sample) so that the
+    total duration is a whole number of samples, ``n / rate``: the last sample then
+    falls on the last key point, not before it.
 
     Returns
     -------
@@ -531,6 +537,14 @@ def place_rests(kept, key_frames, key_times, progress, duration: float):
         The generalized duration (s) with the stops inserted.
     """
     times, starts, total = insert_rests(key_frames, key_times, progress, duration, kept)
+    if rate is not None and kept:
+        last = float(starts[-1]) + kept[-1]["duration"]
+        new_total = np.ceil(total * rate - 1e-9) / rate
+        if total > last and new_total > total:
+            times = np.where(times > last,
+                             last + (times - last) * ((new_total - last) / (total - last)),
+                             times)
+            total = float(new_total)
     rests = [Rest(float(t), r["duration"], r["position"], r["n"], r["held"],
                   r["reference_frames"], r["durations"]) for t, r in zip(starts, kept)]
     return rests, times, total
