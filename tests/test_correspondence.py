@@ -393,3 +393,58 @@ def test_with_clusters_replaces_and_orders_by_time():
     assert out.key_frames.tolist() == [0.0, 5.0, 5.0, 8.0, 19.0]
     assert out.corners.tolist() == [False, True, False, False, False]
     np.testing.assert_array_equal(out.points[0], x[[0, 5, 5, 8, 19]])
+
+
+def _corner_demo(sharp, offset, n=301):
+    """(0, 0) -> (100, 0) -> (100, 100) mm over 3 s, shifted by ``offset`` (mm) across
+    the path: ``sharp``, two minimum-jerk strokes that stop at the corner (a painter
+    turning there); otherwise one minimum-jerk sweep round a 25 mm fillet."""
+    tau = np.linspace(0.0, 1.0, n)
+    mj = lambda u: 10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5   # noqa: E731
+    if sharp:
+        a, b = mj(np.clip(2 * tau, 0, 1)), mj(np.clip(2 * tau - 1, 0, 1))
+        X = np.column_stack([100.0 * a, 100.0 * b])
+    else:
+        r = 25.0
+        straight = 100.0 - r
+        arc = 0.5 * np.pi * r
+        s = (2 * straight + arc) * mj(tau)
+        phi = np.clip((s - straight) / r, 0.0, 0.5 * np.pi)
+        x = np.where(s <= straight, s, straight + r * np.sin(phi))
+        y = np.where(s <= straight, 0.0, r * (1 - np.cos(phi)))
+        after = s > straight + arc
+        X = np.column_stack([np.where(after, 100.0, x),
+                             np.where(after, r + (s - straight - arc), y)])
+    return X + [offset, -offset], np.linspace(0.0, 3.0, n)
+
+
+@pytest.mark.parametrize("n_sharp, corner", [(1, False), (4, True)])
+def test_a_corner_is_one_most_demonstrations_turn_at(n_sharp, corner):
+    """Five demonstrations pass one corner of the task; those that turn sharply there
+    make it a corner cluster only when they are more than half (CORNER_SHARE): one
+    demonstrator's sharp corner does not pull the others onto it."""
+    import warnings
+
+    from keytraj import TrajectoryLearner
+
+    demos, times = [], []
+    for m in range(5):
+        X, t = _corner_demo(m < n_sharp, 0.4 * (m - 2))
+        demos.append(X)
+        times.append(t)
+    assert corr.CORNER_SHARE == 0.5
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = TrajectoryLearner(n_clusters=16, min_frames_per_symbol=50).fit(
+            demos, times=times, columns=("x", "y"))
+    # every sharp demonstration's own turn is found, and only theirs
+    turns = [corr.turning_frames(x, radius=0.01 * np.hypot(100, 100),
+                                 min_angle=np.deg2rad(45.0)) for x in model.demonstrations_]
+    assert [t.size > 0 for t in turns] == [m < n_sharp for m in range(5)]
+    assert bool(model.corner_clusters_.any()) is corner
+    if corner:
+        # the corner cluster stands at the sharp demonstrations' corner (within their
+        # +-0.8 mm offsets), not on the smooth one's arc 7 mm inside it
+        j = np.flatnonzero(model.corner_clusters_)
+        dist = np.linalg.norm(model.cluster_centers_[j] - [100.0, 0.0], axis=1)
+        assert dist.min() < 2.0

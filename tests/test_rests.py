@@ -229,6 +229,27 @@ def test_insert_rests_by_hand():
     np.testing.assert_allclose(times, [0.0, 2.25, 7.5, 9.5])
 
 
+def test_place_rests_ends_on_a_whole_sample_after_the_last_stop():
+    from keytraj.rests import place_rests
+
+    progress = np.linspace(0.0, 1.0, 11)
+    rest = {"reference_frames": (4.0, 6.0), "duration": 4.03, "position": np.zeros(1),
+            "n": 3, "held": np.ones(1, dtype=bool), "durations": np.array([4.0, 4.03, 4.1])}
+    rests, times, total = place_rests([rest], [0, 2, 5, 8, 10], [0, 2, 5, 8, 10], progress,
+                                      10.0)
+    # insert_rests' own, unrounded: half the 2.03 s extra before the stop, half after
+    assert total == pytest.approx(11.015)
+    rests, snapped, whole = place_rests([rest], [0, 2, 5, 8, 10], [0, 2, 5, 8, 10],
+                                        progress, 10.0, rate=4.0)
+    # 11.015 s up to 11.25 s = 45 samples of 0.25 s; only the motion after the stop
+    # (it ends at 2.985 + 4.03 = 7.015 s) is stretched, by (11.25 - 7.015) / (11.015 - 7.015)
+    assert whole == 45 / 4.0 and rests[0].time == pytest.approx(2.985)
+    np.testing.assert_allclose(snapped[:3], times[:3])
+    gain = (11.25 - 7.015) / (11.015 - 7.015)
+    np.testing.assert_allclose(snapped[3:], 7.015 + (times[3:] - 7.015) * gain)
+    assert snapped[-1] == pytest.approx(whole)
+
+
 def test_find_rests_with_no_rest_speed_finds_nothing():
     demos = _resting_demos(5)
     path = np.column_stack([np.arange(300)] * 2)

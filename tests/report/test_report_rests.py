@@ -10,15 +10,8 @@ import re
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
-from keytraj.cli import cli
-
-
-def _run(args):
-    result = CliRunner().invoke(cli, args, catch_exceptions=False)
-    assert result.exit_code == 0, result.output
-    return result
+from .test_report import _run
 
 
 @pytest.fixture(scope="module")
