@@ -124,3 +124,26 @@ def test_report_figures_mark_the_stops(browser, pick_run):
     want = np.array([[r["position"][c] for c in cols] for r in rests]).T
     np.testing.assert_allclose(np.array(marker[0]), want, rtol=1e-12)
     page.close()
+
+
+def test_static_figures_mark_the_stops(pick_run):
+    """The PNGs shown without JavaScript (and by ``keytraj learn --plot``) mark them too."""
+    import matplotlib.pyplot as plt
+
+    from keytraj import TrajectoryLearner
+    from keytraj.report.plotting import dimensions_figure, generalized_figure
+
+    model = TrajectoryLearner.load(pick_run["model"])
+    fig = generalized_figure(model)
+    stops = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "stops"]
+    assert len(stops) == 1
+    np.testing.assert_array_equal(stops[0].get_data_3d()[2],
+                                  [r.position[2] for r in model.rests_])
+    plt.close(fig)
+    fig = dimensions_figure(model)
+    for ax in fig.axes:
+        spans = [p for p in ax.patches if p.get_facecolor()[:3] == pytest.approx(
+            (0.839, 0.153, 0.157), abs=1e-3)]                # tab:red
+        xs = sorted((p.get_x(), p.get_x() + p.get_width()) for p in spans)
+        np.testing.assert_allclose(xs, [(r.time, r.end) for r in model.rests_])
+    plt.close(fig)

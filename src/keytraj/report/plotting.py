@@ -302,6 +302,11 @@ def generalized_figure(model):
                 label="X_gen")
     else:
         _track(ax, model.trajectory_, pos, dims, color="tab:blue", lw=2.0, label="X_gen")
+        stops = getattr(model, "rests_", None) or []
+        if stops:
+            at = np.array([r.position for r in stops], dtype=float)
+            _track(ax, at, pos, dims, color="tab:red", ls="none", marker="D", ms=6,
+                   label="stops")
     ax.set_title("Generalized trajectory")
     ax.legend(loc="best", fontsize="small")
     return fig
@@ -352,6 +357,9 @@ def dimensions_figure(model):
                         alpha=0.3, lw=0, label="mean +- 1 SD")
         ax.plot(t, mean[:, d], color="tab:blue", lw=0.8, ls=":", label="mean")
         ax.plot(model.time_, model.trajectory_[:, d], color="k", lw=1.4, label="X_gen")
+        for k, r in enumerate(getattr(model, "rests_", None) or []):
+            ax.axvspan(r.time, r.end, color="tab:red", alpha=0.15, lw=0,
+                       label="stops" if k == 0 else None)
         ax.set_ylabel(name)
     axes[0].set_title("Each dimension against X_gen's time, in the band of the "
                       "demonstrations warped by DTW")
