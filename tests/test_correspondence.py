@@ -448,3 +448,38 @@ def test_a_corner_is_one_most_demonstrations_turn_at(n_sharp, corner):
         j = np.flatnonzero(model.corner_clusters_)
         dist = np.linalg.norm(model.cluster_centers_[j] - [100.0, 0.0], axis=1)
         assert dist.min() < 2.0
+
+
+def _chord_neighbours_reference(x, radius):
+    """The NumPy search of the chord neighbours, every frame one step at a time."""
+    n = x.shape[0]
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(x, axis=0), axis=1))])
+    idx, out = np.arange(n), []
+    for step, start in ((-1, np.searchsorted(s, s - radius, side="right") - 1),
+                        (1, np.searchsorted(s, s + radius, side="left"))):
+        k = np.clip(start, 0, n - 1)
+        end = 0 if step < 0 else n - 1
+        short = (np.linalg.norm(x[k] - x, axis=1) < radius) & (k != end)
+        while short.any():
+            i = idx[short]
+            k[i] += step
+            short[i] = (np.linalg.norm(x[k[i]] - x[i], axis=1) < radius) & (k[i] != end)
+        out.append(k)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_chord_neighbours_kernel_matches_the_stepwise_search(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 400))
+    P = int(rng.integers(1, 4))
+    x = np.cumsum(rng.normal(size=(n, P)) * rng.uniform(0.01, 1.0, size=(n, 1)), axis=0)
+    x[n // 3:n // 2] = x[n // 3] + rng.normal(size=(n // 2 - n // 3, P)) * 0.01  # a dwell
+    radius = float(rng.uniform(0.05, 5.0))
+    a, b, valid = corr._chord_neighbours(x, radius)
+    ra, rb = _chord_neighbours_reference(x, radius)
+    np.testing.assert_array_equal(a, ra)
+    np.testing.assert_array_equal(b, rb)
+    d = np.linalg.norm
+    np.testing.assert_array_equal(valid, (d(x[a] - x, axis=1) >= radius)
+                                  & (d(x[b] - x, axis=1) >= radius))

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+import numba
 import numpy as np
 
 from . import dtw as _dtw
@@ -250,38 +251,55 @@ def median_progress(paths, lengths, n_reference: int) -> np.ndarray:
     return out
 
 
-#: Frames :func:`_chord_neighbours` tests at once per frame.
-_CHORD_BLOCK = 16
+@numba.njit(cache=True, nogil=True)
+def _chord_kernel(x, s, radius):  # pragma: no cover - compiled; tested through its wrapper
+    """Kernel of :func:`_chord_neighbours`: ``(a, b)`` for every frame of ``x`` (n, P)
+    with arc lengths ``s`` (n,), non-decreasing."""
+    n, P = x.shape
+    a = np.empty(n, dtype=np.int64)
+    b = np.empty(n, dtype=np.int64)
+    lo = -1                       # the last frame an arc length >= radius before i
+    hi = 0                        # the first frame an arc length >= radius after i
+    for i in range(n):
+        while lo + 1 < n and s[lo + 1] <= s[i] - radius:
+            lo += 1
+        k = max(lo, 0)
+        while k > 0:
+            d = 0.0
+            for p in range(P):
+                d += (x[k, p] - x[i, p]) ** 2
+            if np.sqrt(d) >= radius:
+                break
+            k -= 1
+        a[i] = k
+        while hi < n and s[hi] < s[i] + radius:
+            hi += 1
+        k = min(hi, n - 1)
+        while k < n - 1:
+            d = 0.0
+            for p in range(P):
+                d += (x[k, p] - x[i, p]) ** 2
+            if np.sqrt(d) >= radius:
+                break
+            k += 1
+        b[i] = k
+    return a, b
 
 
 def _chord_neighbours(x, radius: float):
     """For every frame n, the nearest frames a < n and b > n at distance >= ``radius``.
 
-    Returns ``(a, b, valid)``; ``valid`` is False where either does not exist.  The
-    search starts at the frames an arc length ``radius`` away (a chord is never
-    longer than its arc, so nothing nearer qualifies) and steps outwards.
+    Returns ``(a, b, valid)``; ``valid`` is False where either does not exist (a or b
+    is then the first or the last frame).  The search starts at the frames an arc
+    length ``radius`` away (a chord is never longer than its arc, so nothing nearer
+    qualifies) and steps outwards; a numba kernel (:func:`_chord_kernel`), as the
+    steps where a tool dwells are many (the NumPy version, one step of every frame
+    at a time, took 0.07 s of a 1.5 s fit at the paper's size; the tests keep it as
+    the reference).
     """
-    n = x.shape[0]
+    x = np.ascontiguousarray(x, dtype=float)
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(x, axis=0), axis=1))])
-    idx = np.arange(n)
-    out = []
-    for step, start in ((-1, np.searchsorted(s, s - radius, side="right") - 1),
-                        (1, np.searchsorted(s, s + radius, side="left"))):
-        k = np.clip(start, 0, n - 1)
-        end = 0 if step < 0 else n - 1
-        short = (np.linalg.norm(x[k] - x, axis=1) < radius) & (k != end)
-        ahead = step * np.arange(1, _CHORD_BLOCK + 1)
-        while short.any():
-            # the next _CHORD_BLOCK frames of every frame still short at once (where a
-            # tool dwells, its chord stays short for many frames): the first at distance
-            i = idx[short]
-            cand = np.clip(k[i, None] + ahead, 0, n - 1)
-            far = np.linalg.norm(x[cand] - x[i, None], axis=2) >= radius
-            hit = far.any(axis=1)
-            k[i] = np.where(hit, cand[np.arange(i.size), np.argmax(far, axis=1)], cand[:, -1])
-            short[i] = ~hit & (k[i] != end)
-        out.append(k)
-    a, b = out
+    a, b = _chord_kernel(x, s, float(radius))
     valid = ((np.linalg.norm(x[a] - x, axis=1) >= radius)
              & (np.linalg.norm(x[b] - x, axis=1) >= radius))
     return a, b, valid

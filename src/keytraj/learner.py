@@ -751,8 +751,7 @@ class TrajectoryLearner(TrajectoryEstimator):
                     ~((times > r.time) & (times < r.end))
             drop = near & ~c.corners
             frames, ref, new_times = _rests.approach_clusters(
-                found.kept, self.rests_, [_dtw.dtw_path_to_map(p, n) for p, n in
-                                          zip(c.paths, self.lengths_)],
+                found.kept, self.rests_, found.u_of_v,
                 [_corr.matched_frames(p, L) for p in c.paths], self.lengths_, dt=self.dt_,
                 window=window, step=0.5 * max(1.0, self.min_key_point_separation / 2)
                 * self.dt_, timing=(c.key_frames[~drop], times[~drop]))

@@ -458,11 +458,15 @@ class RestFit:
         The rest speed (units/s).
     kept : list of dict
         :func:`shared_rests`: the rests most demonstrations make, in order.
+    u_of_v : list of ndarray (N_m,) or None
+        The reference frame of every demonstration frame the rests were matched
+        through (:func:`keytraj.dtw.dtw_path_to_map`); None when none was searched.
     """
 
     demonstration_rests: list
     threshold: float
     kept: list
+    u_of_v: list | None = None
 
 
 def find_rests(demonstrations, paths, reference, *, dt: float, position_columns,
@@ -516,7 +520,7 @@ def find_rests(demonstrations, paths, reference, *, dt: float, position_columns,
                         n_demonstrations=len(demonstrations), share=share,
                         position_columns=pos, angle_columns=angle_columns,
                         angle_tolerance=angle_tolerance, threshold_ratio=rest_speed)
-    return RestFit(found, float(threshold), kept)
+    return RestFit(found, float(threshold), kept, u_of_v)
 
 
 def place_rests(kept, key_frames, key_times, progress, duration: float,
