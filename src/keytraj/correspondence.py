@@ -661,16 +661,19 @@ def thin_in_time(times, keep, min_gap: float) -> np.ndarray:
     ...              np.array([False, False, True, False, False, False]), 0.05).tolist()
     [True, False, True, True, False, True]
     """
+    from bisect import bisect_left
+
     times = np.asarray(times, dtype=float)
     out = np.asarray(keep, dtype=bool).copy()
     out[0] = out[-1] = True
-    kept = np.sort(times[out])
-    for i in np.flatnonzero(~out):
-        j = np.searchsorted(kept, times[i])
-        near = [abs(kept[k] - times[i]) for k in (j - 1, j) if 0 <= k < kept.size]
+    kept = sorted(times[out].tolist())
+    for i in np.flatnonzero(~out).tolist():
+        t = float(times[i])
+        j = bisect_left(kept, t)
+        near = [abs(kept[k] - t) for k in (j - 1, j) if 0 <= k < len(kept)]
         if min(near) >= min_gap:
             out[i] = True
-            kept = np.insert(kept, j, times[i])
+            kept.insert(j, t)
     return out
 
 

@@ -266,7 +266,9 @@ def match_rests(rests, u_of_v, places, *, radius: float, tolerance: float,
     items.sort(key=lambda item: item[:5])
 
     def place_of(g):
-        return np.median(g["places"], axis=0)
+        if g.get("place") is None:                  # the median, kept until a member joins
+            g["place"] = np.median(g["places"], axis=0)
+        return g["place"]
 
     groups = []
     for lo, hi, m, a, b, place in items:
@@ -281,6 +283,7 @@ def match_rests(rests, u_of_v, places, *, radius: float, tolerance: float,
             groups.append(home)
         home["cover"] = (min(home["cover"][0], lo), max(home["cover"][1], hi))
         home["places"].append(place)
+        home["place"] = None
         a0, b0 = home["members"].get(m, (a, b))
         home["members"][m] = (min(a0, a), max(b0, b))
     while True:
@@ -294,6 +297,7 @@ def match_rests(rests, u_of_v, places, *, radius: float, tolerance: float,
         g, h = groups[i], groups.pop(j)
         g["members"].update(h["members"])
         g["places"] += h["places"]
+        g["place"] = None
         g["cover"] = (min(g["cover"][0], h["cover"][0]), max(g["cover"][1], h["cover"][1]))
     groups.sort(key=lambda g: g["cover"])
     return [{"members": g["members"], "cover": g["cover"]} for g in groups]
