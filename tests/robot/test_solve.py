@@ -96,7 +96,8 @@ def test_place_base_finds_a_feasible_base_in_a_region_holding_one(robots, fast_p
 
 
 # --------------------------------------------------------------------- options
-def test_retime_slows_a_too_fast_path_until_the_joint_limits_hold(robots, demo_panel):
+def test_retime_slows_a_too_fast_path_until_the_joint_limits_hold(robots, demo_panel,
+                                                                   panel_model):
     """The panel made 8 times faster breaks the Panda's joint speed and acceleration
     limits (Franka's published ones); retimed, the same path is run just within them
     (about as slow as the original: resampled at the fast path's 1.25 ms, the finite
@@ -124,7 +125,11 @@ def test_retime_slows_a_too_fast_path_until_the_joint_limits_hold(robots, demo_p
     T = pose(PANEL_BASES["panda"], MM) @ tcp_poses(robot, joints.positions,
                                                    pose(PANEL_TCP, MM))
     world = T[:, :3, 3]
-    original = demo_panel.data[:, :3] * MM
+    samples = demo_panel.data[:, :3] * MM
+    # a stop of the learned path repeats one sample: the polyline's vertices are the
+    # distinct samples (a hold is one vertex, its edges the stop's two ends)
+    distinct = np.flatnonzero(np.r_[True, np.any(np.diff(samples, axis=0) != 0, axis=1)])
+    original = samples[distinct]
     dist, where = distance_to_polyline(world, original)
     # the retimed path is a cubic spline through the original samples: it departs from
     # their polyline by at most the sagitta of a chord, chord * turning angle / 8
@@ -132,7 +137,19 @@ def test_retime_slows_a_too_fast_path_until_the_joint_limits_hold(robots, demo_p
     length = np.linalg.norm(chord, axis=1)
     turn = np.arccos(np.clip(np.sum(chord[1:] * chord[:-1], axis=1)
                              / np.maximum(length[1:] * length[:-1], 1e-300), -1, 1))
-    assert dist.max() <= 1e-6 + np.max(length[1:] * turn) / 8, dist.max()
+    # where the learned path leaves or meets one of its stops it is C1, not C2 (its
+    # acceleration steps from 0), and the sagitta bound of a smooth curve does not hold
+    # for the chords there; those are held to the Taylor bound of a curve whose
+    # acceleration is at most A, A dt^2 / 2 (A and dt of the original path)
+    t0 = demo_panel.time
+    edges = np.searchsorted(distinct, [np.searchsorted(t0, e) for r in panel_model.rests_
+                                       for e in (r.time, r.end)]).astype(int)
+    near = (np.abs(where[:, None] - edges[None, :]) <= 2).any(axis=1)
+    assert dist[~near].max() <= 1e-6 + np.max(length[1:] * turn) / 8, dist[~near].max()
+    if near.any():
+        acc = np.gradient(np.gradient(samples, t0, axis=0), t0, axis=0)
+        A, dt = np.linalg.norm(acc, axis=1).max(), float(np.median(np.diff(t0)))
+        assert dist[near].max() <= 1e-6 + A * dt ** 2 / 2, dist[near].max()
     assert np.all(np.diff(where) >= -1)        # it never goes back along the path
     assert where[0] == 0 and where[-1] == len(original) - 2
 
