@@ -308,7 +308,7 @@ def _segment_metrics(gt, scene, P, R):
             zg, za = gt.rotation[i0:i1 + 1][:, :, 2], R[j][:, :, 2]
             ang = np.rad2deg(np.arccos(np.clip(np.sum(zg * za, 1), -1, 1)))
             row["axis_mean"], row["axis_max"] = ang.mean(), ang.max()
-    for name, (f, i) in gt.key_poses.items():
+    for name, (_, i) in gt.key_poses.items():
         d, j = closest(gt.position[i:i + 1], P)
         row[f"{name}_mm"] = float(d[0])
         if R is not None:

@@ -137,7 +137,11 @@ def main(argv=None):
     for m, demo in enumerate(demos):
         F = demo.shape[0]
         w = kdtw.band_width(R, F, args.band)
-        storage = kdtw._band_storage(R, F, w)["nbytes"]
+        lo, hi = kdtw._band_bounds(R, F, w)
+        width = int((hi - lo).max()) + 1
+        # the kernel's arrays: int8 directions (R, W), two float64 cost rows (2, W) and
+        # the int64 bounds (2, R) (tests/test_dtw.py checks the kernel against this)
+        storage = R * width + 16 * width + 16 * R
         peak_band = max(peak_band, storage)
         t0 = time.perf_counter()
         cost, path = kdtw.dtw(reference, demo, band=args.band)

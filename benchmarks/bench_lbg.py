@@ -37,7 +37,8 @@ def main(repeats=5):
     n_iter = {k: res.history_n_clusters.count(k) for k in sorted(set(res.history_n_clusters))}
     print(f"X shape {X.shape}; lbg(X, 256, keep=(64,)): best {min(times):.3f} s, "
           f"median {np.median(times):.3f} s over {repeats} runs")
-    print(f"distortion at 64: {np.mean(np.sum((X - res.codebooks[64][0][res.codebooks[64][1]]) ** 2, 1)):.4f}, "
+    centroids, labels = res.codebooks[64]
+    print(f"distortion at 64: {np.mean(np.sum((X - centroids[labels]) ** 2, 1)):.4f}, "
           f"at 256: {res.distortion:.4f}")
     print("Lloyd assignments per codebook size:", n_iter)
 

@@ -36,7 +36,7 @@ def fuzz(n, seed, show):
         wall = time.perf_counter() - t0
     table = fuzzlib.counts(cases)
     print(f"{n} mutations, seed {seed}, {wall:.0f} s ({1000 * wall / n:.0f} ms per run)\n")
-    print(f"| format | ok | clean error | failure |\n| --- | ---: | ---: | ---: |")
+    print("| format | ok | clean error | failure |\n| --- | ---: | ---: | ---: |")
     for fmt, row in table.items():
         print(f"| {fmt} | {row['ok']} | {row['clean']} | {row['failure']} |")
     tot = {k: sum(r[k] for r in table.values()) for k in ("ok", "clean", "failure")}
@@ -66,7 +66,7 @@ def c3d_cost(repeat):
             big = fuzzlib.write_c3d(Path(d) / "big.c3d")
         finally:
             fuzzlib.N_FRAMES = old
-        print(f"| file | in-process s | forked child s | cost of the child s |")
+        print("| file | in-process s | forked child s | cost of the child s |")
         print("| --- | ---: | ---: | ---: |")
         for name, path in (("60 frames, 3 markers", small), ("10,000 frames, 3 markers", big)):
             times = {}

@@ -31,12 +31,11 @@ ROOT = HERE.parent
 
 #: The tests whose numbers depend on BLAS and on numba's code generation.
 NUMERICAL_TESTS = [
-    "tests/test_spline.py", "tests/test_dtw.py", "tests/hmm", "tests/test_hmm.py",
-    "tests/test_lbg.py", "tests/test_lbg_oracle.py", "tests/test_weighting.py",
-    "tests/test_preprocessing.py", "tests/test_correspondence.py",
-    "tests/test_learner_units.py", "tests/test_learner.py", "tests/baselines",
-    "tests/test_baselines.py", "tests/test_compare.py", "tests/test_orientation.py",
-    "tests/test_limits.py", "tests/adaptation", "tests/test_rests.py",
+    "tests/test_spline.py", "tests/test_dtw.py", "tests/hmm", "tests/test_lbg.py",
+    "tests/test_lbg_oracle.py", "tests/test_weighting.py", "tests/test_preprocessing.py",
+    "tests/test_correspondence.py", "tests/test_learner_units.py", "tests/test_learner.py",
+    "tests/baselines", "tests/screening", "tests/test_orientation.py", "tests/test_limits.py",
+    "tests/adaptation", "tests/robot", "tests/test_rests.py",
 ]
 
 
@@ -91,7 +90,8 @@ def main(argv=None):
     for core in args.coretypes.split(","):
         for cpu in args.cpus.split(","):
             if flags and not NEEDS.get(core, set()) <= flags:
-                print(f"{core:<18} {cpu:<15} {'(this CPU lacks ' + ', '.join(sorted(NEEDS[core] - flags)) + ')':<40}")
+                lacks = "(this CPU lacks " + ", ".join(sorted(NEEDS[core] - flags)) + ")"
+                print(f"{core:<18} {cpu:<15} {lacks:<40}")
                 continue
             rc, summary, failed, secs = run(core, cpu, tests, [])
             print(f"{core:<18} {cpu:<15} {summary.strip()[:40]:<40} {secs:6.0f}")

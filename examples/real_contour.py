@@ -150,8 +150,9 @@ def main(argv=None):
               f"; cumulative eq. (8) {np.round(r['cumulative'], 1).tolist()} ({r['cases']})")
     best, pair = dtw_mean_bound(next(iter(models.values())))
     off = pair[~np.eye(len(pair), dtype=bool)]
-    print(f"\nyardstick, DTW mean of the 8 demos: mean {best.mean():.1f} mm, max {best.max():.1f} mm;"
-          f" demo-to-demo: mean {off.mean():.1f} mm, max {off.max():.1f} mm, within a letter "
+    print(f"\nyardstick, DTW mean of the 8 demos: mean {best.mean():.1f} mm, "
+          f"max {best.max():.1f} mm; demo-to-demo: mean {off.mean():.1f} mm, "
+          f"max {off.max():.1f} mm, within a letter "
           f"{[round(float(pair[2 * k, 2 * k + 1]), 1) for k in range(4)]} mm")
     print(f"figure: {plot(models, args.out)}")
 

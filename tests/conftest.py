@@ -5,6 +5,19 @@ Fitting is the expensive part, so each dataset is fitted once per test session.
 import numpy as np
 import pytest
 
+#: Fixtures that make a test slow: a paper-sized fit, or the headless browser.
+SLOW_FIXTURES = {"panel_model", "browser"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the tests that use a paper-sized fit or the browser as ``slow``.
+
+    ``pytest -m "not slow"`` is then a quick loop; the default run (and CI) runs all.
+    """
+    for item in items:
+        if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
+
 
 @pytest.fixture(scope="session")
 def panel_set():

@@ -350,7 +350,7 @@ def test_limits_are_reported_and_retime_meets_them_on_the_same_path(small, learn
                           r"\S+ > ([\d.]+) "
                           r"\S+ from ([\d.]+) s to ([\d.]+) s$", res.stderr, flags=re.M)
     assert {r[0] for r in reported} == {"speed", "acceleration"}
-    for quantity, peak, limit, start, end in reported:
+    for quantity, peak, _limit, start, end in reported:
         values, lim = (speed, v_max) if quantity == "speed" else (acc, a_max)
         inside = (t >= float(start) - 0.006) & (t <= float(end) + 0.006)
         assert values[inside].max() > lim

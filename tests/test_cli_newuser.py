@@ -262,3 +262,11 @@ def test_readme_quick_start_and_python_example_run_in_a_fresh_folder(tmp_path):
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "model.npz").is_file()
+
+
+@pytest.mark.parametrize("command", sorted(cli.commands))
+def test_help_reads_as_printed(command):
+    """Every command's --help shows a percent sign as one (no "%%" of a format string)."""
+    res = invoke([command, "--help"])
+    assert res.exit_code == 0, res.output
+    assert "%%" not in res.output

@@ -294,6 +294,27 @@ def test_wide_enough_band_does_not_warn():
 
 
 # --- memory -------------------------------------------------------------------
+def _band_storage(n_ref: int, n_test: int, w: int, return_path: bool = True) -> dict:
+    """Shapes and dtypes of the arrays the kernel should allocate for a band ``w``.
+
+    Returns
+    -------
+    dict
+        ``{"directions": ((R, W) or (0, W), int8), "cost_rows": ((2, W), float64),
+        "bounds": ((2, R), int64), "nbytes": int}`` with ``W = max_u (hi_u - lo_u + 1)
+        <= 2 w + 1``.  Nothing of size ``R x F`` is ever allocated.
+    """
+    lo, hi = kdtw._band_bounds(n_ref, n_test, w)
+    width = int((hi - lo).max()) + 1
+    shapes = {
+        "directions": ((n_ref if return_path else 0, width), np.dtype(np.int8)),
+        "cost_rows": ((2, width), np.dtype(np.float64)),
+        "bounds": ((2, n_ref), np.dtype(np.int64)),
+    }
+    shapes["nbytes"] = int(sum(math.prod(s) * d.itemsize for s, d in shapes.values()))
+    return shapes
+
+
 @pytest.mark.parametrize("R, F, band", [(300, 280, 0.05), (120, 400, 0.02), (400, 90, 0.1)])
 def test_band_storage_grows_with_band_not_with_rf(R, F, band):
     rng = np.random.default_rng(R)
@@ -302,7 +323,7 @@ def test_band_storage_grows_with_band_not_with_rf(R, F, band):
     lo, hi = kdtw._band_bounds(R, F, w)
     width = int((hi - lo).max()) + 1
     assert width <= 2 * w + 1
-    storage = kdtw._band_storage(R, F, w)
+    storage = _band_storage(R, F, w)
     cost, directions, last_row = kdtw._dtw_band_kernel(r, f, lo, hi, width, True)
     assert directions.shape == storage["directions"][0] == (R, width)
     assert directions.dtype == np.int8
@@ -311,7 +332,7 @@ def test_band_storage_grows_with_band_not_with_rf(R, F, band):
     assert storage["nbytes"] < R * F  # well under even one int8 byte per cell
     # the cost-only pass keeps no direction codes at all
     _, no_dirs, _ = kdtw._dtw_band_kernel(r, f, lo, hi, width, False)
-    assert no_dirs.shape == kdtw._band_storage(R, F, w, return_path=False)["directions"][0]
+    assert no_dirs.shape == _band_storage(R, F, w, return_path=False)["directions"][0]
     assert no_dirs.size == 0
     # and the band result is the oracle's
     assert cost == pytest.approx(_reference_dtw(r, f, window=w)[0], rel=1e-12)

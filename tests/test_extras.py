@@ -160,5 +160,6 @@ def test_pyproject_extras():
 def test_install_hint():
     from keytraj._runtime.extras import install_hint
 
-    with pytest.raises(ValueError, match="extra should be one of c3d, ros, batch, robot, got 'gpu'"):
+    with pytest.raises(ValueError,
+                       match="extra should be one of c3d, ros, batch, robot, got 'gpu'"):
         install_hint("gpu")

@@ -242,7 +242,8 @@ def test_bad_arguments():
         lbg(X, 0)
     with pytest.raises(TypeError, match=r"n_clusters should be an integer"):
         lbg(X, 2.5)
-    with pytest.raises(InputError, match=r"X should be a 2-D array, got an array with shape \(4,\)"):
+    with pytest.raises(InputError,
+                       match=r"X should be a 2-D array, got an array with shape \(4,\)"):
         lbg([0.0, 1.0, 2.0, 3.0], 2)
     Xn = X.copy()
     Xn[3, 1] = np.nan
@@ -252,7 +253,8 @@ def test_bad_arguments():
         lbg(X, 2, epsilon=0.0)
     with pytest.raises(ValueError, match=r"max_iter=0 should be >= 1"):
         lbg(X, 2, max_iter=0)
-    with pytest.raises(InputError, match=r"centroids should have 2 columns like X, got shape \(3, 3\)"):
+    with pytest.raises(InputError,
+                       match=r"centroids should have 2 columns like X, got shape \(3, 3\)"):
         quantize(X, np.zeros((3, 3)))
     with pytest.raises(InputError, match=r"labels should lie in \[0, 2\)"):
         distortion(X, np.zeros((2, 2)), np.full(10, 2))

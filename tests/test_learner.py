@@ -94,7 +94,8 @@ def test_intermediate_results_are_consistent(panel_model):
     assert np.all(np.diff(m.key_point_frames_, axis=1) >= 0)
     assert np.all(m.key_point_frames_[:, 0] == 0)
     assert np.all(m.key_point_frames_[:, -1] == m.lengths_ - 1)
-    np.testing.assert_array_equal(m.key_points_[i, 7], m.demonstrations_[i][m.key_point_frames_[i, 7]])
+    np.testing.assert_array_equal(m.key_points_[i, 7],
+                                  m.demonstrations_[i][m.key_point_frames_[i, 7]])
     assert np.all(m.aligned_key_times_ == m.aligned_key_times_[:1])
     assert np.all(np.diff(m.aligned_key_times_[0]) >= 0)
     assert m.weights_.shape == (K,)

@@ -559,8 +559,11 @@ def _close(client, futures, own_client, own_cluster):
 
 @contextlib.contextmanager
 def _quiet_logs():
-    """Silence tornado's and dask's loggers: after a Ctrl-C they report the cancelled
-    calls, whose tracebacks the user of ``keytraj batch`` should not see."""
+    """Silence tornado's and dask's loggers.
+
+    After a Ctrl-C they report the cancelled calls, whose tracebacks the user of
+    ``keytraj batch`` should not see.
+    """
     loggers = [logging.getLogger(name) for name in ("tornado.application", "distributed")]
     levels = [lg.level for lg in loggers]
     for lg in loggers:

@@ -115,8 +115,10 @@ def progress_wanted(quiet=False):
 
 
 def with_progress(func):
-    """Progress bars on stderr (:func:`progress_wanted`); also records every warning of
-    the run for ``--report``."""
+    """Progress bars on stderr (:func:`progress_wanted`).
+
+    Also records every warning of the run for ``--report``.
+    """
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
@@ -185,8 +187,10 @@ _INPUT_NAMES = ("rate", "fmt", "markers", "topic", "frame", "orientation", "unit
 
 
 def input_options(func):
-    """The options that say how to read the demonstration files; the command gets them
-    as one :class:`keytraj.inputs.InputOptions`, ``inputs``."""
+    """The options that say how to read the demonstration files.
+
+    The command gets them as one :class:`keytraj.inputs.InputOptions`, ``inputs``.
+    """
     opts = [
         click.option("--columns", default=None,
                      help="Use only these columns, in any order, e.g. x,y,z."),
@@ -543,7 +547,7 @@ def screen(files, group_regex, as_json, plot_path, smoothing_window, inputs):
               help="Comma-separated generalized trajectories to compare.")
 @click.option("--ref", "refs", multiple=True, type=click.Path(path_type=Path),
               help="A demonstration (one of FILES) to DTW-scale against; repeatable. "
-                   "Default: three demonstrations at the 25/50/75 %% ranks of their "
+                   "Default: three demonstrations at the 25/50/75 % ranks of their "
                    "eq. (8) sums.")
 @click.option("--gmr-components", type=int, default=None,
               help="GMM components for gmr (default: BIC over 5..40).")
@@ -642,7 +646,7 @@ def plot(files, model_path, out, group_regex, inputs, params):
               help="Folder for the demonstrations and generalized trajectories (CSV).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed of the data.")
 @click.option("--quick", is_flag=True,
-              help="Shorter demonstrations (30%% of the length), no GMM/GMR baseline.")
+              help="Shorter demonstrations (30 % of the length), no GMM/GMR baseline.")
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, help="Also write the paper's figures for both experiments here.")
 @click.option("--preset", type=click.Choice(["keytraj", "paper"]), default="keytraj",

@@ -43,7 +43,8 @@ import numpy as np
 from . import dtw as _dtw
 from .dtw import dba_update
 
-__all__ = ["coarse_indices", "upsample_map", "map_to_path", "dba_update", "refine_reference", "matched_frames", "average_progress",
+__all__ = ["coarse_indices", "upsample_map", "map_to_path", "dba_update", "refine_reference",
+           "matched_frames", "average_progress",
            "median_progress", "snap_to_turns", "geometric_median",
            "turning_frames", "select_key_frames", "cluster_members", "alignment_scale",
            "Correspondence", "correspond", "align_by_state", "state_key_times",
@@ -564,7 +565,7 @@ def correspond(demonstrations, reference_warped, reference_key_times, state_key_
                state_null_mask, *, dt: float, position_columns, align, angle_weight: float,
                alignment_frames: int, refine_iter: int, timing: str, turn_angle: float,
                turn_radius: float, key_gap: float, min_separation: float) -> Correspondence:
-    """keytraj's default: key-point clusters through the DTW alignment.
+    """The default correspondence of keytraj: key-point clusters through the DTW alignment.
 
     X_y,warped is refined by DBA into the average shape, every demonstration is
     aligned to it, and cluster j takes from each demonstration the frame its warping

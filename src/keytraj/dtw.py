@@ -177,27 +177,6 @@ def _band_bounds(n_ref: int, n_test: int, w: int) -> tuple[np.ndarray, np.ndarra
     return np.ascontiguousarray(lo), np.ascontiguousarray(hi)
 
 
-def _band_storage(n_ref: int, n_test: int, w: int, return_path: bool = True) -> dict:
-    """Shapes and dtypes of the arrays the kernel allocates for a band of half-width ``w``.
-
-    Returns
-    -------
-    dict
-        ``{"directions": ((R, W) or (0, W), int8), "cost_rows": ((2, W), float64),
-        "bounds": ((2, R), int64), "nbytes": int}`` with ``W = max_u (hi_u - lo_u + 1)
-        <= 2 w + 1``.  Nothing of size ``R x F`` is ever allocated.
-    """
-    lo, hi = _band_bounds(n_ref, n_test, w)
-    width = int((hi - lo).max()) + 1
-    shapes = {
-        "directions": ((n_ref if return_path else 0, width), np.dtype(np.int8)),
-        "cost_rows": ((2, width), np.dtype(np.float64)),
-        "bounds": ((2, n_ref), np.dtype(np.int64)),
-    }
-    shapes["nbytes"] = int(sum(math.prod(s) * d.itemsize for s, d in shapes.values()))
-    return shapes
-
-
 # ---------------------------------------------------------------------------
 # Kernels
 # ---------------------------------------------------------------------------
@@ -849,7 +828,7 @@ def _dba_iterations(bary, series, align_all, n_iter, tol, accept_equal, start):
     alignments = align_all(bary)
     cost = float(sum(c for c, _ in alignments))
     costs, n_kept, converged, n_done = [cost], 0, False, 0
-    for n_done in range(1, n_iter + 1):
+    for n_done in range(1, n_iter + 1):  # noqa: B007 (read after the loop)
         new = np.ascontiguousarray(dba_update([p for _, p in alignments], series,
                                               bary.shape[0]))
         new_alignments = align_all(new)

@@ -116,7 +116,7 @@ def key_point_frames(path, n_states):
 
 
 def retimed_key_times(mean_durations):
-    """eq. (5): key-point times (0-based frames) from the mean state durations.
+    """Eq. (5): key-point times (0-based frames) from the mean state durations.
 
     t_kappa_1 = 0 and t_kappa_j = sum_{i<j} tau_bar_i (the paper's 1-based
     ``1 + sum`` shifted to 0-based frames); the generalized length is
@@ -148,7 +148,7 @@ def retimed_key_times(mean_durations):
 
 
 def distortions(features, centroids, labels) -> np.ndarray:
-    """eq. (1): the time-normalised distortion of every demonstration, (M,).
+    """Eq. (1): the time-normalised distortion of every demonstration, (M,).
 
     ``D_m = (1 / N_m) sum_n || alpha_{n,m} - mu_{l_{n,m}} ||^2``, with ``features[m]``
     (N_m, F), ``centroids`` (k, F) and ``labels[m]`` (N_m,) the LBG labels.  X_delta is
@@ -242,7 +242,7 @@ class RetimedReference:
 
 
 def retime_reference(state_durations, reference_frames, x_y) -> RetimedReference:
-    """eq. (5): re-time X_y by the mean state durations into X_y,warped.
+    """Eq. (5): re-time X_y by the mean state durations into X_y,warped.
 
     tau_bar_i is averaged over ALL demonstrations, a skipped state counting 0 frames, so
     that sum_i tau_bar_i is exactly the mean demonstration length (the paper: 5522

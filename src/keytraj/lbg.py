@@ -1,4 +1,4 @@
-"""LBG clustering and vector quantisation (Vakanski et al. 2012, Section II-B, Table I; Section III-A).
+"""LBG clustering and vector quantisation (Section II-B, Table I; Section III-A).
 
 The Linde-Buzo-Gray algorithm is k-means grown by splitting: it starts from one
 centroid (the mean of the data), replaces every centroid ``mu`` by ``mu + eps`` and
@@ -402,7 +402,7 @@ def _groups(sizes, parents):
     return anc
 
 
-def _reseed_empty(X, labels, dist2, counts, lower):
+def _reseed_empty(labels, dist2, counts, lower):
     """Move, for each empty cell, the farthest row of the worst cell into it.
 
     The worst cell is the one of at least two rows with the largest total squared
@@ -476,7 +476,7 @@ def _lbg_driver(X, n_clusters, eps, tol, max_iter, distortion_threshold, keep, a
             if has_empty:
                 labels = labels.copy()
                 dist2 = dist2.copy()
-                _reseed_empty(X, labels, dist2, counts, assign.lower_bounds())
+                _reseed_empty(labels, dist2, counts, assign.lower_bounds())
                 sums, counts = assign.sums(labels, k)
             C_old = C
             C = C_old.copy()

@@ -203,10 +203,11 @@ class TrajectoryLearner(TrajectoryEstimator):
     max_states : int or None, default 128
         Upper bound on N_s. X_delta's key points are pruned at
         ``min_key_point_separation`` frames; on a long or slowly demonstrated task
-        that leaves more and more of them, and Baum-Welch costs O(N_s) per frame. When more than ``max_states - 1`` key
-        points remain, the separation is raised to the smallest value that leaves at
-        most that many (with a note in ``adaptations_``), so the cost per frame stays
-        bounded. 128 leaves the paper-sized tasks untouched. ``None``: no bound.
+        that leaves more and more of them, and Baum-Welch costs O(N_s) per frame.
+        When more than ``max_states - 1`` key points remain, the separation is raised
+        to the smallest value that leaves at most that many (with a note in
+        ``adaptations_``), so the cost per frame stays bounded. 128 leaves the
+        paper-sized tasks untouched. ``None``: no bound.
     dtw_max_cells : int or None, default 2**24
         Cell budget of the exact banded DTW; longer alignments use the linear-cost
         coarse-to-fine solver (``max_cells`` of :func:`keytraj.dtw.dtw`). The

@@ -421,8 +421,10 @@ def _read(npz, path, cls):
 
 @contextmanager
 def model_file_errors(path):
-    """Inside the block, arrays of the model file ``path`` that do not fit together give
-    an :class:`InputError` naming the file (exit 2 on the command line).
+    """Turn mismatched arrays of the model file ``path`` into an :class:`InputError`.
+
+    Inside the block, arrays that do not fit together give an error naming the file
+    (exit 2 on the command line).
 
     :func:`load_model` checks every array's type, shape and bounds it knows of; a plot
     or a report reads combinations of them.  ``path`` None (a model fitted in this

@@ -187,7 +187,7 @@ def _kabsch_kernel(reference, points, rotations, centroids):
 
 
 def _rotation():
-    """scipy's Rotation, imported on first use: the import costs 0.5 s at start-up."""
+    """SciPy's Rotation, imported on first use: the import costs 0.5 s at start-up."""
     from scipy.spatial.transform import Rotation
 
     return Rotation
@@ -297,8 +297,8 @@ def quaternion_to_rpy(q: ArrayLike, *, unwrap: bool = True, warn: bool = True,
     unwrap : bool, default True
         Unwrap roll and yaw (and pitch) along time with :func:`unwrap_angles`.
     warn : bool, default True
-        Warn with :class:`~keytraj._validation.GimbalLockWarning` when ``|pitch| > 85 deg`` somewhere
-        (gimbal lock: see the module docstring).
+        Warn with :class:`~keytraj._validation.GimbalLockWarning` when ``|pitch| > 85 deg``
+        somewhere (gimbal lock: see the module docstring).
     source : str, optional
         Named in the warning (loaders pass the file path).
 

@@ -1,4 +1,4 @@
-"""Preprocessing of the demonstrations and the LBG feature vectors (Section II).
+r"""Preprocessing of the demonstrations and the LBG feature vectors (Section II).
 
 The paper (Section V-A) preprocesses the tracker data by "smoothing of the
 recorded trajectories with a Gaussian filter of length 10" and "removing NaNs"
@@ -7,7 +7,7 @@ feature vector of Section II-B
 
 .. math::
 
-    \\alpha_{n,m} = [\\hat{x}_{n,m}, \\hat{v}_{n,m}]^T \\in R^{2D},
+    \alpha_{n,m} = [\hat{x}_{n,m}, \hat{v}_{n,m}]^T \in R^{2D},
 
 the positions/orientations and the delayed-difference velocities, each
 normalised to zero mean and unit variance "for each dimension of the

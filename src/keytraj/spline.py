@@ -1,4 +1,4 @@
-"""Weighted cubic smoothing spline through the key points (Section IV-C).
+r"""Weighted cubic smoothing spline through the key points (Section IV-C).
 
 The paper fits "a penalized cubic smoothing-spline regression" to the key
 points of all demonstrations, each dimension over time, with the cluster
@@ -8,15 +8,15 @@ which minimises
 
 .. math::
 
-    p \\sum_i w_i (y_i - f(x_i))^2 + (1 - p) \\int f''(t)^2 \\, dt .
+    p \sum_i w_i (y_i - f(x_i))^2 + (1 - p) \int f''(t)^2 \, dt .
 
 Dividing by ``p`` gives the form solved by
 :func:`scipy.interpolate.make_smoothing_spline`,
 
 .. math::
 
-    \\sum_i w_i (y_i - f(x_i))^2 + \\lambda \\int f''(t)^2 \\, dt,
-    \\qquad \\lambda = (1 - p) / p,
+    \sum_i w_i (y_i - f(x_i))^2 + \lambda \int f''(t)^2 \, dt,
+    \qquad \lambda = (1 - p) / p,
 
 so the two minimisers are the same function (for ``p = 0.975``,
 ``lambda = 0.025641...``).  The weights multiply the squared residuals; they
@@ -189,8 +189,10 @@ def _reinsch(x, Y, w, lam):
 
 
 def _eval_pieces(x, g, gamma, x_new):
-    """Values at ``x_new`` of the natural cubic spline with knot values ``g`` (n, D)
-    and second derivatives ``gamma`` (n, D) at knots ``x`` (n,) (G & S eq. 2.5).
+    """Values at ``x_new`` of a natural cubic spline (G & S eq. 2.5).
+
+    The spline has knot values ``g`` (n, D) and second derivatives ``gamma`` (n, D) at
+    knots ``x`` (n,).
 
     Outside ``[x[0], x[-1]]`` the end pieces are continued, as
     ``BSpline(extrapolate=True)`` and csaps do.
@@ -346,7 +348,7 @@ PAPER_STATE_DURATION = 5522 / 83 / 100.0
 
 
 def effective_smoothing(smooth, state_duration):
-    """csaps' p, with time in seconds, equivalent to the paper's p at our time scale.
+    """The p of csaps, with time in seconds, equivalent to the paper's p at our time scale.
 
     MATLAB's ``csaps(x, y, p)`` minimises ``p sum w (y - f)^2 + (1 - p) int f''^2 dx``,
     so its p depends on the unit of x: stretching time by a factor a divides the

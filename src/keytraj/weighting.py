@@ -63,13 +63,13 @@ def _reference_cluster_rmse(key_points: np.ndarray, null_mask: np.ndarray) -> np
 
 
 def cluster_rmse(key_points: ArrayLike, null_mask: ArrayLike) -> np.ndarray:
-    """Spread of every key-point cluster, eq. (6), as a root-MEAN-square.
+    r"""Spread of every key-point cluster, eq. (6), as a root-MEAN-square.
 
     .. math::
 
-        RMSE(k_j) = \\sqrt{ \\frac{1}{|S_j|} \\sum_{m \\in S_j}
-                    \\lVert \\kappa_{j,m} - \\bar{\\kappa}_j \\rVert^2 },
-        \\qquad \\bar{\\kappa}_j = \\frac{1}{|S_j|} \\sum_{m \\in S_j} \\kappa_{j,m},
+        RMSE(k_j) = \sqrt{ \frac{1}{|S_j|} \sum_{m \in S_j}
+                    \lVert \kappa_{j,m} - \bar{\kappa}_j \rVert^2 },
+        \qquad \bar{\kappa}_j = \frac{1}{|S_j|} \sum_{m \in S_j} \kappa_{j,m},
 
     where ``S_j`` are the demonstrations whose key point j is not null and the
     norm is Euclidean over the D dimensions.  Eq. (6) as printed has no
@@ -161,16 +161,16 @@ def epsilon_thresholds(rmse: ArrayLike, *, epsilon_low: float = 0.5,
 
 
 def weights_from_rmse(rmse: ArrayLike, epsilon_min: float, epsilon_max: float) -> np.ndarray:
-    """The cluster weights w_j of eq. (7).
+    r"""The cluster weights w_j of eq. (7).
 
     .. math::
 
-        w_j = \\begin{cases}
-            1 & RMSE(k_j) \\le \\varepsilon_{min} \\\\
-            \\frac{\\varepsilon_{max} - RMSE(k_j)}{\\varepsilon_{max} - \\varepsilon_{min}}
-              & \\varepsilon_{min} < RMSE(k_j) < \\varepsilon_{max} \\\\
-            0 & RMSE(k_j) \\ge \\varepsilon_{max}
-        \\end{cases}
+        w_j = \begin{cases}
+            1 & RMSE(k_j) \le \varepsilon_{min} \\
+            \frac{\varepsilon_{max} - RMSE(k_j)}{\varepsilon_{max} - \varepsilon_{min}}
+              & \varepsilon_{min} < RMSE(k_j) < \varepsilon_{max} \\
+            0 & RMSE(k_j) \ge \varepsilon_{max}
+        \end{cases}
 
     Parameters
     ----------
@@ -233,7 +233,7 @@ class Weights:
 def key_point_weights(key_points, null_mask, *, epsilon_low: float = 0.5,
                       epsilon_high: float = 2.0, min_weight: float = 0.1,
                       endpoint_weight: float = 1.0) -> Weights:
-    """eqs. (6)-(7) with the learner's floor and end weights.
+    """Eqs. (6)-(7) with the learner's floor and end weights.
 
     Eq. (7) gives exactly 0 to every cluster with RMSE >= epsilon_max; such a cluster
     would leave the spline unconstrained there, while the paper's intent is a loose

@@ -46,7 +46,7 @@ def test_hand_worked_three_states():
     B = np.array([[0.9, 0.1],
                   [0.2, 0.8],
                   [0.5, 0.5]])
-    O = [0, 1, 1]
+    O = [0, 1, 1]  # noqa: E741 (the paper's observation sequence)
     # alpha_1(i) = pi_i b_i(o_1)
     a1 = [0.9, 0.0, 0.0]
     # alpha_2(j) = sum_i alpha_1(i) a_ij b_j(o_2), o_2 = 1

@@ -49,7 +49,7 @@ def test_c3d_80_random_parameter_flips_never_crash(corpus, tmp_path):
     start, stop = (raw[0] - 1) * 512, (int.from_bytes(raw[16:18], "little") - 1) * 512
     rng = np.random.default_rng(80)
     seen = {"ok": 0, "error": 0}
-    for k in range(80):
+    for _ in range(80):
         bad = _c3d_flip(corpus, tmp_path, int(rng.integers(start, stop)),
                         int(rng.integers(1, 256)))
         try:

@@ -1,4 +1,4 @@
-"""Tests for keytraj.report.plotting: every figure is a valid, non-blank PNG drawn from a fitted model."""
+"""Tests for keytraj.report.plotting: every figure is a valid, non-blank PNG of a fitted model."""
 import os
 import warnings
 

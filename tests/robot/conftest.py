@@ -21,7 +21,7 @@ import pytest
 pin = pytest.importorskip("pinocchio", reason="the robot extra is not installed "
                           "(pip install 'keytraj[robot]'); CI installs it with .[test]")
 
-from .robot_cases import ROBOTS
+from .robot_cases import ROBOTS  # noqa: E402 (only with pinocchio)
 
 CONTOUR = Path(os.environ.get(
     "KEYTRAJ_CONTOUR_DATA",

@@ -6,8 +6,8 @@ from pathlib import Path
 
 from keytraj.io import Demonstration
 
-#: The real peg-on-hole recordings (data_demo_a_{1..7}.dat, data_demo_b_{1..5}.dat), read in place from
-#: ``../shared/data/tool-demos/peg`` beside the repository, or ``$KEYTRAJ_PEG_DATA``.
+#: The real peg-on-hole recordings (data_demo_a_{1..7}.dat, data_demo_b_{1..5}.dat), read in
+#: place from ``../shared/data/tool-demos/peg`` beside the repository, or ``$KEYTRAJ_PEG_DATA``.
 PEG = Path(os.environ.get(
     "KEYTRAJ_PEG_DATA",
     Path(__file__).resolve().parents[3] / "shared" / "data" / "tool-demos" / "peg"))

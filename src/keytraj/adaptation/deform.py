@@ -1,4 +1,4 @@
-"""Deforming a trajectory to meet start, goal and via constraints exactly.
+r"""Deforming a trajectory to meet start, goal and via constraints exactly.
 
 Given samples ``X0`` (n, d) of a trajectory, precision matrices ``W_i`` (n, d, d)
 (the inverse of the tube's covariance: where the demonstrations agree, change
@@ -7,9 +7,9 @@ is expensive) and linear equality constraints ``C vec(X) = b``, the deformation
 
 .. math::
 
-    J(\\Delta) = \\sum_i \\Delta_i^T W_i \\Delta_i
-               + \\lambda \\sum_i \\lVert \\Delta_{i-1} - 2 \\Delta_i + \\Delta_{i+1} \\rVert^2
-    \\quad \\text{subject to} \\quad C \\operatorname{vec}(X_0 + \\Delta) = b,
+    J(\Delta) = \sum_i \Delta_i^T W_i \Delta_i
+               + \lambda \sum_i \lVert \Delta_{i-1} - 2 \Delta_i + \Delta_{i+1} \rVert^2
+    \quad \text{subject to} \quad C \operatorname{vec}(X_0 + \Delta) = b,
 
 the change weighted by the variability plus the change of shape (second
 differences). A rigid frame leaves the second-difference norm unchanged
@@ -18,8 +18,8 @@ frame the task belongs to. The minimiser solves the KKT system
 
 .. math::
 
-    H \\Delta = C^T \\nu, \\quad C \\Delta = r = b - C \\operatorname{vec}(X_0),
-    \\qquad H = W + \\lambda D_2^T D_2,
+    H \Delta = C^T \nu, \quad C \Delta = r = b - C \operatorname{vec}(X_0),
+    \qquad H = W + \lambda D_2^T D_2,
 
 by eliminating ``Delta``: ``(C H^{-1} C^T) nu = r``. ``H`` is symmetric positive
 definite and banded (the samples interleaved, bandwidth 3d - 1), so LAPACK's
@@ -116,7 +116,7 @@ def _hessian_matvec(W, lam, x):
 
 
 def default_stiffness(W, dt, tau):
-    """lambda for a deformation that fades over about ``tau`` seconds at typical precision.
+    """The weight lambda of a deformation that fades over about ``tau`` seconds.
 
     Between constraints the change obeys ``W Delta + lambda D2^T D2 Delta = 0``,
     whose solutions decay over ``(lambda / w)^(1/4)`` samples; ``lambda = w_ref (tau /

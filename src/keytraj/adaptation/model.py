@@ -260,7 +260,8 @@ def frame_aligned_members(model, u, poses, layout, *, band=0.25):
         ref = _in_frames(ref_w[None], poses[y:y + 1, f:f + 1])[0, 0]
         paths, v_of_u = [], []
         for m, x in enumerate(demos):
-            xf = _in_frames(np.asarray(x)[None][..., layout.position], poses[m:m + 1, f:f + 1])[0, 0]
+            xf = _in_frames(np.asarray(x)[None][..., layout.position],
+                            poses[m:m + 1, f:f + 1])[0, 0]
             _, path = dtw(np.ascontiguousarray(ref), np.ascontiguousarray(xf), band=band,
                           max_cells=getattr(model, "dtw_max_cells", None))
             v = matched_frames(path, L)
@@ -689,8 +690,10 @@ def pose_relevance(cov, position_floor, rot_cov=None, rotation_floor=None) -> np
 
 # ----------------------------------------------------------------------------- fusion
 def _orientation_relevance(model) -> np.ndarray:
-    """The relevance for orientation over the frames that have their own (K, F'):
-    the start and goal frames carry the world's orientation, so theirs is the world's."""
+    """The relevance for orientation over the frames that have their own, (K, F').
+
+    The start and goal frames carry the world's orientation, so theirs is the world's.
+    """
     names = list(model.frame_names_)
     r = np.array(model.frame_relevance_, dtype=float, copy=True)
     w = names.index("world")
@@ -701,8 +704,11 @@ def _orientation_relevance(model) -> np.ndarray:
 
 
 def _fuse_rotations(Q, G, relevance, n_iter=8):
-    """Weighted Karcher mean of predictions Q (F, K, 3, 3) with body covariances G
-    (F, K, 3, 3), each frame's precision times its relevance (K, F)."""
+    """Weighted Karcher mean of predictions Q (F, K, 3, 3).
+
+    With body covariances G (F, K, 3, 3), each frame's precision times its relevance
+    (K, F).
+    """
     Ginv = relevance.T[..., None, None] * np.linalg.inv(G)
     start = np.argmax(relevance.T, axis=0)                       # (K,)
     R = np.take_along_axis(Q, start[None, :, None, None], axis=0)[0]

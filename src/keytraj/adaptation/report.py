@@ -65,7 +65,8 @@ def render_adaptation_report(model, adapted, *, command="", result=None) -> str:
     warns = "".join(f"<li>{html.escape(w)}</li>" for w in info["warnings"]) or "<li>none</li>"
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>keytraj adaptation report</title>
-<style>body{{font-family:sans-serif;margin:2em}}td,th{{padding:2px 8px;border-bottom:1px solid #ddd}}</style>
+<style>body{{font-family:sans-serif;margin:2em}}
+td,th{{padding:2px 8px;border-bottom:1px solid #ddd}}</style>
 <script type="text/javascript">{get_plotlyjs()}</script></head><body>
 <h1>keytraj adaptation report</h1>
 <pre id="command">{html.escape(command)}</pre>

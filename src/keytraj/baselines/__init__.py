@@ -59,7 +59,7 @@ _LAZY = {
 #: The baselines of the paper's Section VI, and those beyond it, as name -> class.
 _REGISTRIES = {"BASELINES": ("calinon", "asfour", "gmr"), "EXTRA_BASELINES": ("dba",)}
 
-__all__ = [*_LAZY, *_REGISTRIES]
+__all__ = [*_LAZY, *_REGISTRIES]  # noqa: PLE0604 (the dicts' keys, all str)
 
 
 def __getattr__(name):

@@ -1,6 +1,7 @@
-"""What every synthetic family shares: the set container, the motion and noise kernels,
-the random streams and the CSV writer (see :mod:`keytraj.datasets.painting` for how a
-demonstration is made).
+"""What every synthetic family shares.
+
+The set container, the motion and noise kernels, the random streams and the CSV writer
+(see :mod:`keytraj.datasets.painting` for how a demonstration is made).
 """
 from __future__ import annotations
 
@@ -256,12 +257,12 @@ def _apply_dropouts(rngs, demonstrations, root):
                 data[start:start + length] = np.nan
 
 def save_csv_set(synthetic_set, directory, prefix=None) -> list[Path]:
-    """Write one CSV file per demonstration.
+    r"""Write one CSV file per demonstration.
 
     Each file has the header ``t,x,y,z,roll,pitch,yaw`` and one row per sample
     (10 significant digits; dropouts are written as ``nan``).  Files are named
     ``{prefix}_s{subject}_d{k}.csv`` with ``k`` counting the subject's
-    demonstrations from 1, so ``--group '_s(\\d+)_'`` groups them by subject.
+    demonstrations from 1, so ``--group '_s(\d+)_'`` groups them by subject.
     Each file is written to a temporary name in ``directory`` and then moved into
     place with :func:`os.replace`, so a reader never sees a half-written file.
 

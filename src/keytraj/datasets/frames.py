@@ -206,9 +206,13 @@ def _seam_curve(u):
     return p, dp / np.linalg.norm(dp, axis=1, keepdims=True)
 
 
-def _seam_tool(u, tilt=np.zeros(3)):
-    """The tool orientation along the seam, in the part frame: z into the part, x along
-    the seam, tilted by a 20 deg work angle (about the seam) and a 10 deg travel angle."""
+def _seam_tool(u, tilt=None):
+    """The tool orientation along the seam, in the part frame.
+
+    z into the part, x along the seam, tilted by a 20 deg work angle (about the seam)
+    and a 10 deg travel angle; ``tilt`` (3,) rotation vector added (default none).
+    """
+    tilt = np.zeros(3) if tilt is None else tilt
     _, tangent = _seam_curve(u)
     x = tangent.copy()
     x[:, 2] = 0.0

@@ -238,7 +238,7 @@ class BakisHMM:
         n_ext = []
         converged = False
         it = 0
-        for it in range(1, n_iter + 1):
+        for it in range(1, n_iter + 1):  # noqa: B007 (read after the loop)
             start_c, trans_c, emis_c, loglik, used_ext = _expected_counts(s, band, e, concat,
                                                                           offsets)
             n_ext.append(int(used_ext.sum()))

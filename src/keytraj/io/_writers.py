@@ -153,8 +153,10 @@ def _write_bag(bagdir: Path, time, data, columns, metadata):
 
 
 def _atomic_bag(target: Path, time, data, columns, metadata, write=None):
-    """Write a bag folder with ``write(folder, time, data, columns, metadata)`` (default
-    :func:`_write_bag`), atomically (see the module docstring)."""
+    """Write a bag folder atomically (see the module docstring).
+
+    ``write(folder, time, data, columns, metadata)`` writes it (default :func:`_write_bag`).
+    """
     write = _write_bag if write is None else write
     if target.exists() and not (target.is_dir() and (target / "metadata.yaml").is_file()):
         raise FileExistsError(f"{target} exists and is not a ROS 2 bag folder; not overwriting.")

@@ -1,7 +1,6 @@
 """Numbers the report's figures share: display thinning, the DTW-aligned band, labels."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 

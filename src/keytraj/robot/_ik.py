@@ -178,8 +178,11 @@ class PoseSolver:
 
     # ------------------------------------------------------------------ one iteration
     def _iterate(self, theta, target, out_theta, out_a):
-        """Errors at ``theta`` for ``target`` (4, 4); the next step in ``out_theta``, the
-        Jacobian in ``out_a`` (:func:`keytraj.robot._kernels.lm_iteration`)."""
+        """Errors at ``theta`` for ``target`` (4, 4).
+
+        The next step goes in ``out_theta``, the Jacobian in ``out_a``
+        (:func:`keytraj.robot._kernels.lm_iteration`).
+        """
         pin = self.pin
         q = self.q(theta)
         pin.forwardKinematics(self.model, self.data, q)

@@ -399,8 +399,11 @@ def null_step(a, theta, lo, hi, velocity, dt, rate, fraction, motion, ramp, last
 
 @numba.njit(cache=True)
 def spaced_samples(theta, step):
-    """Indices 0 = k_0 < k_1 < ... = N - 1: each the first sample where some joint has
-    moved ``step`` (rad) or more since the previous index, and the last sample."""
+    """Indices 0 = k_0 < k_1 < ... = N - 1 of the samples to check.
+
+    Each is the first sample where some joint has moved ``step`` (rad) or more since the
+    previous index; the last sample closes the list.
+    """
     N, n = theta.shape
     out = np.empty(N, dtype=np.int64)
     out[0] = 0
@@ -422,8 +425,11 @@ def spaced_samples(theta, step):
 
 # ----------------------------------------------------------------------------- oracles
 def reference_step(jac, err, trans, rot, w, m, free_axis, theta, lo, hi, tol_p, tol_r):
-    """NumPy version of the step of :func:`lm_iteration` for a given error ``err`` (6,)
-    and error transform (``trans``, ``rot``): returns ``(theta, A, p, r, cost, converged)``."""
+    """NumPy version of the step of :func:`lm_iteration`.
+
+    For a given error ``err`` (6,) and error transform (``trans``, ``rot``); returns
+    ``(theta, A, p, r, cost, converged)``.
+    """
     A = jac[:m]
     e = err[:m]
     W = w[:m]

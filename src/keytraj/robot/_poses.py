@@ -62,14 +62,15 @@ def pose_matrix(pose, *, name="pose") -> np.ndarray:
 
 
 def pose_vector(T) -> np.ndarray:
-    """``(x, y, z, roll, pitch, yaw)`` (radians) of a 4 x 4 matrix; inverse of :func:`pose_matrix`."""
+    """``(x, y, z, roll, pitch, yaw)`` (radians) of a 4 x 4 matrix (see :func:`pose_matrix`)."""
     from scipy.spatial.transform import Rotation
 
     T = np.asarray(T, dtype=float)
     return np.concatenate([T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_euler("xyz")])
 
 
-def _numbers(text, what, n):
+def _numbers(text, n):
+    """``n`` finite comma-separated numbers of ``text``, or None."""
     parts = [p.strip() for p in str(text).split(",")]
     try:
         values = [float(p) for p in parts]
@@ -85,9 +86,9 @@ def parse_pose(text, what="--base") -> np.ndarray:
 
     ``"x,y,z"`` alone means no rotation.  Raises ``ValueError`` naming ``what``.
     """
-    values = _numbers(text, what, 6)
+    values = _numbers(text, 6)
     if values is None:
-        values = _numbers(text, what, 3)
+        values = _numbers(text, 3)
         if values is not None:
             values = values + [0.0, 0.0, 0.0]
     if values is None:
@@ -108,7 +109,8 @@ def parse_numbers(text, what) -> list[float]:
 
 
 def pose_text(pose) -> str:
-    """``"x,y,z,roll,pitch,yaw"`` of a 6-vector (angles radians) with angles in degrees,
+    """``"x,y,z,roll,pitch,yaw"`` of a 6-vector (angles radians), angles in degrees.
+
     6 significant digits: what ``--base`` and ``--tcp`` read back.
 
     Examples

@@ -79,8 +79,10 @@ def _table(headers, rows, table_id):
 
 
 def _figure_div(fig, fig_id, height, with_plotlyjs):
-    """One figure as a ``<div>`` with a fixed id (no random uuid); plotly.js inlined
-    when ``with_plotlyjs`` (the page's first figure)."""
+    """One figure as a ``<div>`` with a fixed id (no random uuid).
+
+    plotly.js is inlined when ``with_plotlyjs`` (the page's first figure).
+    """
     fig.update_layout(template="plotly_white", height=height,
                       margin=dict(l=60, r=20, t=50, b=50))
     div = fig.to_html(full_html=False, include_plotlyjs=bool(with_plotlyjs), div_id=fig_id,

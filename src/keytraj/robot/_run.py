@@ -50,9 +50,11 @@ class RobotRun:
         return f"{self.source}: {self.feasibility.error_line()}"
 
     def lines(self, quiet=False) -> list[str]:
-        """The lines the command prints: the JSON summary, or the base found, the
-        feasibility summary and the file written (nothing but JSON or errors when
-        ``quiet``)."""
+        """The lines the command prints.
+
+        The JSON summary, or the base found, the feasibility summary and the file
+        written (nothing but JSON or errors when ``quiet``).
+        """
         if self.json_to_stdout:
             return [json.dumps(summary_dict(self.feasibility, self.placement), indent=2)]
         if quiet:

@@ -169,8 +169,11 @@ class Feasibility:
     tcp_path: np.ndarray = None
 
     def error_line(self) -> str:
-        """The first violation in one line, e.g. ``unreachable from 4.21 s to 4.80 s (38 mm
-        beyond reach at 4.50 s)``; :meth:`summary` and :meth:`to_dict` list them all."""
+        """The first violation in one line.
+
+        E.g. ``unreachable from 4.21 s to 4.80 s (38 mm beyond reach at 4.50 s)``;
+        :meth:`summary` and :meth:`to_dict` list them all.
+        """
         return str(self.violations[0]) if self.violations else "feasible"
 
     def summary(self) -> str:

@@ -33,12 +33,12 @@ def _positive_values(values) -> np.ndarray:
 
 
 def robust_outliers(values, *, threshold: float = 3.5, min_ratio: float = 1.5):
-    """Flag values far above the others on a log scale (the screening rule).
+    r"""Flag values far above the others on a log scale (the screening rule).
 
     With ``l = log(values)``, ``med = median(l)`` and ``MAD = median(|l - med|)``,
     the modified z-score (Iglewicz and Hoaglin) is
 
-    .. math:: z = 0.6745 \\, (l - med) / MAD,
+    .. math:: z = 0.6745 \, (l - med) / MAD,
 
     and a value is an outlier when ``z > threshold`` **and**
     ``values / exp(med) > min_ratio``.  Only the upper side is flagged: a
@@ -84,14 +84,14 @@ def robust_outliers(values, *, threshold: float = 3.5, min_ratio: float = 1.5):
 
 
 def upper_outliers(values, *, min_ratio: float, threshold: float = 3.5, floor=None):
-    """The consistency rule: flag values far above the consistent majority.
+    r"""The consistency rule: flag values far above the consistent majority.
 
     With ``l = log(values)`` sorted, ``h = ceil(K / 2)`` and the reference
     ``ref = l_(h)`` (the lower median), the spread is the one-sided MAD of the
     lower half, ``s = median(ref - l_(1..h)) / 0.6745`` (for normal data it
     estimates sigma, as the ordinary MAD does), and
 
-    .. math:: z = (l - ref) / s, \\qquad ratio = \\exp(l - ref).
+    .. math:: z = (l - ref) / s, \qquad ratio = \exp(l - ref).
 
     A value is flagged when ``z > threshold`` and ``ratio > min_ratio`` and
     ``value > floor``.  Only the upper half sets the reference and the spread, so

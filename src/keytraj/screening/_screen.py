@@ -313,9 +313,10 @@ def _glitches(raw, rate, unsmoothed, used, columns):
     learning rate can step over; so they are found (:func:`keytraj.preprocessing.
     spike_mask`, a running median over :data:`~keytraj.preprocessing.SPIKE_HALF_WINDOW`
     s) on the recordings resampled at their own rate (``rate``, else
-    :func:`keytraj.preprocessing.recording_rate`), and ``bad`` marks the frames at the screening rate ``used`` that such a
-    spike frame falls on (less than one recording step away): the frames
-    :func:`consistency_checks` interpolates over before measuring the motion.  At
+    :func:`keytraj.preprocessing.recording_rate`), and ``bad`` marks the frames at the
+    screening rate ``used`` that such a spike frame falls on (less than one recording
+    step away): the frames :func:`consistency_checks` interpolates over before
+    measuring the motion.  At
     equal rates ``bad`` is the spike mask itself.
     """
     from ..preprocessing import SPIKE_HALF_WINDOW, recording_rate, spike_mask
@@ -409,8 +410,11 @@ def _group_jerk_tails(result, scores, why, threshold, reasons):
 
 
 def _collect_outliers(result, reasons):
-    """Set ``outliers`` (every demonstration with a reason other than a glitch, and
-    every member of a flagged unit), ``flagged`` per demonstration, and ``reasons``."""
+    """Set ``outliers``, ``flagged`` per demonstration, and ``reasons``.
+
+    ``outliers`` are every demonstration with a reason other than a glitch, and every
+    member of a flagged unit.
+    """
     sources = result.sources
     bad = {s for s, why in reasons.items() if why and not _only_glitches(why)}
     bad |= {sources[i] for u in result.flagged for i in result.members(u)}
@@ -425,7 +429,7 @@ def _only_glitches(why):
 
 
 def group_labels(paths, regex: str, *, strict: bool = True) -> list[str]:
-    """Group labels from file names: the first capture group of ``regex``.
+    r"""Group labels from file names: the first capture group of ``regex``.
 
     Parameters
     ----------
@@ -433,7 +437,7 @@ def group_labels(paths, regex: str, *, strict: bool = True) -> list[str]:
         The files (only the final name component is searched, with
         :func:`re.search`).
     regex : str
-        A regular expression with at least one capture group, e.g. ``r"_s(\\d+)_"``
+        A regular expression with at least one capture group, e.g. ``r"_s(\d+)_"``
         for ``panel_s1_d1.csv``.
     strict : bool, default True
         A name that does not match raises ``ValueError`` naming the file (a typo
@@ -447,7 +451,7 @@ def group_labels(paths, regex: str, *, strict: bool = True) -> list[str]:
 
     Examples
     --------
-    >>> group_labels(["a/panel_s1_d1.csv", "a/panel_s2_d1.csv"], r"_s(\\d+)_")
+    >>> group_labels(["a/panel_s1_d1.csv", "a/panel_s2_d1.csv"], r"_s(\d+)_")
     ['1', '2']
     """
     try:
