@@ -124,3 +124,23 @@ def test_short_names():
     assert short_names(["x.csv", "x.csv"]) == ["x.csv", "x.csv"]    # the same path twice
     assert short_names(["1", "2"]) == ["1", "2"]                    # group names
     assert short_names([]) == []
+
+
+def test_the_tube_is_drawn_around_x_gen_at_two_standard_deviations(small_model):
+    """The report's tube trace is X_gen +- 2 std_ on X_gen's own time, in every column."""
+    from keytraj.report._common import thin
+    from keytraj.report._figures import dimensions
+
+    fig = dimensions(small_model)
+    tubes = [tr for tr in fig.data if tr.name == "tube of X_gen, +- 2 SD"]
+    assert len(tubes) == len(small_model.columns_)
+    gi = thin(small_model.time_.size)
+    for d, tube in enumerate(tubes):
+        n = gi.size
+        x, y = np.asarray(tube.x, dtype=float), np.asarray(tube.y, dtype=float)
+        np.testing.assert_allclose(x[:n], small_model.time_[gi], rtol=1e-6)
+        mid, half = small_model.trajectory_[gi, d], 2 * small_model.std_[gi, d]
+        scale = np.abs(mid).max() + half.max()       # float32 storage: 1e-7 of the values
+        np.testing.assert_allclose(y[:n], mid + half, atol=1e-6 * scale)
+        np.testing.assert_allclose(y[n:][::-1], mid - half, atol=1e-6 * scale)
+        assert np.all(half > 0)
