@@ -345,8 +345,10 @@ def test_limits_are_reported_and_retime_meets_them_on_the_same_path(small, learn
     out = tmp_path / "slow.csv"
     res = ok(invoke(["learn", *small[1], "-o", out, "--max-speed", v_max, "--max-acc", a_max,
                      "--retime", "-q"]))
-    # every violation is a warning line on stderr, standard output stays the summary
-    reported = re.findall(r"^keytraj: warning: limit exceeded: (speed|acceleration) ([\d.]+) "
+    # every violation of the learned trajectory is said on stderr as what the retiming
+    # removed (no warning: nothing is left to act on); standard output stays the summary
+    assert "keytraj: warning: limit exceeded" not in res.stderr
+    reported = re.findall(r"^before retiming: (speed|acceleration) ([\d.]+) "
                           r"\S+ > ([\d.]+) "
                           r"\S+ from ([\d.]+) s to ([\d.]+) s$", res.stderr, flags=re.M)
     assert {r[0] for r in reported} == {"speed", "acceleration"}
@@ -360,7 +362,8 @@ def test_limits_are_reported_and_retime_meets_them_on_the_same_path(small, learn
         spans = [(float(a), float(b)) for k, _, _, a, b in reported if k == q]
         for tk in t[values > lim * (1 + 1e-9)]:
             assert any(a - 0.006 <= tk <= b + 0.006 for a, b in spans), tk
-    assert "retimed:" in res.stderr
+    assert re.search(r"^retimed: [\d.]+ s instead of [\d.]+ s, same path, within limits$",
+                     res.stderr, re.M)
     _, slow = read_csv(out)
     ts, slow_xyz = slow[:, 0], slow[:, 1:4]
     s2, a2 = speed_acc(ts, slow_xyz)

@@ -370,17 +370,29 @@ def _echo_run(run, quiet):
             click.echo(f"  {src}: " + "; ".join(run.screening.reasons.get(src, [])), err=True)
     elif run.screening is not None and not quiet:
         click.echo("screening: no inconsistent demonstration", err=True)
+    _echo_limits(run.limits, run.estimator.time_, quiet)
+
+
+def _echo_limits(lim, learned_time, quiet):
+    """The limits' outcome: warnings where they are exceeded, or how the path was retimed.
+
+    Without ``--retime`` each violation is a ``keytraj: warning: limit exceeded: ...``
+    line; with it, the learned trajectory's violations are said as what the retiming
+    removed (``before retiming: ...``), then ``retimed: ... s instead of ... s``.
+    """
     from .limits import warn_violations
 
-    warn_violations(run.limits.violations)      # keytraj: warning: limit exceeded: ...
-    lim = run.limits
+    if lim.retimed:
+        for v in lim.violations:
+            click.echo(f"before retiming: {v}", err=True)
+        click.echo(f"retimed: {lim.time[-1] - lim.time[0]:.2f} s instead of "
+                   f"{learned_time[-1] - learned_time[0]:.2f} s, same path, within limits",
+                   err=True)
+        return
+    warn_violations(lim.violations)      # keytraj: warning: limit exceeded: ...
     if not lim.violations and not quiet and (lim.max_speed is not None or
                                              lim.max_acc is not None):
         click.echo("within limits")
-    if run.limits.retimed:
-        est = run.estimator
-        click.echo(f"retimed: {run.time[-1] - run.time[0]:.2f} s instead of "
-                   f"{est.time_[-1] - est.time_[0]:.2f} s, same path", err=True)
 
 
 def _echo_timings(run):
@@ -946,7 +958,7 @@ def adapt(model_path, set_frames, start, goal, vias, timing, output, output_form
     from ._runtime.files import staged_outputs
     from .io import write_trajectory
     from .learner import TrajectoryLearner
-    from .limits import apply_limits, warn_violations
+    from .limits import apply_limits
     from .run import output_metadata, tube_metadata
 
     output_format = check_output(output, output_format, inputs=[model_path],
@@ -959,7 +971,7 @@ def adapt(model_path, set_frames, start, goal, vias, timing, output, output_form
     new = model.adapt(frames=frames, start=start_pose, goal=goal_pose, via=via, timing=timing)
     limits = apply_limits(new.time_, new.trajectory_, new.columns_, max_speed=max_speed,
                           max_acc=max_acc, retime=retime)
-    warn_violations(limits.violations)
+    _echo_limits(limits, new.time_, quiet or as_json)
     info = new.adaptation_
     meta = output_metadata(method="keytraj adapt", params=new.get_params(),
                            sources=[str(model_path)], model=str(model_path), adaptation=info,

@@ -57,7 +57,10 @@ def test_screen_table_lists_the_reasons(stopped):
     res = invoke(["screen", *files])
     assert res.exit_code == 0, res.output
     lines = res.stdout.splitlines()
-    assert any(ln.rstrip().endswith("OUTLIER") and ln.startswith(bad) for ln in lines)
+    # the table names each file by its short name; the reasons by its whole path
+    name = Path(bad).name
+    assert sum(ln.split()[0] == name for ln in lines if ln.strip()) == 1
+    assert any(ln.rstrip().endswith("OUTLIER") and ln.startswith(name + " ") for ln in lines)
     why = [ln for ln in lines if ln.startswith(f"  {bad}: ")]
     assert len(why) == 1 and "path length" in why[0]
 

@@ -277,6 +277,8 @@ class ScreeningResult:
     def format_table(self) -> str:
         """A fixed-width text table: one row per unit, with the units of every column.
 
+        Demonstrations are named by their files' short names (as much of the path as
+        tells them apart), groups by their names.
         The medians and percentiles of |v|, |a| and |j| of the position block, in
         :meth:`quantity_unit` at :attr:`rate`, with three significant digits
         (:func:`format_significant`); the z-scores of the criteria; then the rule,
@@ -294,9 +296,15 @@ class ScreeningResult:
         unit_row = ["", ""] + [f"[{self.quantity_unit(q)}]" for q, _ in cols] + ["[1/s]"]
         unit_row += [""] * (len(crit) + 1)
         rows = []
+        if self.groups is None:     # files by as much of their path as tells them apart
+            from ..baselines.compare import short_names
+
+            label = dict(zip(self.units, short_names([str(u) for u in self.units])))
+        else:
+            label = {u: str(u) for u in self.units}
         for u in self.units:
             st = self.statistics[u]["position"]
-            row = [str(u), str(self.statistics[u]["n_demos"])]
+            row = [label[u], str(self.statistics[u]["n_demos"])]
             for q, k in cols:
                 row.append(format_significant(st[q][k]) if q in st else "-")
             row.append(format_significant(st["roughness"]) if "roughness" in st else "-")
