@@ -213,6 +213,20 @@ def test_snap_to_turns_by_hand():
     assert out.tolist() == [[0, 5, 8]]
 
 
+def test_snap_to_turns_keeps_the_members_in_order():
+    """A member snapped forward past the next, unsnapped one: the next follows it.
+
+    The members come from the DTW map v(u), the window from u(v); where the two
+    disagree, key frame 1 (reference 2.4) snaps to the turn at frame 5 (reference 2.5)
+    while key frame 2 (reference 3.0, 0.5 away) keeps its frame 4.
+    """
+    u_of_v = [np.arange(10) * 0.5]
+    out = snap_to_turns(np.array([[0, 3, 4, 9]]), [np.array([5])], u_of_v,
+                        np.array([0.0, 2.4, 3.0, 4.5]), window=0.3)
+    assert out.tolist() == [[0, 5, 5, 9]]
+    assert np.all(np.diff(out, axis=1) >= 0)
+
+
 def test_cluster_members_by_hand():
     x = np.arange(10.0)[:, None] * np.array([[1.0, -1.0]])
     v = [np.array([0.0, 4.4, 9.0])]
@@ -220,6 +234,16 @@ def test_cluster_members_by_hand():
     # v at 0.5 is 2.2 -> frame 2
     assert frames.tolist() == [[0, 2, 9]]
     np.testing.assert_array_equal(points[0], x[[0, 2, 9]])
+
+
+def test_cluster_members_round_to_the_nearest_frame():
+    """v(0.75) = 2.7 and v(1.25) = 4.95 (linear between the reference frames): frames
+    3 and 5, where truncation would give 2 and 4."""
+    x = np.arange(10.0)[:, None]
+    v = [np.array([0.0, 3.6, 9.0])]
+    frames, points = cluster_members([x], v, np.array([0.75, 1.25, 2.0]))
+    assert frames.tolist() == [[3, 5, 9]]
+    np.testing.assert_array_equal(points[0, :, 0], [3.0, 5.0, 9.0])
 
 
 # ------------------------------------------- survivors of a fresh sample (seed 3)
