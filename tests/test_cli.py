@@ -191,6 +191,23 @@ def test_package_imports_have_no_cycle():
     graphlib.TopologicalSorter(graph).prepare()  # raises CycleError on any cycle
 
 
+def test_the_command_line_module_holds_no_numpy():
+    """``import keytraj.cli`` (what ``keytraj --help`` pays) imports neither NumPy nor
+    any stage module: each command imports the library it calls when it runs."""
+    import json
+    import subprocess
+    import sys
+
+    code = ("import json, sys, keytraj.cli; "
+            "print(json.dumps(sorted(m for m in sys.modules "
+            "if m == 'numpy' or m.startswith('keytraj.'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    loaded = json.loads(out)
+    assert "numpy" not in loaded
+    assert not {"keytraj.learner", "keytraj.hmm", "keytraj.dtw", "keytraj.spline"} & set(loaded)
+
+
 def test_progress_goes_to_stderr_only(monkeypatch, tmp_path):
     import json
 

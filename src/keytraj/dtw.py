@@ -29,8 +29,8 @@ Layers
 ------
 ``_dtw_window_kernel`` and ``_backtrack_window_kernel`` are numba kernels over
 validated, contiguous arrays (``_dtw_band_kernel`` and ``_backtrack_kernel`` call them
-with rows of a fixed stride); :func:`dtw` validates and calls them; ``_reference_dtw``
-is the plain NumPy O(R F) oracle the tests compare against.
+with rows of a fixed stride); :func:`dtw` validates and calls them. The tests compare
+them with a plain NumPy O(R F) oracle (``tests/test_dtw.py``) and with dtaidistance.
 """
 from __future__ import annotations
 
@@ -843,50 +843,3 @@ def _dba_iterations(bary, series, align_all, n_iter, tol, accept_equal, start):
             break
     return bary, {"init": start, "costs": costs, "n_iter": n_done, "n_updates": n_kept,
                   "converged": converged, "alignments": alignments}
-
-
-# ---------------------------------------------------------------------------
-# Reference implementation (tests only)
-# ---------------------------------------------------------------------------
-def _reference_dtw(reference, test, band=None, *, window=None):
-    """Full O(R F) DTW in plain NumPy, the oracle for the kernels.
-
-    ``band`` has the meaning of :func:`dtw` (widened silently); ``window`` overrides it
-    with an explicit half-width ``w`` (possibly too narrow).  The band mask is
-    ``|v (R-1) - u (F-1)| <= w (R-1)``.  Returns ``(cost, path)``; ``(inf, None)`` when no
-    path lies inside the band.
-    """
-    r = np.asarray(reference, dtype=np.float64)
-    f = np.asarray(test, dtype=np.float64)
-    r = r[:, None] if r.ndim == 1 else r
-    f = f[:, None] if f.ndim == 1 else f
-    R, F = len(r), len(f)
-    w = _resolve_band(R, F, band)[0] if window is None else int(window)
-    H = np.abs(r[:, None, :] - f[None, :, :]).sum(axis=-1)
-    uu, vv = np.meshgrid(np.arange(R), np.arange(F), indexing="ij")
-    inside = np.abs(vv * (R - 1) - uu * (F - 1)) <= w * (R - 1)   # all True when R == 1
-    G = np.full((R, F), np.inf)
-    for u in range(R):
-        for v in range(F):
-            if not inside[u, v]:
-                continue
-            if u == 0 and v == 0:
-                G[u, v] = H[u, v]
-                continue
-            cands = [G[u - 1, v - 1] if u > 0 and v > 0 else np.inf,
-                     G[u - 1, v] if u > 0 else np.inf,
-                     G[u, v - 1] if v > 0 else np.inf]
-            G[u, v] = H[u, v] + min(cands)
-    cost = G[R - 1, F - 1]
-    if not np.isfinite(cost):
-        return np.inf, None
-    path = [(R - 1, F - 1)]
-    u, v = R - 1, F - 1
-    while (u, v) != (0, 0):
-        cands = [G[u - 1, v - 1] if u > 0 and v > 0 else np.inf,
-                 G[u - 1, v] if u > 0 else np.inf,
-                 G[u, v - 1] if v > 0 else np.inf]
-        k = int(np.argmin(cands))
-        u, v = [(u - 1, v - 1), (u - 1, v), (u, v - 1)][k]
-        path.append((u, v))
-    return float(cost), np.array(path[::-1], dtype=np.int64)
