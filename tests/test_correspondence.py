@@ -336,6 +336,22 @@ def test_turning_frames_sees_a_corner_where_the_tool_trembles_at_rest():
     assert f.size == 1 and 100 <= f[0] <= 201
 
 
+def test_snap_to_places_keeps_the_members_in_order():
+    """A member snapped forward past the next, unsnapped one: the next follows it.
+
+    Key frame 1 (reference 2.4) is a corner whose member is the demonstration's own
+    turn at frame 5, past key frame 2's frame 4 (from the DTW map): frame 2 becomes 5
+    too, so every demonstration's members stay in time order.
+    """
+    x = np.column_stack([np.arange(10.0), np.zeros(10)])
+    u_of_v = [np.arange(10) * 0.5]
+    group = {"members": {0: 5}, "frame": 2.4, "place": x[5]}
+    out = snap_to_places(np.array([[0, 3, 4, 9]]), np.array([1]), [group], u_of_v, [x],
+                         np.array([0.0, 2.4, 3.0, 4.5]), window=0.3)
+    assert out.tolist() == [[0, 5, 5, 9]]
+    assert np.all(np.diff(out, axis=1) >= 0)
+
+
 def test_cluster_members_by_hand():
     x = np.arange(10.0)[:, None] * np.array([[1.0, -1.0]])
     v = [np.array([0.0, 4.4, 9.0])]
@@ -343,6 +359,16 @@ def test_cluster_members_by_hand():
     # v at 0.5 is 2.2 -> frame 2
     assert frames.tolist() == [[0, 2, 9]]
     np.testing.assert_array_equal(points[0], x[[0, 2, 9]])
+
+
+def test_cluster_members_round_to_the_nearest_frame():
+    """v(0.75) = 2.7 and v(1.25) = 4.95 (linear between the reference frames): frames
+    3 and 5, where truncation would give 2 and 4."""
+    x = np.arange(10.0)[:, None]
+    v = [np.array([0.0, 3.6, 9.0])]
+    frames, points = cluster_members([x], v, np.array([0.75, 1.25, 2.0]))
+    assert frames.tolist() == [[3, 5, 9]]
+    np.testing.assert_array_equal(points[0, :, 0], [3.0, 5.0, 9.0])
 
 
 # ------------------------------------------- survivors of a fresh sample (seed 3)

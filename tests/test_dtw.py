@@ -10,9 +10,53 @@ from hypothesis import strategies as st
 
 import keytraj.dtw as kdtw
 from keytraj._validation import InputError, KeytrajWarning
-from keytraj.dtw import _reference_dtw, band_width, dtw, dtw_path_to_map
+from keytraj.dtw import band_width, dtw, dtw_path_to_map
 
 HYP = settings(max_examples=60, deadline=None)
+
+
+def _reference_dtw(reference, test, band=None, *, window=None):
+    """Full O(R F) DTW in plain NumPy, the oracle for the kernels.
+
+    ``band`` has the meaning of :func:`dtw` (widened silently); ``window`` overrides it
+    with an explicit half-width ``w`` (possibly too narrow).  The band mask is
+    ``|v (R-1) - u (F-1)| <= w (R-1)``.  Returns ``(cost, path)``; ``(inf, None)`` when no
+    path lies inside the band.
+    """
+    r = np.asarray(reference, dtype=np.float64)
+    f = np.asarray(test, dtype=np.float64)
+    r = r[:, None] if r.ndim == 1 else r
+    f = f[:, None] if f.ndim == 1 else f
+    R, F = len(r), len(f)
+    w = kdtw._resolve_band(R, F, band)[0] if window is None else int(window)
+    H = np.abs(r[:, None, :] - f[None, :, :]).sum(axis=-1)
+    uu, vv = np.meshgrid(np.arange(R), np.arange(F), indexing="ij")
+    inside = np.abs(vv * (R - 1) - uu * (F - 1)) <= w * (R - 1)   # all True when R == 1
+    G = np.full((R, F), np.inf)
+    for u in range(R):
+        for v in range(F):
+            if not inside[u, v]:
+                continue
+            if u == 0 and v == 0:
+                G[u, v] = H[u, v]
+                continue
+            cands = [G[u - 1, v - 1] if u > 0 and v > 0 else np.inf,
+                     G[u - 1, v] if u > 0 else np.inf,
+                     G[u, v - 1] if v > 0 else np.inf]
+            G[u, v] = H[u, v] + min(cands)
+    cost = G[R - 1, F - 1]
+    if not np.isfinite(cost):
+        return np.inf, None
+    path = [(R - 1, F - 1)]
+    u, v = R - 1, F - 1
+    while (u, v) != (0, 0):
+        cands = [G[u - 1, v - 1] if u > 0 and v > 0 else np.inf,
+                 G[u - 1, v] if u > 0 else np.inf,
+                 G[u, v - 1] if v > 0 else np.inf]
+        k = int(np.argmin(cands))
+        u, v = [(u - 1, v - 1), (u - 1, v), (u, v - 1)][k]
+        path.append((u, v))
+    return float(cost), np.array(path[::-1], dtype=np.int64)
 
 
 def _quiet(fn, *args, **kwargs):
@@ -294,6 +338,27 @@ def test_wide_enough_band_does_not_warn():
 
 
 # --- memory -------------------------------------------------------------------
+def _band_storage(n_ref: int, n_test: int, w: int, return_path: bool = True) -> dict:
+    """Shapes and dtypes of the arrays the kernel should allocate for a band ``w``.
+
+    Returns
+    -------
+    dict
+        ``{"directions": ((R, W) or (0, W), int8), "cost_rows": ((2, W), float64),
+        "bounds": ((2, R), int64), "nbytes": int}`` with ``W = max_u (hi_u - lo_u + 1)
+        <= 2 w + 1``.  Nothing of size ``R x F`` is ever allocated.
+    """
+    lo, hi = kdtw._band_bounds(n_ref, n_test, w)
+    width = int((hi - lo).max()) + 1
+    shapes = {
+        "directions": ((n_ref if return_path else 0, width), np.dtype(np.int8)),
+        "cost_rows": ((2, width), np.dtype(np.float64)),
+        "bounds": ((2, n_ref), np.dtype(np.int64)),
+    }
+    shapes["nbytes"] = int(sum(math.prod(s) * d.itemsize for s, d in shapes.values()))
+    return shapes
+
+
 @pytest.mark.parametrize("R, F, band", [(300, 280, 0.05), (120, 400, 0.02), (400, 90, 0.1)])
 def test_band_storage_grows_with_band_not_with_rf(R, F, band):
     rng = np.random.default_rng(R)
@@ -302,7 +367,7 @@ def test_band_storage_grows_with_band_not_with_rf(R, F, band):
     lo, hi = kdtw._band_bounds(R, F, w)
     width = int((hi - lo).max()) + 1
     assert width <= 2 * w + 1
-    storage = kdtw._band_storage(R, F, w)
+    storage = _band_storage(R, F, w)
     cost, directions, last_row = kdtw._dtw_band_kernel(r, f, lo, hi, width, True)
     assert directions.shape == storage["directions"][0] == (R, width)
     assert directions.dtype == np.int8
@@ -311,7 +376,7 @@ def test_band_storage_grows_with_band_not_with_rf(R, F, band):
     assert storage["nbytes"] < R * F  # well under even one int8 byte per cell
     # the cost-only pass keeps no direction codes at all
     _, no_dirs, _ = kdtw._dtw_band_kernel(r, f, lo, hi, width, False)
-    assert no_dirs.shape == kdtw._band_storage(R, F, w, return_path=False)["directions"][0]
+    assert no_dirs.shape == _band_storage(R, F, w, return_path=False)["directions"][0]
     assert no_dirs.size == 0
     # and the band result is the oracle's
     assert cost == pytest.approx(_reference_dtw(r, f, window=w)[0], rel=1e-12)

@@ -5,7 +5,6 @@ Also here: the paper's preset, which holds no rest, pinned to its fitted traject
 a small synthetic set (the values of keytraj 0.2 before rests were kept), and the
 manipulation families' own truth.
 """
-import hashlib
 import warnings
 
 import numpy as np
@@ -386,7 +385,6 @@ def test_rests_survive_save_and_load_and_old_files_load_without(tmp_path):
 #: duration_scale=0.3)`` with keytraj 0.2 (commit 8458ae1, before rests and corners),
 #: on x86-64 Linux with numpy 2.4 and numba 0.68.  The bytes may differ in the last bit on
 #: another BLAS or CPU; the values below hold everywhere.
-PAPER_SHA1 = "0a83255482e7"
 #: rows 0, 279, 559, 838, 1118, 1397, 1677 of that trajectory (1678 x 6).
 PAPER_ROWS = np.array([
     [-1.4937167409667487e+02, 4.3847513372193305e+02, 2.6497650357085109e+02,
@@ -413,10 +411,6 @@ def test_the_paper_preset_is_unchanged():
     # a change of the pipeline moves these by far more than rounding: the data span
     # 650 mm, and a last-bit difference of the HMM or the spline moves them by < 1e-9
     np.testing.assert_allclose(m.trajectory_[rows], PAPER_ROWS, rtol=0, atol=1e-9 * 650)
-    digest = hashlib.sha1(np.ascontiguousarray(m.trajectory_).tobytes()).hexdigest()[:12]
-    if digest != PAPER_SHA1:                      # another BLAS or CPU: the values held
-        warnings.warn(f"paper preset: bytes differ from the reference machine's ({digest})",
-                      UserWarning)
 
 
 # -------------------------------------------------------- the manipulation families

@@ -115,8 +115,10 @@ def progress_wanted(quiet=False):
 
 
 def with_progress(func):
-    """Progress bars on stderr (:func:`progress_wanted`); also records every warning of
-    the run for ``--report``."""
+    """Progress bars on stderr (:func:`progress_wanted`).
+
+    Also records every warning of the run for ``--report``.
+    """
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
@@ -185,8 +187,10 @@ _INPUT_NAMES = ("rate", "fmt", "markers", "topic", "frame", "orientation", "unit
 
 
 def input_options(func):
-    """The options that say how to read the demonstration files; the command gets them
-    as one :class:`keytraj.inputs.InputOptions`, ``inputs``."""
+    """The options that say how to read the demonstration files.
+
+    The command gets them as one :class:`keytraj.inputs.InputOptions`, ``inputs``.
+    """
     opts = [
         click.option("--columns", default=None,
                      help="Use only these columns, in any order, e.g. x,y,z."),
@@ -366,17 +370,29 @@ def _echo_run(run, quiet):
             click.echo(f"  {src}: " + "; ".join(run.screening.reasons.get(src, [])), err=True)
     elif run.screening is not None and not quiet:
         click.echo("screening: no inconsistent demonstration", err=True)
+    _echo_limits(run.limits, run.estimator.time_, quiet)
+
+
+def _echo_limits(lim, learned_time, quiet):
+    """The limits' outcome: warnings where they are exceeded, or how the path was retimed.
+
+    Without ``--retime`` each violation is a ``keytraj: warning: limit exceeded: ...``
+    line; with it, the learned trajectory's violations are said as what the retiming
+    removed (``before retiming: ...``), then ``retimed: ... s instead of ... s``.
+    """
     from .limits import warn_violations
 
-    warn_violations(run.limits.violations)      # keytraj: warning: limit exceeded: ...
-    lim = run.limits
+    if lim.retimed:
+        for v in lim.violations:
+            click.echo(f"before retiming: {v}", err=True)
+        click.echo(f"retimed: {lim.time[-1] - lim.time[0]:.2f} s instead of "
+                   f"{learned_time[-1] - learned_time[0]:.2f} s, same path, within limits",
+                   err=True)
+        return
+    warn_violations(lim.violations)      # keytraj: warning: limit exceeded: ...
     if not lim.violations and not quiet and (lim.max_speed is not None or
                                              lim.max_acc is not None):
         click.echo("within limits")
-    if run.limits.retimed:
-        est = run.estimator
-        click.echo(f"retimed: {run.time[-1] - run.time[0]:.2f} s instead of "
-                   f"{est.time_[-1] - est.time_[0]:.2f} s, same path", err=True)
 
 
 def _echo_timings(run):
@@ -544,7 +560,7 @@ def screen(files, group_regex, as_json, plot_path, smoothing_window, inputs):
               help="Comma-separated generalized trajectories to compare.")
 @click.option("--ref", "refs", multiple=True, type=click.Path(path_type=Path),
               help="A demonstration (one of FILES) to DTW-scale against; repeatable. "
-                   "Default: three demonstrations at the 25/50/75 %% ranks of their "
+                   "Default: three demonstrations at the 25/50/75 % ranks of their "
                    "eq. (8) sums.")
 @click.option("--gmr-components", type=int, default=None,
               help="GMM components for gmr (default: BIC over 5..40).")
@@ -643,7 +659,7 @@ def plot(files, model_path, out, group_regex, inputs, params):
               help="Folder for the demonstrations and generalized trajectories (CSV).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed of the data.")
 @click.option("--quick", is_flag=True,
-              help="Shorter demonstrations (30%% of the length), no GMM/GMR baseline.")
+              help="Shorter demonstrations (30 % of the length), no GMM/GMR baseline.")
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, help="Also write the paper's figures for both experiments here.")
 @click.option("--preset", type=click.Choice(["keytraj", "paper"]), default="keytraj",
@@ -943,7 +959,7 @@ def adapt(model_path, set_frames, start, goal, vias, timing, output, output_form
     from ._runtime.files import staged_outputs
     from .io import write_trajectory
     from .learner import TrajectoryLearner
-    from .limits import apply_limits, warn_violations
+    from .limits import apply_limits
     from .run import output_metadata, tube_metadata
 
     output_format = check_output(output, output_format, inputs=[model_path],
@@ -956,7 +972,7 @@ def adapt(model_path, set_frames, start, goal, vias, timing, output, output_form
     new = model.adapt(frames=frames, start=start_pose, goal=goal_pose, via=via, timing=timing)
     limits = apply_limits(new.time_, new.trajectory_, new.columns_, max_speed=max_speed,
                           max_acc=max_acc, retime=retime)
-    warn_violations(limits.violations)
+    _echo_limits(limits, new.time_, quiet or as_json)
     info = new.adaptation_
     meta = output_metadata(method="keytraj adapt", params=new.get_params(),
                            sources=[str(model_path)], model=str(model_path), adaptation=info,

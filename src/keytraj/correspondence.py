@@ -253,8 +253,10 @@ def median_progress(paths, lengths, n_reference: int) -> np.ndarray:
 
 @numba.njit(cache=True, nogil=True)
 def _chord_kernel(x, s, radius):  # pragma: no cover - compiled; tested through its wrapper
-    """Kernel of :func:`_chord_neighbours`: ``(a, b)`` for every frame of ``x`` (n, P)
-    with arc lengths ``s`` (n,), non-decreasing."""
+    """Kernel of :func:`_chord_neighbours`: ``(a, b)`` for every frame.
+
+    ``x`` (n, P), its arc lengths ``s`` (n,), non-decreasing.
+    """
     n, P = x.shape
     a = np.empty(n, dtype=np.int64)
     b = np.empty(n, dtype=np.int64)
@@ -860,7 +862,7 @@ def correspond(demonstrations, reference_warped, reference_key_times, state_key_
                state_null_mask, *, dt: float, position_columns, align, angle_weight: float,
                alignment_frames: int, refine_iter: int, timing: str, turn_angle: float,
                turn_radius: float, key_gap: float, min_separation: float) -> Correspondence:
-    """keytraj's default: key-point clusters through the DTW alignment.
+    """The default correspondence of keytraj: key-point clusters through the DTW alignment.
 
     X_y,warped is refined by DBA into the average shape, every demonstration is
     aligned to it, and cluster j takes from each demonstration the frame its warping

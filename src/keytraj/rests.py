@@ -100,8 +100,10 @@ class Rest:
 
 # ----------------------------------------------------------------------------- detection
 def frame_speed(x, dt: float, half_window: int = 1) -> np.ndarray:
-    """Speed (units/s) of every frame of ``x`` (N, P): its displacement over
-    ``2 half_window`` frames, centred on it, divided by their duration.
+    """Speed (units/s) of every frame of ``x`` (N, P).
+
+    Its displacement over ``2 half_window`` frames, centred on it, divided by their
+    duration.
 
     ``half_window = 1`` is the central difference.  A wider window averages a
     tremor out of the speed of a tool held still.  Near the ends the window is cut
@@ -560,8 +562,9 @@ def place_rests(kept, key_frames, key_times, progress, duration: float,
 
 def approach_clusters(kept, rests, u_of_v, v_of_u, lengths, *, dt: float, window: float,
                       step: float, timing=None):
-    """Clusters along the approach to every stop and the departure from it, matched by
-    the demonstrations' own time to their rest (step 5 of the module notes).
+    """Clusters along the approach to every stop and the departure from it.
+
+    Matched by the demonstrations' own time to their rest (step 5 of the module notes).
 
     Cluster ``k`` before a stop has, for every demonstration m sharing the rest, the
     frame ``k step`` seconds before m's own rest starts, and stands ``k step`` seconds
