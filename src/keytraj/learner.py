@@ -16,10 +16,11 @@
    key-point clusters taken through that alignment (:mod:`keytraj.correspondence`)
    instead of by HMM state index;
 9. cluster RMSE and weights, eqs. (6)-(7);
-10. a weighted smoothing spline through all key points (Section IV-C).
+10. a weighted smoothing spline through all key points (Section IV-C); with the
+    default preset, stopped where most demonstrations rest (:mod:`keytraj.rests`).
 
 Each step is a function of its stage's module (``preprocessing``, ``lbg``,
-``keypoints``, ``hmm``, ``correspondence``, ``weighting``, ``spline``); the estimator
+``keypoints``, ``hmm``, ``correspondence``, ``rests``, ``weighting``, ``spline``); the estimator
 only validates its parameters, calls them in order and keeps every intermediate
 result as an attribute ending in ``_``, so that plots, reports and baselines read
 them instead of recomputing.
@@ -27,6 +28,7 @@ them instead of recomputing.
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 
 import numpy as np
 
@@ -36,6 +38,7 @@ from . import hmm as _hmm
 from . import keypoints as _kp
 from . import lbg as _lbg
 from . import preprocessing as _prep
+from . import rests as _rests
 from . import spline as _spline
 from . import weighting as _weighting
 from ._estimator import TrajectoryEstimator
@@ -60,17 +63,18 @@ TIMING_STEPS = (
 #: grouped by HMM state index (Section III-B), timed through one DTW against the
 #: re-timed X_y (Section IV-A).  ``"keytraj"``, the default, groups them through
 #: the DTW alignment to a DBA-refined reference instead, adds key points at every
-#: sharp turn, and bounds the gap between key points; see
+#: sharp turn, bounds the gap between key points, and stops where most
+#: demonstrations rest (:mod:`keytraj.rests`); see
 #: :mod:`keytraj.correspondence` and docs/quality.md for what each change measured.
 PRESETS = {
     "keytraj": {"correspondence": "dtw", "refine_iter": 3, "turn_angle": 45.0,
                 "turn_radius": 0.01, "key_gap": 0.2, "timing": "median",
                 "angle_weight": 0.25, "alignment_band": 0.25, "alignment_frames": 1000,
-                "center": "median"},
+                "center": "median", "rest_speed": 0.04, "corner_weight": 10.0},
     "paper": {"correspondence": "state", "refine_iter": 0, "turn_angle": 0.0,
               "turn_radius": 0.01, "key_gap": 0.0, "timing": "mean",
               "angle_weight": 1.0, "alignment_band": 0.1, "alignment_frames": 0,
-              "center": "mean"},
+              "center": "mean", "rest_speed": 0.0, "corner_weight": 1.0},
 }
 
 #: The values ``"auto"`` stands for (see the parameters).
@@ -127,6 +131,25 @@ class TrajectoryLearner(TrajectoryEstimator):
     key_gap : float, optional
         Seconds; key points further apart in the reference get evenly spaced key
         points between them (``"dtw"`` only); 0 disables.
+    rest_speed : float, optional
+        ``"dtw"`` only: a demonstration rests where its speed stays below this
+        fraction of the task's typical speed (the median demonstration's
+        75th-percentile speed) for ``rest_duration`` seconds; where more than
+        ``rest_share`` of the demonstrations rest at the same place (through the
+        correspondence alignment), the generalized trajectory stops there, with zero
+        velocity, for the median of their rest durations (:mod:`keytraj.rests`).
+        0 disables; the paper's preset has 0.
+    rest_duration : float, default 0.2
+        Seconds; the shortest rest.
+    rest_share : float, default 0.5
+        A rest is kept when more than this fraction of the demonstrations make it;
+        a hesitation by fewer is not.
+    corner_weight : float, optional
+        ``"dtw"`` with ``center="median"`` only: the weight of a corner cluster (one
+        made of the demonstrations' own sharp turns at one place,
+        :func:`keytraj.correspondence.group_turns`) is multiplied by this in the
+        spline, so that the smoothing does not cut the corner that every
+        demonstration makes (docs/quality.md measures it).
     rate : float, optional
         Sampling rate (Hz) of the generalized trajectory. ``None``: the recordings'
         own rate, their number of samples over their duration, all recordings
@@ -303,6 +326,17 @@ class TrajectoryLearner(TrajectoryEstimator):
         ``"dtw"`` only: the key frames on the reference (eq. 5 key times, turns, gaps).
     turn_frames_ : ndarray
         ``"dtw"`` only: every demonstration's sharp turns, mapped onto the reference.
+    rests_ : list of keytraj.rests.Rest
+        The stops of the generalized trajectory: start ``time`` and ``duration`` (s),
+        the ``position`` held (D,), ``n_demonstrations`` resting there, the ``held``
+        columns. Empty without rests (and always with ``preset="paper"``).
+    demonstration_rests_ : list of ndarray (R_m, 2) int
+        ``"dtw"`` only: the ``[start, stop)`` frames of every rest of every
+        demonstration.
+    rest_threshold_ : float
+        ``"dtw"`` only: the rest speed (units/s) those were found with.
+    corner_clusters_ : ndarray (K,) bool
+        ``"dtw"`` only: the clusters made of a group of turns (corners).
     cluster_centers_ : ndarray (K, D)
         ``center="median"`` only: the point the spline fits for each cluster (the
         geometric median of its members' positions, the mean of its angles).
@@ -347,6 +381,10 @@ class TrajectoryLearner(TrajectoryEstimator):
         "alignment_band": [None, _NON_NEGATIVE],
         "alignment_frames": [None, Interval(int, 0)],
         "center": [None, Options("median", "mean")],
+        "rest_speed": [None, Interval(float, 0.0, 1.0)],
+        "corner_weight": [None, Interval(float, 1.0, None)],
+        "rest_duration": [_POSITIVE],
+        "rest_share": [Interval(float, 0.0, 1.0, high_open=True)],
         "rate": [None, _POSITIVE],
         "learning_rate": [None, _POSITIVE],
         "smoothing_window": [Interval(int, 0)],
@@ -373,6 +411,7 @@ class TrajectoryLearner(TrajectoryEstimator):
     def __init__(self, *, preset="keytraj", correspondence=None, refine_iter=None,
                  turn_angle=None, turn_radius=None, key_gap=None, timing=None,
                  angle_weight=None, alignment_band=None, alignment_frames=None, center=None,
+                 rest_speed=None, rest_duration=0.2, rest_share=0.5, corner_weight=None,
                  rate=None, learning_rate=100.0, smoothing_window=10, delay="auto",
                  n_clusters=64, n_symbols="auto", min_frames_per_symbol=250,
                  lbg_perturbation=0.01, lbg_tol=1e-3, lbg_max_samples=20000,
@@ -394,6 +433,10 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.alignment_band = alignment_band
         self.alignment_frames = alignment_frames
         self.center = center
+        self.rest_speed = rest_speed
+        self.rest_duration = rest_duration
+        self.rest_share = rest_share
+        self.corner_weight = corner_weight
         self.rate = rate
         self.learning_rate = learning_rate
         self.smoothing_window = smoothing_window
@@ -483,6 +526,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         """
         self._validate_params()
         self.adaptations_ = []
+        self.rests_ = []
         self.timings_ = {}
         raw = _prep.as_demonstration_arrays(demonstrations, times=times, columns=columns,
                                             rate=100.0 if self.rate is None else self.rate)
@@ -676,12 +720,47 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.dtw_costs_ = c.costs
         self.dtw_paths_ = c.paths
         self.state_key_times_ = c.state_key_times
-        self.reference_key_frames_ = c.key_frames
         self.turn_frames_ = c.turn_frames
+        c, self._duration = self._find_rests(c)
+        self.reference_key_frames_ = c.key_frames
         self.key_point_frames_ = c.frames
         self.null_mask_ = np.zeros(c.frames.shape, dtype=bool)
         self.key_points_ = c.points
         self.aligned_key_times_ = c.times
+        self.corner_clusters_ = c.corners
+
+    def _find_rests(self, c):
+        """Shared rests (:mod:`keytraj.rests`): key times that make room for each stop.
+
+        Along the approach to each stop and the departure from it, clusters matched by
+        the demonstrations' own time to the rest.
+        """
+        found = _rests.find_rests(
+            self.demonstrations_, c.paths, c.reference_refined, dt=self.dt_,
+            position_columns=_prep.position_columns(self.columns_),
+            angle_columns=self.angle_columns_, rest_speed=self.params_["rest_speed"],
+            min_duration=self.rest_duration, share=self.rest_share)
+        self.demonstration_rests_ = found.demonstration_rests
+        self.rest_threshold_ = found.threshold
+        self.rests_, times, total = _rests.place_rests(
+            found.kept, c.key_frames, c.times[0], c.progress,
+            (self.reference_length_ - 1) * self.dt_, rate=self.rate_)
+        c = replace(c, times=np.broadcast_to(times, c.frames.shape).copy())
+        if self.rests_:
+            window = _rests.APPROACH_WINDOW
+            L = c.progress.size
+            near = np.zeros(times.size, dtype=bool)
+            for r in self.rests_:
+                near |= (times >= r.time - window) & (times <= r.end + window) & \
+                    ~((times > r.time) & (times < r.end))
+            drop = near & ~c.corners
+            frames, ref, new_times = _rests.approach_clusters(
+                found.kept, self.rests_, found.u_of_v,
+                [_corr.matched_frames(p, L) for p in c.paths], self.lengths_, dt=self.dt_,
+                window=window, step=0.5 * max(1.0, self.min_key_point_separation / 2)
+                * self.dt_, timing=(c.key_frames[~drop], times[~drop]))
+            c = _corr.with_clusters(c, self.demonstrations_, frames, ref, new_times, drop)
+        return c, total
 
     # Step 8: cluster RMSE and weights, eqs. (6)-(7) (Section IV-B) ---------------
     def _weight(self):
@@ -704,10 +783,14 @@ class TrajectoryLearner(TrajectoryEstimator):
                 points, _prep.position_columns(self.columns_))
             times, points, mask = times[0], self.cluster_centers_, None
             weights = weights * self.key_points_.shape[0]
+            weights = np.where(self.corner_clusters_, weights * self.params_["corner_weight"],
+                               weights)
+        motion = (self.reference_length_ - 1) * self.dt_
         self.time_, self.trajectory_, self.smoothing_p_ = _spline.fit_key_points(
             times, points, weights, null_mask=mask,
-            duration=(self.reference_length_ - 1) * self.dt_, rate=self.rate_,
-            smooth=self.smooth, n_states=self.n_states_)
+            duration=self._duration if self.rests_ else motion, rate=self.rate_,
+            smooth=self.smooth, n_states=self.n_states_, motion_duration=motion,
+            holds=[(r.time, r.end, r.position, r.held) for r in self.rests_])
         return self
 
     # ------------------------------------------------------------------ results
@@ -735,6 +818,11 @@ class TrajectoryLearner(TrajectoryEstimator):
             f"({self.time_[-1]:.2f} s); weights: {np.mean(self.weights_ > 0.5):.0%} of clusters "
             "above 0.5",
         ]
+        rests = getattr(self, "rests_", [])
+        if rests:
+            lines.append(f"stops: {len(rests)} (" + "; ".join(
+                f"{r.time:.2f} s for {r.duration:.2f} s, {r.n_demonstrations} of "
+                f"{len(self.lengths_)} demonstrations" for r in rests) + ")")
         return "\n".join(lines)
 
     # ------------------------------------------------------------- persistence

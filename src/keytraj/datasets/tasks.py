@@ -24,12 +24,14 @@ from ._common import (
     STANDOFF,
     SyntheticSet,
     _band_limited_noise,
+    _check_speeds,
     _clip_norm,
     _min_jerk_path,
     _root_seed,
     _stream,
     _wrap_angle,
 )
+from .manipulation import MANIPULATION_FAMILIES
 from .painting import _PANEL_HEIGHT, _PANEL_START, _PANEL_WIDTH, _subject_style
 
 __all__ = ["serpentine_fill", "zigzag", "tempo_task", "dwell_task", "late_start_task",
@@ -147,17 +149,6 @@ def _task_orientation(rng, position, t, progress, style, yaw_sweep=0.0):
     angles = angles + _band_limited_noise(rng, len(t), 3, np.deg2rad(0.3), 3.0, rate=1.0
                                           / float(t[1] - t[0]))
     return _wrap_angle(angles)
-
-def _check_speeds(speeds):
-    try:
-        values = [check_float(s, "speeds[...]", min_value=0.0, min_inclusive=False)
-                  for s in speeds]
-    except TypeError as exc:
-        raise TypeError(f"speeds should be a sequence of positive speeds (mm/s), got "
-                        f"{speeds!r}.") from exc
-    if not values:
-        raise ValueError("speeds should hold at least one subject's speed, got ().")
-    return values
 
 def _make_family(name, task, *, speeds, demos_per_subject, rate, random_state, dims=3,
                  orientation=False, yaw_sweep=0.0, dwell_range=(1.0, 1.0),
@@ -392,7 +383,9 @@ def yaw_task(*, yaw_sweep=0.6, speeds=(100.0, 140.0, 180.0), demos_per_subject=4
                         rate=rate, random_state=random_state, orientation=True,
                         yaw_sweep=yaw_sweep)
 
-#: The task families by name: ``name -> function(*, random_state=..., ...)``.
+#: The task families by name: ``name -> function(*, random_state=..., ...)``; the last
+#: three are the manipulation tasks of :mod:`keytraj.datasets.manipulation`, whose
+#: truth also holds rests, contacts and an obstacle.
 TASK_FAMILIES = {
     "fill": serpentine_fill,
     "zigzag": zigzag,
@@ -400,4 +393,5 @@ TASK_FAMILIES = {
     "dwell": dwell_task,
     "late_start": late_start_task,
     "yaw": yaw_task,
+    **MANIPULATION_FAMILIES,
 }
