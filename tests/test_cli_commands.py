@@ -273,6 +273,8 @@ def test_learn_baseline_methods_write_a_trajectory(method, extra, start_tol, sma
     doc = json.loads(out.read_text())
     assert doc["columns"] == ["t", "x", "y", "z", "roll", "pitch", "yaw"]
     assert doc["metadata"]["method"] == method
+    # the learner's tube and stops describe its trajectory, not a baseline's
+    assert "std" not in doc["metadata"] and "rests" not in doc["metadata"]
     table = np.array([[r[c] for c in doc["columns"]] for r in doc["samples"]], dtype=float)
     assert np.isfinite(table).all() and np.all(np.diff(table[:, 0]) > 0)
     # a path over the panel: inside the demonstrations' bounding box (+ 10 cm), and starting

@@ -18,8 +18,6 @@ import click
 from ._version import __version__
 from .baselines.methods import METHODS, needs_learner
 
-#: The methods that fit the keytraj learner (Calinon's and Asfour's reuse its key points).
-
 # NumPy (via keytraj._validation) and every other heavy module are imported inside
 # the commands, so that `keytraj --help` starts in a fraction of a second.
 
@@ -497,8 +495,9 @@ def learn(files, output, output_format, method, gmr_components, model_path, drop
     est = run.estimator
     meta = output_metadata(method=method, params=(run.model or est).get_params(),
                            sources=[run.sources[i] for i in run.kept], units=run.units,
-                           **tube_metadata(run.model),
-                           **(rests_metadata(run.model) if method == "keytraj" else {}))
+                           # the learner's tube and stops describe its own trajectory only
+                           **(tube_metadata(run.model) | rests_metadata(run.model)
+                              if method == "keytraj" else {}))
     with staged_outputs(new_folders=[plot_dir]):  # every output, or none
         write_trajectory(output, run.time, run.trajectory, est.columns_, format=output_format,
                          metadata=meta)

@@ -56,6 +56,18 @@ def test_learn_json_lists_every_stop_and_the_trajectory_holds_still_there(pick_r
         assert np.linalg.norm(pose[:3] - truth.position) < 2.0
 
 
+def test_learn_json_carries_the_saved_models_tube(pick_run):
+    """The metadata's "std" is the model's std_ on its learned time axis."""
+    from keytraj import TrajectoryLearner
+
+    std = pick_run["json"]["metadata"]["std"]
+    model = TrajectoryLearner.load(pick_run["model"])
+    assert std["columns"] == list(model.columns_)
+    np.testing.assert_array_equal(np.array(std["time"]), model.time_)
+    np.testing.assert_array_equal(np.array(std["values"]), model.std_)
+    assert np.all(np.array(std["values"]) >= 0)
+
+
 def test_json_stops_are_the_saved_models_and_the_summary_names_them(pick_run):
     from keytraj import TrajectoryLearner
 
