@@ -11,7 +11,6 @@ import pytest
 
 from keytraj import KeytrajWarning, TrajectoryLearner
 from keytraj.report import aligned_band
-from keytraj.baselines.compare import short_names
 from keytraj.report._common import demonstration_times, generalized_times
 
 
@@ -111,19 +110,6 @@ def test_a_demonstration_drawn_through_its_path_is_on_x_gens_time(small_model):
         v = n // 2  # by hand: the mean time of the reference frames matched to v
         assert tm[v] == pytest.approx(np.interp(path[path[:, 1] == v, 0].mean(),
                                                 np.arange(t.size), t), rel=1e-12)
-
-
-def test_short_names():
-    assert short_names(["/d/peg/a_1.dat", "/d/peg/a_2.dat"]) == ["a_1.dat", "a_2.dat"]
-    # a shared file name keeps as many folders as tell the paths apart
-    assert short_names(["/d/a/x.csv", "/d/b/x.csv", "/d/b/y.csv"]) == \
-        ["a/x.csv", "b/x.csv", "y.csv"]
-    assert short_names(["/a/b/c.dat", "/a/d/c.dat", "/e/d/c.dat"]) == \
-        ["b/c.dat", "a/d/c.dat", "e/d/c.dat"]
-    assert short_names(["/x.csv", "x.csv"]) == ["/x.csv", "x.csv"]  # one absolute
-    assert short_names(["x.csv", "x.csv"]) == ["x.csv", "x.csv"]    # the same path twice
-    assert short_names(["1", "2"]) == ["1", "2"]                    # group names
-    assert short_names([]) == []
 
 
 def test_the_tube_is_drawn_around_x_gen_at_two_standard_deviations(small_model):

@@ -37,7 +37,7 @@ them.  Pass ``references=`` to choose.
 Names
 -----
 A demonstration is named by its source file, shortened to as much of the path as
-tells it from the others (:func:`short_names`: ``a/c_1.csv`` and ``b/c_1.csv`` give
+tells it from the others (:func:`keytraj.io.short_names`: ``a/c_1.csv`` and ``b/c_1.csv`` give
 ``a/c_1.csv`` and ``b/c_1.csv``, ``a/c_1.csv`` and ``a/c_2.csv`` give ``c_1.csv`` and
 ``c_2.csv``), when every demonstration has one (a fitted learner's ``sources_``, a
 :class:`~keytraj.io.Demonstration`'s ``source``) and the names differ; otherwise
@@ -71,13 +71,13 @@ JSON schema of :meth:`ComparisonResult.to_dict`
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import PurePath
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import dtw as _dtw
 from .._validation import InputError, check_int
+from ..io import short_names
 from ..dtw import _as_series
 
 __all__ = [
@@ -91,7 +91,6 @@ __all__ = [
     "compare_all",
     "ComparisonResult",
     "format_summary",
-    "short_names",
     "POSITION_COLUMNS",
 ]
 
@@ -303,40 +302,6 @@ def _demonstration_arrays(demonstrations):
     if sources is None:
         sources = found
     return arrays, (None if cols is None else tuple(cols)), sources
-
-
-def short_names(paths) -> list:
-    """The last part of each path, with as many folders as tell it from the others.
-
-    Each name is the trailing part of its path with the fewest components that no
-    other path ends with at the same depth: a file name alone where it is unique,
-    ``folder/name`` where two folders hold the same name, and so on.  Paths that are
-    the same throughout keep all of it.
-
-    Parameters
-    ----------
-    paths : sequence of str or os.PathLike
-        File paths, as given (relative or absolute).
-
-    Returns
-    -------
-    list of str
-        One per path, in order, with the platform's separator.
-
-    Examples
-    --------
-    >>> short_names(["data/a/c_1.csv", "data/b/c_1.csv", "data/a/c_2.csv"])
-    ['a/c_1.csv', 'b/c_1.csv', 'c_2.csv']
-    """
-    parts = [PurePath(p).parts for p in paths]
-    out = []
-    for i, own in enumerate(parts):
-        others = [q for j, q in enumerate(parts) if j != i]
-        k = 1
-        while k < len(own) and any(q[-k:] == own[-k:] for q in others):
-            k += 1
-        out.append(str(PurePath(*own[-k:])))
-    return out
 
 
 def _default_names(sources, n, taken=()):

@@ -228,7 +228,7 @@ def run_comparison(demonstrations, names, *, references=None, rate=None, gmr_com
     """Fit the named methods, then compare them (eq. 8) with the demonstrations.
 
     The demonstrations are compared as preprocessed (resampled, smoothed) and named
-    by their short file names (:func:`keytraj.baselines.compare.short_names`).
+    by their short file names (:func:`keytraj.io.short_names`).
 
     Parameters
     ----------

@@ -16,11 +16,13 @@ c3d        ``.c3d`` (needs ezc3d)      :mod:`keytraj.io._c3d`
 rosbag     ``.bag``, ROS 2 bag folder  :mod:`keytraj.io._rosbag` (needs rosbags)
 =========  ==========================  =============================================
 
-Writers: :func:`write_trajectory` to ``.csv``, ``.json``, ``.npz`` or a ROS 2
+Files are named to the user by :func:`short_names` (as much of the path as tells them
+apart). Writers: :func:`write_trajectory` to ``.csv``, ``.json``, ``.npz`` or a ROS 2
 bag folder (``format="rosbag2"``), see :mod:`keytraj.io._writers`.
 """
 from ._demonstration import MIN_SAMPLES, Demonstration, convert_units
 from ._load import FORMATS, guess_format, load_demonstration, load_demonstrations
+from ._names import short_names
 from ._writers import WRITE_FORMATS, write_trajectory
 
 __all__ = [
@@ -33,4 +35,5 @@ __all__ = [
     "FORMATS",
     "WRITE_FORMATS",
     "MIN_SAMPLES",
+    "short_names",
 ]

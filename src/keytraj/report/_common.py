@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..baselines.compare import short_names  # noqa: F401  (the report's labels)
+from ..io import short_names
 
 #: Demonstrations are thinned to at most this many samples each in the plots.
 MAX_DISPLAY_POINTS = 1500

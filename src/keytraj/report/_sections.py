@@ -17,7 +17,8 @@ import numpy as np
 
 from .._runtime.timings import format_timings
 from . import _figures
-from ._common import demo_labels, position_columns, short_names
+from ..io import short_names
+from ._common import demo_labels, position_columns
 
 
 class Num(NamedTuple):
@@ -77,7 +78,7 @@ def _missing(obj, *names):
 
 
 def file_names(rec) -> dict:
-    """The short name (:func:`~._common.short_names`) of every input file of ``rec``."""
+    """The short name (:func:`keytraj.io.short_names`) of every input file of ``rec``."""
     sources = [str(d.source) for d in rec.demos]
     return dict(zip(sources, short_names(sources)))
 

@@ -445,7 +445,7 @@ def plot_screening(result, path, *, extra=None, block: str = "position",
         Boxes span the quartiles; whiskers reach the 1st and 99th percentiles, so
         intermittent jerks or glitches show as long upper whiskers; flagged units
         (``result.flagged``) are red.  Units are labelled by their short names
-        (:func:`keytraj.baselines.compare.short_names`).
+        (:func:`keytraj.io.short_names`).
 
     Returns
     -------
@@ -458,7 +458,7 @@ def plot_screening(result, path, *, extra=None, block: str = "position",
 def screening_figure(result, *, extra=None, block: str = "position", showfliers: bool = False):
     """The :class:`~matplotlib.figure.Figure` of :func:`plot_screening`."""
     from ..screening import QUANTITIES
-    from ._common import short_names
+    from ..io import short_names
 
     if block not in ("position", "orientation"):
         raise ValueError(f"block should be 'position' or 'orientation', got {block!r}.")

@@ -297,7 +297,7 @@ class ScreeningResult:
         unit_row += [""] * (len(crit) + 1)
         rows = []
         if self.groups is None:     # files by as much of their path as tells them apart
-            from ..baselines.compare import short_names
+            from ..io import short_names
 
             label = dict(zip(self.units, short_names([str(u) for u in self.units])))
         else:
