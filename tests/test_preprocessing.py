@@ -345,3 +345,26 @@ def test_features_column_mismatch_names_the_first_demo():
     with pytest.raises(ValueError, match=r"X_list\[1\] should have 2 columns like X_list\[0\], "
                                          r"got shape \(30, 1\)"):
         features([np.zeros((30, 2)), np.zeros((30, 1))], [t, t], p=3)
+
+
+def test_output_rate_is_the_given_rate_or_the_recordings_own_with_its_warning():
+    """Two recordings at 100 and 400 Hz over 1 s: 500 samples in 2 s of recording."""
+    import warnings
+    from types import SimpleNamespace
+
+    from keytraj.preprocessing import RATE_SPREAD, output_rate, recording_rate
+
+    raw = [SimpleNamespace(time=np.arange(101) / 100.0, source="slow.csv"),
+           SimpleNamespace(time=np.arange(401) / 400.0, source="fast.csv")]
+    assert 400 / 100 > RATE_SPREAD
+    expected, message = recording_rate(raw)
+    assert expected == 250.0 and "slow.csv" in message and "fast.csv" in message
+    with pytest.warns(KeytrajWarning, match="rates differ") as caught:
+        assert output_rate(raw, stacklevel=1) == expected
+    assert caught[0].filename == __file__            # said at the caller's line
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert output_rate(raw, 120) == 120.0        # a given rate: no warning
+        assert isinstance(output_rate(raw, 120), float)
+        assert output_rate(raw[:1]) == 100.0         # one rate: no warning
+

@@ -573,12 +573,7 @@ class TrajectoryLearner(TrajectoryEstimator):
         self.columns_ = raw[0].columns
         self.sources_ = [r.source for r in raw]
         self.angle_columns_ = _prep.angle_columns(self.columns_)
-        if self.rate is not None:
-            self.rate_ = float(self.rate)
-        else:
-            self.rate_, spread = _prep.recording_rate(raw)
-            if spread is not None:
-                warnings.warn(spread, KeytrajWarning, stacklevel=3)
+        self.rate_ = _prep.output_rate(raw, self.rate, stacklevel=3)
         self.learning_rate_ = (float(self.learning_rate) if self.learning_rate is not None
                                else self.rate_)
         demos, _ = _prep.preprocess_demonstrations(raw, rate=self.learning_rate_,

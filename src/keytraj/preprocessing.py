@@ -844,6 +844,23 @@ def recording_rate(raw) -> tuple[float, str | None]:
     return rate, message
 
 
+def output_rate(raw, rate=None, *, stacklevel: int = 2) -> float:
+    """The rate (Hz) of a learned output: ``rate`` when given, else the recordings' own.
+
+    The recordings' own rate is :func:`recording_rate`; its warning (rates more than
+    :data:`RATE_SPREAD` apart) is then issued as a :class:`KeytrajWarning`, with
+    ``stacklevel`` counted from the caller as :func:`warnings.warn` counts it (1: the
+    caller's line, 2: its caller's).  The rule of ``rate_`` of
+    :class:`~keytraj.learner.TrajectoryLearner` and of the DBA baseline.
+    """
+    if rate is not None:
+        return float(rate)
+    value, message = recording_rate(raw)
+    if message is not None:
+        warnings.warn(message, KeytrajWarning, stacklevel=stacklevel + 1)
+    return value
+
+
 def preprocess_demonstrations(raw, *, rate=None, smoothing_window=10):
     """Step 1 of Fig. 1: unwrapping, uniform resampling, dropout filling, smoothing.
 
@@ -924,7 +941,7 @@ def _longest_gap(x):
     return int((np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).max())
 
 __all__ += ["as_demonstration_arrays", "preprocess_demonstrations", "median_rate",
-            "recording_rate", "LONG_DROPOUT", "RATE_SPREAD"]
+            "recording_rate", "output_rate", "LONG_DROPOUT", "RATE_SPREAD"]
 
 
 def angle_columns(columns) -> np.ndarray:

@@ -7,13 +7,12 @@ it, until the summed DTW cost stops decreasing (:func:`keytraj.dtw.dtw_barycente
 """
 from __future__ import annotations
 
-import warnings
 
 import numpy as np
 
 from .. import dtw as _dtw
-from .._validation import KeytrajWarning, check_float, check_int
-from ..preprocessing import ANGLE_COLUMNS, recording_rate
+from .._validation import check_float, check_int
+from ..preprocessing import ANGLE_COLUMNS, output_rate
 from ._base import FromPreprocessed, pooled_standardization
 
 __all__ = ["DBABaseline", "DBA_TIMING_STEPS"]
@@ -94,12 +93,7 @@ class DBABaseline(FromPreprocessed):
         check_int(self.smoothing_window, "smoothing_window", min_value=0)
 
     def _rates(self, raw):
-        if self.rate is not None:
-            rate = float(self.rate)
-        else:   # the learner's rule (rate_ of TrajectoryLearner), with its warning
-            rate, spread = recording_rate(raw)
-            if spread is not None:
-                warnings.warn(spread, KeytrajWarning, stacklevel=4)
+        rate = output_rate(raw, self.rate, stacklevel=4)     # the learner's rule
         learning = float(self.learning_rate) if self.learning_rate is not None else rate
         return learning, rate
 
